@@ -148,7 +148,7 @@ def run_replicate(task: ReplicateTask) -> ReplicateResult:
                    status="ok", error=None)
         result = ReplicateResult(row, species,
                                  None if events is None else pd.DataFrame(events))
-    except Exception as err:  # noqa: BLE001 - a failing replicate is data, not a crash
+    except Exception as err:  # a failing replicate is data, not a crash
         last = traceback.extract_tb(err.__traceback__)[-1] if err.__traceback__ else None
         where = f" ({Path(last.filename).name}:{last.lineno})" if last else ""
         message = f"{type(err).__name__}: {err}{where}".replace("\n", " ")

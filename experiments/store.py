@@ -1,0 +1,184 @@
+"""The on-disk results of a sweep: atomic per-replicate parts and their consolidation.
+
+Layout of a sweep's output folder::
+
+    sweep.json            the config (plain data) and its fingerprint
+    parts/r0000012/       one folder per finished replicate, renamed into place
+        row.json          its row of replicates.parquet
+        species.parquet   its long species table
+        events.parquet    its event log (when the sweep asks for events)
+    replicates.parquet    one row per replicate, sorted by run (= point, replicate)
+    species.parquet       run, point, replicate, time_s, species, count
+    events.parquet        run, point, replicate, <event columns> (when asked)
+
+A replicate counts as finished exactly when its folder exists: the folder is
+written under a temporary name and renamed with one ``os.rename``, so a kill
+at any moment leaves either a whole part or none. Consolidated files are
+written to a temporary name and moved with ``os.replace``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import uuid
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from experiments.errors import ConfigError
+from experiments.replicate import SPECIES_COLUMNS, ReplicateResult
+from experiments.sweep_config import SweepConfig
+
+PART_RE = re.compile(r"^r(\d{7})$")
+RESULT_COLUMNS = ("seed", "completed", "yield", "completion_time_s", "sim_time_s",
+                  "wall_time_s", "status", "error")
+KEY_COLUMNS = ("run", "point", "replicate")
+
+
+def part_name(run: int) -> str:
+    """Folder name of run ``run`` under ``parts/``."""
+    return f"r{run:07d}"
+
+
+def _write_parquet(frame: pd.DataFrame, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
+    frame.to_parquet(tmp, index=False)
+    os.replace(tmp, path)
+
+
+def _write_json(data: Any, path: Path) -> None:
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
+    tmp.write_text(json.dumps(data, indent=2, sort_keys=True, default=str) + "\n",
+                   encoding="utf-8")
+    os.replace(tmp, path)
+
+
+class SweepStore:
+    """Reads and writes one sweep's output folder.
+
+    Args:
+        out_dir: The output folder (created if missing).
+        config: The sweep it holds.
+    """
+
+    def __init__(self, out_dir: str | Path, config: SweepConfig) -> None:
+        self.out_dir = Path(out_dir)
+        self.config = config
+        self.parts = self.out_dir / "parts"
+
+    def open(self) -> None:
+        """Create the folder, or check that it holds this same sweep.
+
+        Raises:
+            ConfigError: If the folder holds a sweep of another config.
+        """
+        meta_path = self.out_dir / "sweep.json"
+        fingerprint = self.config.fingerprint()
+        if meta_path.exists():
+            try:
+                old = json.loads(meta_path.read_text(encoding="utf-8")).get("fingerprint")
+            except (OSError, ValueError):
+                old = None
+            if old != fingerprint:
+                raise ConfigError(f"{str(self.out_dir)!r} holds a sweep of another config "
+                                  f"(fingerprint {old} != {fingerprint}); use a new output folder")
+        self.parts.mkdir(parents=True, exist_ok=True)
+        if not meta_path.exists():
+            _write_json({"fingerprint": fingerprint, "config": self.config.to_dict(),
+                         "source": str(self.config.source) if self.config.source else None},
+                        meta_path)
+        for stale in self.parts.glob(".tmp-*"):
+            shutil.rmtree(stale, ignore_errors=True)
+
+    def finished(self, retry_errors: bool = False) -> set[int]:
+        """Runs whose part exists (errors excluded when ``retry_errors``)."""
+        done: set[int] = set()
+        if not self.parts.is_dir():
+            return done
+        for entry in self.parts.iterdir():
+            match = PART_RE.match(entry.name)
+            if not match:
+                continue
+            run = int(match.group(1))
+            if retry_errors and self.read_row(run).get("status") != "ok":
+                shutil.rmtree(entry, ignore_errors=True)
+                continue
+            done.add(run)
+        return done
+
+    def read_row(self, run: int) -> dict[str, Any]:
+        """The stored row of run ``run``."""
+        path = self.parts / part_name(run) / "row.json"
+        return json.loads(path.read_text(encoding="utf-8"))
+
+    def write_part(self, result: ReplicateResult) -> None:
+        """Write one finished replicate atomically (a no-op if it exists)."""
+        run = int(result.row["run"])
+        final = self.parts / part_name(run)
+        if final.exists():
+            return
+        tmp = self.parts / f".tmp-{part_name(run)}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        tmp.mkdir()
+        try:
+            result.species.to_parquet(tmp / "species.parquet", index=False)
+            if result.events is not None:
+                result.events.to_parquet(tmp / "events.parquet", index=False)
+            (tmp / "row.json").write_text(json.dumps(result.row, sort_keys=True) + "\n",
+                                          encoding="utf-8")
+            os.rename(tmp, final)
+        except OSError:
+            if not final.exists():
+                raise
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+    def consolidate(self) -> dict[str, Path]:
+        """Write the consolidated Parquet files from every finished part.
+
+        Returns:
+            Name -> path of each file written.
+        """
+        runs = sorted(self.finished())
+        param_cols = list(self.config.grid)
+        rows = [self.read_row(run) for run in runs]
+        columns = [*KEY_COLUMNS, *param_cols, *RESULT_COLUMNS]
+        table = pd.DataFrame(rows, columns=columns)
+        for col in KEY_COLUMNS:
+            table[col] = table[col].astype("int64")
+        table["seed"] = table["seed"].astype("int64")
+        table["completed"] = table["completed"].astype("Int64")
+        for col in ("yield", "completion_time_s", "sim_time_s", "wall_time_s"):
+            table[col] = table[col].astype("float64")
+        table["status"] = table["status"].astype(str)
+        table["error"] = table["error"].astype(object).where(table["error"].notna(), None)
+        written = {"replicates": self.out_dir / "replicates.parquet"}
+        _write_parquet(table, written["replicates"])
+        written["species"] = self.out_dir / "species.parquet"
+        _write_parquet(self._long("species.parquet", runs, SPECIES_COLUMNS), written["species"])
+        if self.config.events:
+            written["events"] = self.out_dir / "events.parquet"
+            _write_parquet(self._long("events.parquet", runs, ()), written["events"])
+        return written
+
+    def _long(self, name: str, runs: list[int], columns: tuple[str, ...]) -> pd.DataFrame:
+        frames = []
+        per_run = {int(r["run"]): r for r in (self.read_row(run) for run in runs)}
+        for run in runs:
+            path = self.parts / part_name(run) / name
+            if not path.exists():
+                continue
+            frame = pd.read_parquet(path)
+            if frame.empty:
+                continue
+            row = per_run[run]
+            frame.insert(0, "replicate", int(row["replicate"]))
+            frame.insert(0, "point", int(row["point"]))
+            frame.insert(0, "run", run)
+            frames.append(frame)
+        if not frames:
+            return pd.DataFrame(columns=[*KEY_COLUMNS, *columns])
+        return pd.concat(frames, ignore_index=True)
