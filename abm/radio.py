@@ -1,0 +1,289 @@
+"""The radio medium: Webots emitter/receiver semantics (domain.md section 4).
+
+Rules:
+
+- range: a sphere of radius 0.40 m around the emitter (obstacles ignored);
+  positions are the ground-plane (x, y) of the emitting and receiving bodies;
+- a packet emitted during step ``k`` is delivered at the receiver's next
+  step ``k + 1``; packets arrive whole, never to their own sender;
+- order in an inbox: by emission step, then by sender id, then by the order
+  each sender emitted them;
+- byte budget: an emitter sends at most ``57600 bit/s * 32 ms = 230`` bytes
+  per step; packets over the remaining budget wait in the emitter's queue for
+  the next steps (Webots' emitter buffer), a queue beyond
+  :data:`QUEUE_LIMIT_BYTES` drops the newest packet;
+- direction: unit vector from receiver to emitter in the receiver's frame,
+  supplied by a callback (physics ``World.robot_direction_to`` /
+  ``piece_direction_to``);
+- faults (issue 5, off by default): packet loss per packet and Gaussian
+  noise on the direction, both drawn from the run's generator.
+
+Sleeping emitters (FREE pieces) are *beacons*: a stored message the medium
+repeats each step without a Python call to the agent, with the same result
+as if the agent emitted it itself. Neighbour search uses
+``scipy.spatial.cKDTree``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from abm.errors import AbmError
+
+RADIO_RANGE_M = 0.40
+BAUD_BIT_S = 57600
+STEP_S = 0.032
+BYTES_PER_STEP = int(BAUD_BIT_S * STEP_S / 8)  # 230
+QUEUE_LIMIT_BYTES = 4096
+HEADER_BYTES = 8
+
+
+def message_bytes(message) -> int:
+    """Size of a packet on air: a small header plus its fields.
+
+    Ints 4 bytes, floats 8, strings their UTF-8 length + 1, ``None`` 1 byte.
+    The report's messages are a few tens of bytes, well inside the budget.
+
+    Args:
+        message: A dataclass message (``abm.messages.Message``) or ``bytes``.
+
+    Returns:
+        The size in bytes.
+    """
+    if isinstance(message, bytes | bytearray):
+        return len(message)
+    size = HEADER_BYTES
+    for f in dataclasses.fields(message):
+        v = getattr(message, f.name)
+        if v is None:
+            size += 1
+        elif isinstance(v, str):
+            size += len(v.encode()) + 1
+        elif isinstance(v, float):
+            size += 8
+        else:
+            size += 4
+    return size
+
+
+@dataclass(frozen=True)
+class RadioFaults:
+    """Radio faults, all off by default.
+
+    Attributes:
+        packet_loss: Probability that a packet is lost, per (packet, receiver).
+        direction_noise: Standard deviation of Gaussian noise added to each
+            component of the emitter direction before renormalising.
+    """
+
+    packet_loss: float = 0.0
+    direction_noise: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.packet_loss <= 1.0:
+            raise AbmError(f"packet_loss={self.packet_loss!r} is invalid; valid: 0 <= p <= 1")
+        if not self.direction_noise >= 0.0:
+            raise AbmError(
+                f"direction_noise={self.direction_noise!r} is invalid; valid: a number >= 0"
+            )
+
+
+@dataclass(frozen=True)
+class Delivery:
+    """One packet as a receiver gets it.
+
+    Attributes:
+        message: The packet.
+        direction: Unit (x, y, z) to the emitter in the receiver's frame.
+        distance: Emitter distance in metres.
+    """
+
+    message: object
+    direction: tuple[float, float, float]
+    distance: float
+
+
+@dataclass
+class _Emitter:
+    queue: deque = field(default_factory=deque)
+    queued_bytes: int = 0
+
+
+DirectionFn = Callable[[int, np.ndarray], np.ndarray]
+
+
+class RadioMedium:
+    """Routes packets between agents with the report's radio rules.
+
+    Agents are identified by an integer id (robots ``0..R-1``, pieces
+    ``R..R+P-1``). Each step the simulation calls :meth:`send` for every
+    packet emitted, sets beacons for sleeping emitters, then calls
+    :meth:`route` once with the positions; the returned inboxes are what the
+    receivers read at their next step.
+
+    Args:
+        rng: The run's generator (packet loss, direction noise).
+        faults: Radio faults (default: none).
+        radius: Range in metres.
+        budget: Bytes per emitter per step.
+        make_received: Builds the receiver-side object from
+            ``(message, direction, distance)`` (default :class:`Delivery`).
+    """
+
+    def __init__(
+        self,
+        rng: np.random.Generator,
+        faults: RadioFaults | None = None,
+        *,
+        radius: float = RADIO_RANGE_M,
+        budget: int = BYTES_PER_STEP,
+        make_received: Callable | None = None,
+    ) -> None:
+        self.rng = rng
+        self.faults = faults or RadioFaults()
+        self.radius = float(radius)
+        self.budget = int(budget)
+        self.make_received = make_received or Delivery
+        self._emitters: dict[int, _Emitter] = {}
+        self._beacons: dict[int, object] = {}
+        self.dropped_budget = 0
+        self.lost = 0
+
+    # -- emitting ------------------------------------------------------
+    def send(self, sender: int, message) -> None:
+        """Queue a packet from ``sender`` for this step's transmission.
+
+        Args:
+            sender: Agent id of the emitter.
+            message: The packet.
+        """
+        em = self._emitters.get(sender)
+        if em is None:
+            em = self._emitters[sender] = _Emitter()
+        size = message_bytes(message)
+        if em.queued_bytes + size > QUEUE_LIMIT_BYTES:
+            self.dropped_budget += 1
+            return
+        em.queue.append((message, size))
+        em.queued_bytes += size
+
+    def set_beacon(self, sender: int, message) -> None:
+        """Make ``sender`` repeat ``message`` every step (``None`` stops it).
+
+        Args:
+            sender: Agent id of the sleeping emitter.
+            message: The packet it emits each step, or ``None``.
+        """
+        if message is None:
+            self._beacons.pop(sender, None)
+        else:
+            self._beacons[sender] = message
+
+    @property
+    def beacons(self) -> dict[int, object]:
+        """Sleeping emitters and the packet each repeats (read-only use)."""
+        return self._beacons
+
+    def _transmit(self) -> tuple[list[int], list[object]]:
+        """Packets leaving their emitters this step, within budget, ordered."""
+        senders: list[int] = []
+        messages: list[object] = []
+        for sid in sorted(self._emitters):
+            em = self._emitters[sid]
+            left = self.budget
+            while em.queue and em.queue[0][1] <= left:
+                msg, size = em.queue.popleft()
+                em.queued_bytes -= size
+                left -= size
+                senders.append(sid)
+                messages.append(msg)
+            if em.queue and em.queue[0][1] > self.budget:  # can never fit: drop
+                em.queue.popleft()
+                self.dropped_budget += 1
+            if not em.queue:
+                del self._emitters[sid]
+        return senders, messages
+
+    # -- routing -------------------------------------------------------
+    def route(
+        self,
+        positions: np.ndarray,
+        receivers: Sequence[int],
+        direction: DirectionFn,
+    ) -> dict[int, list]:
+        """Deliver this step's packets; returns the next step's inboxes.
+
+        Args:
+            positions: ``(A, 2)`` ground positions of every agent, by agent id.
+            receivers: Ids of agents that listen this step (awake agents).
+            direction: ``direction(receiver_id, points (K, 2)) -> (K, 3)`` unit
+                vectors in the receiver's frame.
+
+        Returns:
+            ``{receiver_id: [received, ...]}`` for receivers that got packets,
+            in delivery order.
+        """
+        senders, messages = self._transmit()
+        # Beacons are merged into sender order as if each emitted once.
+        if self._beacons:
+            pairs = list(zip(senders, messages, strict=True))
+            pairs.extend(self._beacons.items())
+            pairs.sort(key=lambda sm: sm[0])  # stable: keeps each sender's order
+            senders = [s for s, _ in pairs]
+            messages = [m for _, m in pairs]
+        if not senders or len(receivers) == 0:
+            return {}
+        sender_arr = np.asarray(senders, dtype=np.int64)
+        recv_arr = np.asarray(receivers, dtype=np.int64)
+        tree = cKDTree(positions[sender_arr])
+        hits = tree.query_ball_point(positions[recv_arr], self.radius, return_sorted=True)
+        inboxes: dict[int, list] = {}
+        loss = self.faults.packet_loss
+        noise = self.faults.direction_noise
+        for rid, idx in zip(recv_arr.tolist(), hits, strict=True):
+            if not idx:
+                continue
+            idx = [i for i in idx if senders[i] != rid]
+            if loss > 0.0 and idx:
+                keep = self.rng.random(len(idx)) >= loss
+                self.lost += int(len(idx) - keep.sum())
+                idx = [i for i, k in zip(idx, keep, strict=True) if k]
+            if not idx:
+                continue
+            pts = positions[sender_arr[idx]]
+            dirs = np.asarray(direction(rid, pts), dtype=float)
+            if noise > 0.0:
+                dirs = dirs + self.rng.normal(0.0, noise, dirs.shape)
+                dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+            dist = np.hypot(*(pts - positions[rid]).T)
+            mk = self.make_received
+            inboxes[rid] = [
+                mk(messages[i], (float(d[0]), float(d[1]), float(d[2])), float(r))
+                for i, d, r in zip(idx, dirs.tolist(), dist.tolist(), strict=True)
+            ]
+        return inboxes
+
+
+def brute_force_neighbours(
+    positions: np.ndarray, senders: Sequence[int], receiver: int, radius: float = RADIO_RANGE_M
+) -> list[int]:
+    """Reference neighbour search: indices into ``senders`` within range of ``receiver``.
+
+    Args:
+        positions: ``(A, 2)`` positions by agent id.
+        senders: Emitting agent ids.
+        receiver: Receiving agent id.
+        radius: Range in metres.
+
+    Returns:
+        Sorted indices ``i`` with ``|p[senders[i]] - p[receiver]| <= radius``.
+    """
+    p = positions[np.asarray(senders, dtype=np.int64)]
+    d = np.hypot(*(p - positions[receiver]).T)
+    return [int(i) for i in np.flatnonzero(d <= radius)]

@@ -1,0 +1,298 @@
+"""Scenarios: what a run simulates (populations, arena, strategy, duration, seed).
+
+A scenario is plain, validated data; :func:`abm.simulation.run_scenario` runs
+any of them. The defaults are the report's scenario: 4 robots, pieces
+1, 2, 3, 4, 2 (one puzzle's worth), the planned strategy, seed 0, 20 minutes.
+
+TOML layout (every key optional; unknown keys are an error)::
+
+    robots = 4
+    puzzles = 1                 # K puzzles' worth; or a [pieces] table, not both
+    arena_radius = 0.9          # metres; omit for the physics default / scaling
+    strategy = "planned"        # or "stochastic"
+    duration_s = 1200.0
+    seed = 0
+    sample_interval_s = 1.0
+    plan = "plan.toml"          # path relative to this file; default: the report's
+    bond_prob = 0.5             # stochastic strategy only
+
+    [pieces]
+    "1" = 1
+    "2" = 2
+
+    [faults]
+    packet_loss = 0.0
+    direction_noise = 0.0
+    ir_noise = false
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+
+from abm.errors import ScenarioError
+from reactions.errors import PlanError
+from reactions.plan import AssemblyPlan, load_plan, report_plan
+
+STRATEGIES = ("planned", "stochastic")
+_REPORT_PIECES = {"1": 1, "2": 2, "3": 1, "4": 1}
+
+
+@dataclass(frozen=True)
+class Faults:
+    """Fault injection (issue 5), all off by default.
+
+    Attributes:
+        packet_loss: Probability that a radio packet is lost (per receiver).
+        direction_noise: Std of Gaussian noise on emitter-direction components.
+        ir_noise: Draw IR noise from the response table's third column.
+    """
+
+    packet_loss: float = 0.0
+    direction_noise: float = 0.0
+    ir_noise: bool = False
+
+    def __post_init__(self) -> None:
+        _check_prob("faults.packet_loss", self.packet_loss)
+        if not _is_number(self.direction_noise) or self.direction_noise < 0:
+            raise ScenarioError(
+                f"faults.direction_noise={self.direction_noise!r} is invalid; valid: a number >= 0"
+            )
+        if not isinstance(self.ir_noise, bool):
+            raise ScenarioError(f"faults.ir_noise={self.ir_noise!r} is invalid; valid: true/false")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One run's settings, validated on construction.
+
+    Attributes:
+        robots: Number of robots (>= 1).
+        pieces: Base piece type -> count.
+        arena_radius: Hexagon circumradius in metres; ``None`` picks the
+            physics default (or its population scaling).
+        strategy: ``"planned"`` (the report's) or ``"stochastic"``.
+        duration_s: Simulated seconds at most; the run ends earlier once
+            every possible final assembly is complete.
+        seed: Seed of the run's generator.
+        sample_interval_s: Sampling interval of ``species.csv``.
+        plan: The assembly plan.
+        faults: Fault injection settings.
+        bond_prob: Stochastic strategy: every reaction's bond probability.
+    """
+
+    robots: int = 4
+    pieces: Mapping[str, int] = field(default_factory=lambda: dict(_REPORT_PIECES))
+    arena_radius: float | None = None
+    strategy: str = "planned"
+    duration_s: float = 1200.0
+    seed: int = 0
+    sample_interval_s: float = 1.0
+    plan: AssemblyPlan = field(default_factory=report_plan, repr=False)
+    faults: Faults = field(default_factory=Faults)
+    bond_prob: float | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.plan, AssemblyPlan):
+            raise ScenarioError(f"plan={self.plan!r} is invalid; valid: an AssemblyPlan")
+        _check_int("robots", self.robots, 1)
+        if not isinstance(self.pieces, Mapping):
+            raise ScenarioError(
+                f"pieces={self.pieces!r} is invalid; valid: a table of piece type -> count"
+            )
+        clean = {}
+        for t, n in self.pieces.items():
+            if str(t) not in self.plan.base_species:
+                raise ScenarioError(
+                    f"piece type {t!r} is unknown; valid: {list(self.plan.base_species)}"
+                )
+            _check_int(f"pieces[{t!r}]", n, 0)
+            clean[str(t)] = int(n)
+        full = {b: clean.get(b, 0) for b in self.plan.base_species}
+        object.__setattr__(self, "pieces", MappingProxyType(full))
+        if self.arena_radius is not None and (
+            not _is_number(self.arena_radius) or not self.arena_radius > 0
+        ):
+            raise ScenarioError(
+                f"arena_radius={self.arena_radius!r} is invalid; valid: a number > 0 (metres)"
+            )
+        if self.strategy not in STRATEGIES:
+            raise ScenarioError(
+                f"strategy={self.strategy!r} is unknown; valid: {', '.join(STRATEGIES)}"
+            )
+        for name in ("duration_s", "sample_interval_s"):
+            v = getattr(self, name)
+            if not _is_number(v) or not v > 0 or not math.isfinite(v):
+                raise ScenarioError(f"{name}={v!r} is invalid; valid: a number > 0 (seconds)")
+        if round(self.sample_interval_s * 1000) < 1:
+            raise ScenarioError(
+                f"sample_interval_s={self.sample_interval_s!r} is invalid; valid: >= 0.001 s"
+            )
+        _check_int("seed", self.seed, 0)
+        if not isinstance(self.faults, Faults):
+            raise ScenarioError(f"faults={self.faults!r} is invalid; valid: a Faults table")
+        if self.bond_prob is not None:
+            _check_prob("bond_prob", self.bond_prob)
+
+    @property
+    def n_pieces(self) -> int:
+        """Total number of pieces."""
+        return sum(self.pieces.values())
+
+    @property
+    def piece_types(self) -> list[str]:
+        """One type per piece, in placement order (base order, then count)."""
+        return [t for t in self.plan.base_species for _ in range(self.pieces[t])]
+
+    @property
+    def possible(self) -> int:
+        """Number of final assemblies the pieces allow."""
+        return self.plan.max_products(self.pieces)
+
+    @property
+    def duration_ms(self) -> int:
+        """Duration in whole control steps' milliseconds (rounded down to 32 ms)."""
+        return max(32, round(self.duration_s * 1000) // 32 * 32)
+
+    @property
+    def sample_interval_ms(self) -> int:
+        """Sampling interval in integer milliseconds."""
+        return round(self.sample_interval_s * 1000)
+
+    def replace(self, **changes) -> Scenario:
+        """A copy with some fields changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        """Plain description for summaries (plan as its bonds)."""
+        return {
+            "robots": self.robots,
+            "pieces": dict(self.pieces),
+            "arena_radius": self.arena_radius,
+            "strategy": self.strategy,
+            "duration_s": self.duration_s,
+            "seed": self.seed,
+            "sample_interval_s": self.sample_interval_s,
+            "plan": [b.name for b in self.plan.bonds],
+            "faults": dataclasses.asdict(self.faults),
+            "bond_prob": self.bond_prob,
+        }
+
+    @classmethod
+    def from_toml(cls, path: str | Path | None = None, **overrides) -> Scenario:
+        """Load a scenario from TOML (or the defaults when ``path`` is None).
+
+        Overrides (the command line's options) replace file values; ``None``
+        values are ignored. ``puzzles=K`` sets K puzzles' worth of pieces.
+
+        Args:
+            path: TOML file, or ``None``.
+            **overrides: Any top-level key of the TOML layout.
+
+        Raises:
+            ScenarioError: unreadable file, bad TOML, unknown keys, bad values.
+        """
+        data: dict = {}
+        base = Path.cwd()
+        if path is not None:
+            path = Path(path)
+            try:
+                text = path.read_text(encoding="utf-8")
+            except OSError as err:
+                raise ScenarioError(
+                    f"cannot read config file {str(path)!r}: {err.strerror}; "
+                    "valid: an existing TOML file"
+                ) from err
+            try:
+                data = tomllib.loads(text)
+            except tomllib.TOMLDecodeError as err:
+                raise ScenarioError(f"config file {str(path)!r} is not valid TOML: {err}") from err
+            base = path.parent
+        data.update({k: v for k, v in overrides.items() if v is not None})
+        return cls.from_dict(data, base_dir=base)
+
+    @classmethod
+    def from_dict(cls, data: Mapping, *, base_dir: Path | None = None) -> Scenario:
+        """Build a scenario from a parsed TOML document (see the module docstring).
+
+        Args:
+            data: Keys of the TOML layout.
+            base_dir: Folder that relative plan paths are resolved against.
+
+        Raises:
+            ScenarioError: on unknown keys or bad values.
+        """
+        unknown = set(data) - _KEYS
+        if unknown:
+            raise ScenarioError(f"unknown scenario keys {sorted(unknown)}; valid: {sorted(_KEYS)}")
+        kw = {k: data[k] for k in _SIMPLE if k in data}
+        plan = report_plan()
+        if "plan" in data:
+            plan = _load_plan(data["plan"], base_dir or Path.cwd())
+        kw["plan"] = plan
+        if "puzzles" in data and "pieces" in data:
+            raise ScenarioError("give either 'puzzles' or a [pieces] table, not both")
+        if "puzzles" in data:
+            _check_int("puzzles", data["puzzles"], 0)
+            kw["pieces"] = plan.puzzles_worth(int(data["puzzles"]))
+        elif "pieces" in data:
+            kw["pieces"] = data["pieces"]
+        if "faults" in data:
+            f = data["faults"]
+            if not isinstance(f, Mapping):
+                raise ScenarioError(f"faults={f!r} is invalid; valid: a [faults] table")
+            bad = set(f) - _FAULT_KEYS
+            if bad:
+                raise ScenarioError(
+                    f"unknown [faults] keys {sorted(bad)}; valid: {sorted(_FAULT_KEYS)}"
+                )
+            kw["faults"] = Faults(**f)
+        return cls(**kw)
+
+
+_SIMPLE = (
+    "robots",
+    "arena_radius",
+    "strategy",
+    "duration_s",
+    "seed",
+    "sample_interval_s",
+    "bond_prob",
+)
+_KEYS = {*_SIMPLE, "puzzles", "pieces", "plan", "faults"}
+_FAULT_KEYS = {f.name for f in dataclasses.fields(Faults)}
+
+
+def _load_plan(value, base_dir: Path) -> AssemblyPlan:
+    if isinstance(value, AssemblyPlan):
+        return value
+    if not isinstance(value, str | Path):
+        raise ScenarioError(f"plan={value!r} is invalid; valid: a path to a plan TOML file")
+    p = Path(value)
+    if not p.is_absolute():
+        p = base_dir / p
+    try:
+        return load_plan(p)
+    except PlanError as err:
+        raise ScenarioError(f"plan {str(p)!r}: {err}") from err
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, numbers.Real) and not isinstance(v, bool)
+
+
+def _check_int(name: str, v, lo: int) -> None:
+    if not isinstance(v, numbers.Integral) or isinstance(v, bool) or v < lo:
+        raise ScenarioError(f"{name}={v!r} is invalid; valid: an integer >= {lo}")
+
+
+def _check_prob(name: str, v) -> None:
+    if not _is_number(v) or not 0.0 <= v <= 1.0:
+        raise ScenarioError(f"{name}={v!r} is invalid; valid: a probability 0 <= p <= 1")
