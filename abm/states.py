@@ -1,0 +1,111 @@
+"""States, timeouts, tolerances and speeds of the robot and piece controllers.
+
+Every number the report's section 3 names lives here under one name, so that
+``abm/robot_controller.py`` and ``abm/piece_controller.py`` read like the
+report. All durations are in control steps of 32 ms (the report's time step).
+
+Speeds the report leaves open (spin, approach, back-up) are documented
+constants chosen for the Khepera III model of ``../shared/docs/domain.md``:
+wheel radius 0.0212 m, track 0.09156 m, so a spin at ``w`` rad/s turns the
+robot at ``0.463 w`` rad/s, and a straight drive at ``w`` rad/s moves it at
+``0.0212 w`` m/s.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+
+
+class RobotState(enum.Enum):
+    """The nine robot states of report section 3.1 (3.1.1 ... 3.1.9)."""
+
+    SEARCH_FOR_PIECE = "SEARCH_FOR_PIECE"
+    ALIGN_WITH_PIECE = "ALIGN_WITH_PIECE"
+    APPROACH_PIECE = "APPROACH_PIECE"
+    ROTATE_PIECE = "ROTATE_PIECE"
+    SEARCH_FOR_ROBOT = "SEARCH_FOR_ROBOT"
+    ALIGN_WITH_ROBOT = "ALIGN_WITH_ROBOT"
+    WAIT = "WAIT"
+    APPROACH_ROBOT = "APPROACH_ROBOT"
+    SEPARATE_ROBOTS = "SEPARATE_ROBOTS"
+
+
+class PieceState(enum.Enum):
+    """The nine piece states of report section 3.2 (3.2.1 ... 3.2.9)."""
+
+    FREE = "FREE"
+    CLAIMED = "CLAIMED"
+    ROTATING = "ROTATING"
+    CARRIED = "CARRIED"
+    PIECE_5 = "PIECE_5"
+    PIECE_6 = "PIECE_6"
+    PIECE_7 = "PIECE_7"
+    PIECE_8 = "PIECE_8"
+    NULL_STATE = "NULL_STATE"
+
+
+# --- Robot error checks (report 3.1.2 - 3.1.8) --------------------------------
+STATE_TIMEOUT_STEPS = 700
+"""A robot that 'remains in this state for more than 700 time steps' gives up."""
+
+BACKUP_STEPS = 200
+"""Back-up after a 700-step timeout in ALIGN_*/APPROACH_PIECE/ROTATE_PIECE/WAIT."""
+
+APPROACH_ROBOT_BACKUP_STEPS = 350
+"""Back-up after a 700-step timeout in APPROACH_ROBOT (report 3.1.8)."""
+
+MESSAGE_SILENCE_STEPS = 30
+"""'Receives no messages for more than 30 time steps' reverts (3.1.2, 3.1.6, 3.1.7)."""
+
+SEPARATE_BACKUP_STEPS = 25
+"""SEPARATE_ROBOTS: a detaching robot backs up for 25 steps ..."""
+
+SEPARATE_SPIN_STEPS = 25
+"""... and then spins for 25 steps (report 3.1.9)."""
+
+# --- Piece error check (report 3.2.2) ------------------------------------------
+CLAIMED_TIMEOUT_STEPS = 200
+"""A CLAIMED piece that stays unlocked for more than 200 steps reverts to FREE."""
+
+# --- Alignment tolerances -------------------------------------------------------
+ALIGN_X_TOL = 0.04
+"""Robot aligned with an emitter when ``|x| < 0.04`` ..."""
+
+ALIGN_Z_TOL = 0.03
+"""... and ``|z + 1| < 0.03`` (emitter dead ahead reads ``(0, 0, -1)``)."""
+
+PIECE_ALIGN_Z_TOL = 0.03
+"""Piece oriented (ROTATING -> CARRIED) when ``|z - 1| < 0.03`` (report 3.2.3)."""
+
+# --- Speeds (rad/s of the wheels; the report gives none) ------------------------
+SPIN_SPEED_FAST = 4.0
+"""Spin while the emitter is not in front (z > ALIGN_SLOW_Z): 0.059 rad per step."""
+
+SPIN_SPEED_SLOW = 1.5
+"""Spin near alignment: 0.022 rad per step, several samples inside the |x| < 0.04 window."""
+
+ALIGN_SLOW_Z = -0.8
+"""Below this z (emitter within about 37 degrees of dead ahead) the robot spins slowly."""
+
+APPROACH_SPEED = 2.0
+"""Forward speed in APPROACH_PIECE and APPROACH_ROBOT: 4.2 cm/s, 1.4 mm per step."""
+
+BACKUP_SPEED = 2.0
+"""Reverse speed of every back-up (wheels at -BACKUP_SPEED): 200 steps is 27 cm."""
+
+SEPARATE_SPIN_SPEED = 4.0
+"""Spin of a detaching robot in SEPARATE_ROBOTS: 25 steps turn it about 85 degrees."""
+
+# --- Servo ----------------------------------------------------------------------
+SERVO_SETTLED_TOL = 0.01
+"""A servo within this many radians of its target is settled."""
+
+PI_TURN = math.pi
+"""Turn of piece 2 on meeting a 7 (undone on meeting a 1), report 3.1.5."""
+
+SEVEN_TURN = -math.pi
+"""Turn of a newly formed 7 by its robot, report 3.1.9."""
+
+ROBOT_STATE_NAMES: tuple[str, ...] = tuple(s.value for s in RobotState)
+PIECE_STATE_NAMES: tuple[str, ...] = tuple(s.value for s in PieceState)
