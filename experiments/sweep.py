@@ -120,7 +120,7 @@ def _run_dask(tasks: list[ReplicateTask], client: Any,
         by_key[future.key] = task
         futures.append(future)
     try:
-        for future in as_completed(futures):
+        for future in as_completed(futures, loop=client.loop):
             try:
                 yield future.result()
             except Exception as err:  # a lost worker fails one replicate

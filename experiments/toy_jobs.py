@@ -31,7 +31,8 @@ def birth_curve(seed: int, n: int = 10, rate: float = 0.1, t_end: float = 60.0,
 
     Returns:
         ``completed``, ``yield``, ``completion_time_s``, ``sim_time_s`` and a
-        ``species_table`` (``time_s, species, count``) of species ``"8"``.
+        ``species_table`` (``time_s, species, count``) of species ``"8"`` and an
+        ``events_table`` of its ``bond`` events.
 
     Raises:
         RuntimeError: When ``fail_above`` is exceeded (a deliberately failing replicate).
@@ -51,5 +52,6 @@ def birth_curve(seed: int, n: int = 10, rate: float = 0.1, t_end: float = 60.0,
     return {"completed": int(done.size), "yield": done.size / n,
             "completion_time_s": float(done[-1]) if done.size else None,
             "sim_time_s": t_end,
+            "events_table": pd.DataFrame({"time_s": done, "kind": "bond", "product": "8"}),
             "species_table": pd.DataFrame({"time_s": grid, "species": "8",
                                            "count": counts.astype("int64")})}
