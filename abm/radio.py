@@ -47,8 +47,9 @@ HEADER_BYTES = 8
 def message_bytes(message) -> int:
     """Size of a packet on air: a small header plus its fields.
 
-    Ints 4 bytes, floats 8, strings their UTF-8 length + 1, ``None`` 1 byte.
-    The report's messages are a few tens of bytes, well inside the budget.
+    A message with an ``nbytes`` attribute (``abm.messages.Message``: its
+    compact encoding) reports its own size; other dataclasses count ints as 4
+    bytes, floats 8, strings their UTF-8 length + 1 and ``None`` 1 byte.
 
     Args:
         message: A dataclass message (``abm.messages.Message``) or ``bytes``.
@@ -58,6 +59,9 @@ def message_bytes(message) -> int:
     """
     if isinstance(message, bytes | bytearray):
         return len(message)
+    nbytes = getattr(message, "nbytes", None)
+    if nbytes is not None:  # abm.messages.Message knows its encoded size
+        return int(nbytes)
     size = HEADER_BYTES
     for f in dataclasses.fields(message):
         v = getattr(message, f.name)

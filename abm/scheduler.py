@@ -55,9 +55,10 @@ class ControlClock:
     def every_step(self, step: Callable[[int], bool | None]) -> None:
         """Start the control-loop process: ``step(k)`` once per control step.
 
-        The step callback runs at times ``0, step_ms, 2 step_ms, ...`` with the
-        step index ``k``; the step it performs covers ``[k step_ms, (k+1) step_ms)``.
-        Returning ``True`` stops the run after that step.
+        Step ``k`` covers ``[k step_ms, (k+1) step_ms)``; the callback runs at
+        the instant the step ends, ``(k+1) step_ms``, so ``now_ms`` inside it
+        is the time of the world state it produces. Returning ``True`` stops
+        the run after that step.
 
         Args:
             step: Callable taking the step index.
@@ -66,10 +67,10 @@ class ControlClock:
         def loop():
             k = 0
             while True:
+                yield self.env.timeout(self.step_ms)
                 done = step(k)
                 k += 1
                 self.steps_done = k
-                yield self.env.timeout(self.step_ms)
                 if done:
                     if not self._stop.triggered:
                         self._stop.succeed()
@@ -80,38 +81,39 @@ class ControlClock:
     def every(self, period_ms: int, job: Callable[[int], None], *, start_ms: int = 0) -> None:
         """Start a periodic process: ``job(now_ms)`` at ``start_ms + i * period_ms``.
 
-        The job runs after the control step that ends at the same instant (the
-        control loop's timeout was scheduled first), so it sees the world as of
-        that instant.
+        At an instant where a control step also ends, the job runs after that
+        step (it waits one extra zero-delay event, queued behind the step), so
+        it sees the world as of that instant.
 
         Args:
             period_ms: Period in integer milliseconds.
             job: Callable taking the current time in ms.
             start_ms: First time the job runs.
         """
-        if not isinstance(period_ms, int) or period_ms <= 0:
+        if not isinstance(period_ms, int) or isinstance(period_ms, bool) or period_ms <= 0:
             raise AbmError(f"period_ms={period_ms!r} is invalid; valid: a positive integer of ms")
 
         def loop():
             if start_ms:
                 yield self.env.timeout(start_ms)
             while True:
+                yield self.env.timeout(0)
                 job(self.env.now)
                 yield self.env.timeout(period_ms)
 
         self.env.process(loop())
 
     def run(self, until_ms: int) -> int:
-        """Run until ``until_ms`` or until the control loop asks to stop.
+        """Run the steps ending at or before ``until_ms``, or until the loop stops.
 
         Args:
             until_ms: Time limit in integer milliseconds.
 
         Returns:
-            The simulated time reached, in integer milliseconds.
+            The simulated time reached: the end of the last step, in ms.
         """
-        if not isinstance(until_ms, int) or until_ms < 0:
+        if not isinstance(until_ms, int) or isinstance(until_ms, bool) or until_ms < 0:
             raise AbmError(f"until_ms={until_ms!r} is invalid; valid: an integer >= 0 of ms")
-        limit = self.env.timeout(until_ms - self.env.now)
-        self.env.run(until=simpy.AnyOf(self.env, [limit, self._stop]))
-        return self.env.now
+        self._stop.callbacks.append(simpy.core.StopSimulation.callback)
+        self.env.run(until=until_ms + 1)
+        return self.steps_done * self.step_ms

@@ -1,0 +1,146 @@
+"""Radio medium: range, next-step delivery, order, self, budget, neighbour search."""
+
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from abm.errors import AbmError
+from abm.radio import (
+    BYTES_PER_STEP,
+    RADIO_RANGE_M,
+    RadioFaults,
+    RadioMedium,
+    brute_force_neighbours,
+    message_bytes,
+)
+
+
+@dataclass(frozen=True)
+class Msg:
+    sender: int
+    state: str = "FREE"
+    note: str = ""
+
+
+def ahead(rid, pts):
+    """Fake direction: unit vectors in the world frame, z = -x (just a deterministic map)."""
+    out = np.zeros((len(pts), 3))
+    out[:, 2] = -1.0
+    return out
+
+
+def medium(**kw):
+    return RadioMedium(np.random.default_rng(0), **kw)
+
+
+def test_budget_is_230_bytes():
+    assert BYTES_PER_STEP == 230
+    assert message_bytes(Msg(3)) < 64
+
+
+def test_range_is_sphere_of_040():
+    pos = np.array([[0.0, 0.0], [0.399, 0.0], [0.0, -0.401], [0.2, 0.2]])
+    radio = medium()
+    radio.send(0, Msg(0))
+    inbox = radio.route(pos, [0, 1, 2, 3], ahead)
+    assert sorted(inbox) == [1, 3]
+    assert inbox[1][0].distance == pytest.approx(0.399)
+    assert RADIO_RANGE_M == 0.40
+
+
+def test_never_to_sender_and_only_next_route():
+    pos = np.zeros((2, 2))
+    radio = medium()
+    radio.send(0, Msg(0))
+    first = radio.route(pos, [0, 1], ahead)
+    assert list(first) == [1]
+    assert radio.route(pos, [0, 1], ahead) == {}  # delivered once, at the next step only
+
+
+def test_order_by_sender_then_emission():
+    pos = np.zeros((4, 2))
+    radio = medium()
+    radio.send(2, Msg(2, note="a"))
+    radio.send(1, Msg(1, note="b"))
+    radio.send(2, Msg(2, note="c"))
+    radio.set_beacon(3, Msg(3, note="beacon"))
+    got = [r.message.note for r in radio.route(pos, [0], ahead)[0]]
+    assert got == ["b", "a", "c", "beacon"]
+
+
+def test_beacon_repeats_each_step_until_cleared():
+    pos = np.zeros((2, 2))
+    radio = medium()
+    radio.set_beacon(1, Msg(1))
+    for _ in range(3):
+        assert len(radio.route(pos, [0], ahead)[0]) == 1
+    radio.set_beacon(1, None)
+    assert radio.route(pos, [0], ahead) == {}
+
+
+def test_byte_budget_defers_overflow_to_next_steps():
+    pos = np.zeros((2, 2))
+    radio = medium()
+    big = Msg(0, note="x" * 100)
+    size = message_bytes(big)
+    per_step = BYTES_PER_STEP // size
+    for _ in range(5):
+        radio.send(0, big)
+    counts = []
+    for _ in range(6):
+        counts.append(len(radio.route(pos, [1], ahead).get(1, [])))
+    assert counts[0] == per_step and sum(counts) == 5
+    radio.send(0, Msg(0, note="y" * 300))  # can never fit in one step: dropped
+    assert radio.route(pos, [1], ahead) == {}
+    assert radio.dropped_budget == 1
+
+
+def test_kdtree_matches_brute_force():
+    rng = np.random.default_rng(4)
+    pos = rng.uniform(-3, 3, (600, 2))
+    senders = sorted(rng.choice(600, 300, replace=False).tolist())
+    radio = medium()
+    for s in senders:
+        radio.send(s, Msg(s))
+    receivers = list(range(600))
+    inbox = radio.route(pos, receivers, ahead)
+    for r in receivers:
+        expect = [senders[i] for i in brute_force_neighbours(pos, senders, r) if senders[i] != r]
+        assert [x.message.sender for x in inbox.get(r, [])] == expect
+
+
+def test_packet_loss_and_noise_from_generator():
+    pos = np.zeros((201, 2))
+    radio = RadioMedium(np.random.default_rng(1), RadioFaults(packet_loss=0.5, direction_noise=0.1))
+    for s in range(1, 201):
+        radio.send(s, Msg(s))
+    got = radio.route(pos, [0], ahead)[0]
+    assert 70 < len(got) < 130 and radio.lost == 200 - len(got)
+    d = np.array([g.direction for g in got])
+    assert np.allclose(np.linalg.norm(d, axis=1), 1.0)
+    assert not np.allclose(d[:, 2], -1.0)
+
+
+def test_same_seed_same_losses():
+    def run():
+        pos = np.zeros((50, 2))
+        radio = RadioMedium(np.random.default_rng(7), RadioFaults(packet_loss=0.3))
+        for s in range(1, 50):
+            radio.send(s, Msg(s))
+        return [g.message.sender for g in radio.route(pos, [0], ahead)[0]]
+
+    assert run() == run()
+
+
+@pytest.mark.parametrize("kw", [{"packet_loss": 1.5}, {"direction_noise": -1.0}])
+def test_bad_faults(kw):
+    with pytest.raises(AbmError):
+        RadioFaults(**kw)
+
+
+def test_report_messages_use_their_encoded_size():
+    from abm.messages import Message, encode
+
+    m = Message(0, "robot", "SEARCH_FOR_PIECE", "0", -1)
+    assert message_bytes(m) == len(encode(m)) < BYTES_PER_STEP
