@@ -1,0 +1,110 @@
+"""Linear noise approximation: means and covariances of counts without sampling.
+
+The mean ``phi`` follows the macroscopic rate equations (:mod:`reactions.ode`);
+the covariance ``C`` (molecule counts squared) follows the Lyapunov equation
+
+    dC/dt = J C + C J^T + S^T diag(r(phi)) S,      C(0) = 0,
+
+with ``J = S^T dr/dx`` at ``phi``. The mean is solved first (dense output),
+then ``C`` as a linear ODE whose Jacobian (the Kronecker sum ``I x J + J x I``)
+is given to the stiff solver exactly. Conservation laws ``L`` satisfy
+``L C = 0`` to round-off.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from reactions.errors import SolverError
+from reactions.network import ReactionNetwork
+from reactions.ode import STIFF_METHODS, RateEquations, check_method
+
+
+@dataclass
+class LnaResult:
+    """LNA solution on a time grid.
+
+    Attributes:
+        times: Grid times (s), (K,).
+        species: Species names.
+        mean: Mean counts, (K, n).
+        cov: Covariance of counts, (K, n, n).
+        method: The ``solve_ivp`` method used.
+    """
+
+    times: np.ndarray
+    species: tuple[str, ...]
+    mean: np.ndarray
+    cov: np.ndarray
+    method: str
+
+    @property
+    def sd(self) -> np.ndarray:
+        """Standard deviations of the counts, (K, n)."""
+        return np.sqrt(np.clip(np.einsum("kii->ki", self.cov), 0.0, None))
+
+
+def solve_lna(
+    net: ReactionNetwork,
+    times: np.ndarray,
+    method: str = "LSODA",
+    rtol: float = 1e-8,
+    atol: float = 1e-8,
+) -> LnaResult:
+    """Means and covariances of the counts by the linear noise approximation.
+
+    Args:
+        net: The network (deterministic start at ``net.initial``).
+        times: Output grid (s), ascending, >= 0.
+        method: ``solve_ivp`` method for both stages.
+        rtol: Relative tolerance.
+        atol: Absolute tolerance (molecules for the mean, molecules^2 for C).
+
+    Raises:
+        SolverError: on a bad method or a failed integration.
+    """
+    check_method(method)
+    times = np.asarray(times, dtype=float)
+    n = net.n_species
+    eq = RateEquations(net)
+    st = eq.st
+    y0 = net.initial.astype(float)
+    t_end = float(times[-1])
+    if t_end <= 0:
+        return LnaResult(times, net.species, np.tile(y0, (times.size, 1)),
+                         np.zeros((times.size, n, n)), method)  # fmt: skip
+    kw = {"jac": eq.jacobian} if method in STIFF_METHODS else {}
+    mean_sol = solve_ivp(eq.rhs, (0.0, t_end), y0, method=method, t_eval=times,
+                         dense_output=True, rtol=rtol, atol=atol, **kw)  # fmt: skip
+    if not mean_sol.success:
+        raise SolverError(f"LNA mean solve ({method}) failed: {mean_sol.message}")
+    phi = mean_sol.sol
+    eye = np.eye(n)
+
+    def coefficients(t: float) -> tuple[np.ndarray, np.ndarray]:
+        x = phi(t)
+        jac = st @ eq.rate_jacobian(x)
+        diff = (st * eq.rates(x)) @ st.T
+        return jac, diff
+
+    def rhs(t: float, c: np.ndarray) -> np.ndarray:
+        jac, diff = coefficients(t)
+        cm = c.reshape(n, n)
+        out = jac @ cm
+        return (out + out.T + diff).ravel()
+
+    def jacobian(t: float, _c: np.ndarray) -> np.ndarray:
+        jac, _ = coefficients(t)
+        return np.kron(jac, eye) + np.kron(eye, jac)
+
+    kw2 = {"jac": jacobian} if method in STIFF_METHODS else {}
+    cov_sol = solve_ivp(rhs, (0.0, t_end), np.zeros(n * n), method=method, t_eval=times,
+                        rtol=rtol, atol=atol, **kw2)  # fmt: skip
+    if not cov_sol.success:
+        raise SolverError(f"LNA covariance solve ({method}) failed: {cov_sol.message}")
+    cov = cov_sol.y.T.reshape(times.size, n, n)
+    cov = 0.5 * (cov + cov.transpose(0, 2, 1))
+    return LnaResult(times, net.species, mean_sol.y.T.copy(), cov, method)

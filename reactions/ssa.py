@@ -1,0 +1,264 @@
+"""Exact stochastic simulation (Gillespie's direct method), compiled with numba.
+
+:func:`simulate_ssa` runs an ensemble of trajectories of a
+:class:`~reactions.network.ReactionNetwork` and records every trajectory on
+a time grid. Statistics are accumulated while the ensemble runs, so memory
+does not grow with the number of trajectories:
+
+* mean and sample variance by Welford's algorithm (per grid point, species);
+* quantiles from per-point histograms with one bin per integer count. The
+  counts are integers and the bins cover every reachable count (bounded by a
+  linear programme over the conservation laws), so the quantiles are the
+  exact empirical quantiles (inverse of the empirical CDF: the smallest
+  count ``c`` with ``P(X <= c) >= q``). Where no bound exists, or the
+  histogram would need more than :data:`MAX_HIST_BINS` bins, the histogram
+  is capped and quantiles above the cap are NaN.
+
+Seeding: ``seed`` is an int or a :class:`numpy.random.Generator`. An int goes
+through :class:`numpy.random.SeedSequence` to one 64-bit word per
+trajectory; a generator draws those words. Each trajectory runs its own
+xoshiro256+ stream seeded from its word, so results are reproducible and do
+not touch any global random state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from reactions._ssa_kernel import run_ensemble
+from reactions.errors import SolverError
+from reactions.network import ReactionNetwork
+
+MAX_HIST_BINS = 20_000_000
+DEFAULT_QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
+
+
+@dataclass
+class EventLog:
+    """Reaction firings of one trajectory.
+
+    Attributes:
+        times: Firing times (s), ascending.
+        reactions: Index of the reaction that fired at each time.
+    """
+
+    times: np.ndarray
+    reactions: np.ndarray
+
+
+@dataclass
+class EnsembleResult:
+    """Streaming statistics of an SSA ensemble on a time grid.
+
+    Attributes:
+        times: Grid times (s), shape (K,).
+        species: Species names (columns).
+        n_trajectories: Number of trajectories.
+        mean: Mean counts, (K, n_species).
+        var: Sample variance (ddof=1; 0 for one trajectory), (K, n_species).
+        quantile_levels: The quantile levels q.
+        quantiles: Exact empirical quantiles, (len(q), K, n_species), or None.
+        events: Total number of reaction events fired (all trajectories).
+        event_logs: One :class:`EventLog` per trajectory if asked, else None.
+    """
+
+    times: np.ndarray
+    species: tuple[str, ...]
+    n_trajectories: int
+    mean: np.ndarray
+    var: np.ndarray
+    quantile_levels: tuple[float, ...] = ()
+    quantiles: np.ndarray | None = None
+    events: int = 0
+    event_logs: list[EventLog] | None = field(default=None, repr=False)
+
+    @property
+    def sd(self) -> np.ndarray:
+        """Sample standard deviation, (K, n_species)."""
+        return np.sqrt(self.var)
+
+
+@dataclass(frozen=True)
+class CompiledNetwork:
+    """Array form of a network for the numba kernel."""
+
+    x0: np.ndarray
+    rates: np.ndarray
+    rct_idx: np.ndarray
+    rct_coef: np.ndarray
+    rct_len: np.ndarray
+    chg_ptr: np.ndarray
+    chg_idx: np.ndarray
+    chg_val: np.ndarray
+    dep_ptr: np.ndarray
+    dep_idx: np.ndarray
+
+
+def compile_network(net: ReactionNetwork) -> CompiledNetwork:
+    """Flatten a network into the int arrays the kernel reads."""
+    r = net.reactant_matrix
+    m = net.n_reactions
+    width = max(1, int((r > 0).sum(axis=1).max()))
+    rct_idx = np.zeros((m, width), dtype=np.int64)
+    rct_coef = np.zeros((m, width), dtype=np.int64)
+    rct_len = np.zeros(m, dtype=np.int64)
+    for j in range(m):
+        idx = np.flatnonzero(r[j])
+        rct_len[j] = idx.size
+        rct_idx[j, : idx.size] = idx
+        rct_coef[j, : idx.size] = r[j, idx]
+    s = net.stoichiometry
+    chg_ptr = np.zeros(m + 1, dtype=np.int64)
+    chg_idx_l: list[int] = []
+    chg_val_l: list[int] = []
+    dep_ptr = np.zeros(m + 1, dtype=np.int64)
+    dep_l: list[int] = []
+    for j in range(m):
+        changed = np.flatnonzero(s[j])
+        chg_idx_l += changed.tolist()
+        chg_val_l += s[j, changed].tolist()
+        chg_ptr[j + 1] = len(chg_idx_l)
+        deps = np.flatnonzero((r[:, changed] > 0).any(axis=1))
+        dep_l += deps.tolist()
+        dep_ptr[j + 1] = len(dep_l)
+    return CompiledNetwork(
+        x0=net.initial.astype(np.int64),
+        rates=net.rates.astype(float),
+        rct_idx=rct_idx,
+        rct_coef=rct_coef,
+        rct_len=rct_len,
+        chg_ptr=chg_ptr,
+        chg_idx=np.array(chg_idx_l, dtype=np.int64),
+        chg_val=np.array(chg_val_l, dtype=np.int64),
+        dep_ptr=dep_ptr,
+        dep_idx=np.array(dep_l, dtype=np.int64),
+    )
+
+
+def trajectory_seeds(seed: int | np.random.Generator, n: int) -> np.ndarray:
+    """One uint64 seed word per trajectory, derived deterministically from ``seed``.
+
+    Raises:
+        SolverError: if ``seed`` is neither a non-negative int nor a Generator.
+    """
+    if isinstance(seed, np.random.Generator):
+        return seed.integers(0, 2**64, size=n, dtype=np.uint64, endpoint=False)
+    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
+        raise SolverError(f"seed must be an int >= 0 or a numpy Generator, got {seed!r}")
+    return np.random.SeedSequence(int(seed)).generate_state(n, dtype=np.uint64)
+
+
+def time_grid(t_end: float, points: int) -> np.ndarray:
+    """``points`` equally spaced times from 0 to ``t_end`` inclusive.
+
+    Raises:
+        SolverError: if ``t_end`` is not a positive finite number or ``points < 1``.
+    """
+    if isinstance(t_end, bool) or not isinstance(t_end, int | float | np.floating | np.integer):
+        raise SolverError(f"t_end must be a number > 0 (seconds), got {t_end!r}")
+    if not np.isfinite(t_end) or t_end <= 0:
+        raise SolverError(f"t_end must be finite and > 0 (seconds), got {t_end!r}")
+    if isinstance(points, bool) or not isinstance(points, int | np.integer) or points < 1:
+        raise SolverError(f"points must be an integer >= 1, got {points!r}")
+    return np.linspace(0.0, float(t_end), int(points))
+
+
+def _check_times(times: np.ndarray) -> np.ndarray:
+    times = np.asarray(times, dtype=float)
+    if times.ndim != 1 or times.size < 1:
+        raise SolverError("times must be a non-empty 1-D array")
+    if not np.all(np.isfinite(times)) or times[0] < 0 or np.any(np.diff(times) < 0):
+        raise SolverError("times must be finite, >= 0 and ascending")
+    return times
+
+
+def _hist_caps(net: ReactionNetwork, k_pts: int) -> np.ndarray:
+    bounds = net.count_bounds()
+    n = net.n_species
+    budget = MAX_HIST_BINS // max(1, k_pts * n)
+    if bounds is None:
+        return np.full(n, max(1, budget - 2), dtype=np.int64)
+    return np.minimum(bounds, max(1, budget - 2)).astype(np.int64)
+
+
+def _quantiles(hist: np.ndarray, caps: np.ndarray, levels: tuple[float, ...]) -> np.ndarray:
+    k_pts, n, _ = hist.shape
+    out = np.empty((len(levels), k_pts, n))
+    cum = np.cumsum(hist, axis=2)
+    total = cum[:, :, -1:]
+    for qi, q in enumerate(levels):
+        target = np.maximum(np.ceil(q * total - 1e-9), 1)
+        idx = np.argmax(cum >= target, axis=2).astype(float)
+        over = idx > caps[None, :]
+        idx[over] = np.nan
+        out[qi] = idx
+    return out
+
+
+def simulate_ssa(
+    net: ReactionNetwork,
+    times: np.ndarray,
+    trajectories: int = 1,
+    seed: int | np.random.Generator = 0,
+    quantiles: tuple[float, ...] | None = DEFAULT_QUANTILES,
+    event_log: bool = False,
+) -> EnsembleResult:
+    """Run an exact SSA ensemble and return its statistics on the grid ``times``.
+
+    Args:
+        net: The network (its ``initial`` counts are the start state).
+        times: Output grid (s), ascending, starting at or after 0.
+        trajectories: Number of independent trajectories (>= 1).
+        seed: Int seed or numpy Generator.
+        quantiles: Quantile levels to report (None: no histogram).
+        event_log: Also return every trajectory's reaction firings up to ``times[-1]``.
+
+    Returns:
+        The :class:`EnsembleResult`.
+
+    Raises:
+        SolverError: on bad arguments.
+    """
+    times = _check_times(times)
+    if isinstance(trajectories, bool) or not isinstance(trajectories, int | np.integer):
+        raise SolverError(f"trajectories must be an integer >= 1, got {trajectories!r}")
+    if trajectories < 1:
+        raise SolverError(f"trajectories must be an integer >= 1, got {trajectories!r}")
+    levels = tuple(float(q) for q in quantiles) if quantiles else ()
+    if any(not 0.0 <= q <= 1.0 for q in levels):
+        raise SolverError(f"quantile levels must lie in [0, 1], got {levels}")
+    c = compile_network(net)
+    seeds = trajectory_seeds(seed, int(trajectories))
+    caps = _hist_caps(net, times.size) if levels else np.zeros(0, dtype=np.int64)
+    mean, m2, hist, events, ev_t, ev_j, ev_off = run_ensemble(
+        c.x0, c.rates, c.rct_idx, c.rct_coef, c.rct_len, c.chg_ptr, c.chg_idx, c.chg_val,
+        c.dep_ptr, c.dep_idx, times, seeds, caps, bool(event_log),
+    )  # fmt: skip
+    var = m2 / (trajectories - 1) if trajectories > 1 else np.zeros_like(m2)
+    logs = None
+    if event_log:
+        logs = [
+            EventLog(ev_t[ev_off[i] : ev_off[i + 1]].copy(), ev_j[ev_off[i] : ev_off[i + 1]].copy())
+            for i in range(trajectories)
+        ]
+    return EnsembleResult(
+        times=times,
+        species=net.species,
+        n_trajectories=int(trajectories),
+        mean=mean,
+        var=var,
+        quantile_levels=levels,
+        quantiles=_quantiles(hist, caps, levels) if levels else None,
+        events=int(events),
+        event_logs=logs,
+    )
+
+
+def simulate_path(
+    net: ReactionNetwork, times: np.ndarray, seed: int | np.random.Generator = 0
+) -> np.ndarray:
+    """One SSA trajectory on the grid ``times``: int64 counts of shape (K, n_species)."""
+    res = simulate_ssa(net, times, 1, seed, quantiles=None)
+    return np.rint(res.mean).astype(np.int64)
