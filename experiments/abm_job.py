@@ -1,0 +1,74 @@
+"""Robot-simulation replicates (``kind = "abm"``): one ``run_scenario`` each.
+
+The ``[base]`` table holds the keys of ``abm.scenario.Scenario``'s TOML layout
+(``robots``, ``puzzles`` or ``[pieces]``, ``arena_radius``, ``strategy``,
+``duration_s``, ``sample_interval_s``, ``plan``, ``bond_prob``, ``[faults]``,
+...) except ``seed``, which each replicate gets from the sweep's root seed.
+Relative ``plan`` paths resolve against the sweep config's folder. The run
+writes nothing (``out_dir=None``) and returns its tables.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from experiments.errors import ConfigError
+
+
+def build_scenario(job: Mapping[str, Any], seed: int, base_dir: Path):
+    """The ``abm.scenario.Scenario`` of a job with the replicate's seed.
+
+    Raises:
+        ConfigError: If the job sets ``seed``; scenario errors pass through.
+    """
+    from abm.scenario import Scenario
+
+    if "seed" in job:
+        raise ConfigError("base.seed is set per replicate from the sweep's root seed; remove it")
+    return Scenario.from_dict({**job, "seed": int(seed)}, base_dir=base_dir)
+
+
+def validate_abm_job(job: Mapping[str, Any], base_dir: Path) -> None:
+    """Build the job's scenario once (seed 0), raising on any bad key or value."""
+    scenario = build_scenario(job, 0, base_dir)
+    if scenario.strategy == "stochastic":
+        require_stochastic()
+
+
+def require_stochastic() -> None:
+    """Raise a clear error if the stochastic strategy is not in ``abm`` yet.
+
+    Raises:
+        ConfigError: If ``abm.stochastic`` (issue 5) cannot be imported.
+    """
+    import importlib.util
+
+    if importlib.util.find_spec("abm.stochastic") is None:
+        raise ConfigError("strategy 'stochastic' is not available in this build of abm "
+                          "(abm/stochastic.py, issue 5, has not landed); valid: planned")
+
+
+def run_abm_job(job: Mapping[str, Any], seed: int, base_dir: Path,
+                events: bool = False) -> dict[str, Any]:
+    """Run one robot simulation and return its summary with its tables.
+
+    Args:
+        job: Scenario keys.
+        seed: The replicate's seed.
+        base_dir: Directory that relative paths resolve against.
+        events: Keep the event table.
+
+    Returns:
+        The summary of ``abm.simulation.run_scenario`` (``completed``,
+        ``yield``, ``completion_time_s``, ``sim_time_s``, ``species_table``,
+        ``events_table``).
+    """
+    from abm.simulation import run_scenario
+
+    scenario = build_scenario(job, seed, base_dir)
+    summary = dict(run_scenario(scenario, None, animate=False, plot=False, progress=False))
+    if not events:
+        summary.pop("events_table", None)
+    return summary
