@@ -53,7 +53,7 @@ def test_conservation_is_checked():
 def test_one_assembly_per_robot():
     b = book()
     b.bar_lock(3, 0, 1)
-    with pytest.raises(InvariantError, match="one-assembly-per-robot.*robot 0"):
+    with pytest.raises(InvariantError, match=r"one-assembly-per-robot.*robot 0"):
         b.bar_lock(4, 0, 2)
     with pytest.raises(InvariantError, match="robots 0, 1, piece 1"):
         b.bar_lock(4, 1, 1)

@@ -1,0 +1,195 @@
+"""The adapter between the physics ``World`` and the controllers' seam.
+
+:class:`BodyInterface` is the only place in ``abm/`` that calls the physics
+backend during a run. Per control step it
+
+- reads the IR sensors of all robots at once (one vectorised call) and the
+  servo angles, and builds each robot's :class:`~abm.seam.RobotSensors`;
+- builds :class:`~abm.seam.PieceSensors` for the awake pieces;
+- applies the commands: all wheel speeds in one call, servo targets and
+  magnet arm/release only when they change;
+- steps the world and returns its lock/unlock events.
+
+:class:`PlanConnectorRule` is the ``connector_rule`` handed to the world: two
+side magnets may lock only when the plan has a bond between the species of
+the two pieces' current groups and the faces are that bond's faces in the
+puzzle geometry (``physics/puzzle.py``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from abm.braitenberg import braitenberg_speeds
+from abm.seam import PieceCommand, PieceSensors, Received, RobotCommand, RobotSensors
+from reactions.plan import AssemblyPlan
+
+
+@dataclass(frozen=True)
+class RobotSensorsWithAvoidance(RobotSensors):
+    """:class:`~abm.seam.RobotSensors` plus the Braitenberg wheel speeds.
+
+    The speeds of equation (1) are computed for all robots in one matrix
+    product; a controller that finds ``braitenberg`` uses them instead of
+    computing its own (same formula, same numbers).
+
+    Attributes:
+        braitenberg: ``(left, right)`` wheel speeds (rad/s) from this step's IR.
+    """
+
+    braitenberg: tuple[float, float] | None = None
+
+
+FacePairs = dict[str, set[tuple[str, str, str, str]]]
+"""Bond name -> allowed (type_a, face_a, type_b, face_b) side-magnet pairings."""
+
+
+class PlanConnectorRule:
+    """Which side-magnet pairs may lock: only the plan's bonds, at their faces.
+
+    Args:
+        plan: The assembly plan.
+        piece_types: Base type of each piece, by index.
+        species_of: Callable giving the current species of a piece's group.
+        group_of: Callable giving a piece's current group (frozenset).
+        face_pairs: Bond name -> allowed ``(type_a, face_a, type_b, face_b)``
+            (either order is accepted); ``None`` allows any faces for a plan
+            bond.
+    """
+
+    def __init__(
+        self,
+        plan: AssemblyPlan,
+        piece_types: Sequence[str],
+        species_of: Callable[[int], str],
+        group_of: Callable[[int], frozenset],
+        face_pairs: FacePairs | None = None,
+    ) -> None:
+        self.plan = plan
+        self.piece_types = list(piece_types)
+        self.species_of = species_of
+        self.group_of = group_of
+        self.face_pairs = face_pairs
+
+    def compatible(self, piece_a: int, face_a: str, piece_b: int, face_b: str) -> bool:
+        """True when pieces a and b may lock faces ``face_a`` / ``face_b`` now."""
+        if self.group_of(piece_a) == self.group_of(piece_b):
+            return False
+        bond = self.plan.bond_for(self.species_of(piece_a), self.species_of(piece_b))
+        if bond is None:
+            return False
+        if self.face_pairs is None:
+            return True
+        allowed = self.face_pairs.get(bond.name, ())
+        ta, tb = self.piece_types[piece_a], self.piece_types[piece_b]
+        return (ta, face_a, tb, face_b) in allowed or (tb, face_b, ta, face_a) in allowed
+
+
+class BodyInterface:
+    """Sensors from, and commands to, a physics ``World``.
+
+    Args:
+        world: The physics world (``physics.World``).
+        n_robots: Number of robots.
+        n_pieces: Number of pieces.
+    """
+
+    def __init__(self, world, n_robots: int, n_pieces: int) -> None:
+        self.world = world
+        self.n_robots = n_robots
+        self.n_pieces = n_pieces
+        self._servo_target = [None] * n_robots
+        self._magnet = [None] * n_robots
+        self._outward: list[str | None] = [None] * n_pieces
+        self._left = np.zeros(n_robots)
+        self._right = np.zeros(n_robots)
+        self.servo_angles = np.zeros(n_robots)
+        self._servo_moving = np.ones(n_robots, dtype=bool)
+
+    # -- sensors -----------------------------------------------------------
+    def robot_sensors(
+        self, step: int, held: dict[int, int], inboxes: dict[int, list[Received]]
+    ) -> list[RobotSensors]:
+        """Sensors of every robot for this step.
+
+        Args:
+            step: Control step index.
+            held: Robot -> piece its bar magnet is locked to.
+            inboxes: Robot id -> messages delivered this step.
+        """
+        ir = self.world.read_ir()
+        wheels = braitenberg_speeds(ir).tolist()
+        angles = self._read_servos()
+        empty = ()
+        return [
+            RobotSensorsWithAvoidance(
+                step,
+                ir[r],
+                r in held,
+                angles[r],
+                tuple(inboxes[r]) if r in inboxes else empty,
+                tuple(wheels[r]),
+            )
+            for r in range(self.n_robots)
+        ]
+
+    def _read_servos(self) -> list[float]:
+        world = self.world
+        for r in np.flatnonzero(self._servo_moving).tolist():
+            a = world.servo_angle(r)
+            if a == self.servo_angles[r]:  # at rest: read again once a new target is set
+                self._servo_moving[r] = False
+            self.servo_angles[r] = a
+        return self.servo_angles.tolist()
+
+    def piece_sensors(
+        self, step: int, piece: int, top_locked: bool, inbox: list[Received] | tuple
+    ) -> PieceSensors:
+        """Sensors of one awake piece."""
+        side = self.world.side_locked(piece) if self._outward[piece] is not None else False
+        return PieceSensors(step, top_locked, side, tuple(inbox))
+
+    # -- commands ----------------------------------------------------------
+    def apply_robot(self, r: int, cmd: RobotCommand) -> None:
+        """Stage one robot's wheels; apply its servo and magnet commands."""
+        self._left[r] = cmd.left
+        self._right[r] = cmd.right
+        if cmd.servo_target is not None and cmd.servo_target != self._servo_target[r]:
+            self._servo_target[r] = cmd.servo_target
+            self._servo_moving[r] = True
+            self.world.set_servo_target(r, cmd.servo_target)
+        if cmd.magnet is not None and cmd.magnet != self._magnet[r]:
+            self._magnet[r] = cmd.magnet
+            self.world.set_bar_magnet(r, cmd.magnet)
+
+    def apply_piece(self, p: int, cmd: PieceCommand) -> None:
+        """Apply one piece's outward face and unlock commands."""
+        if cmd.outward_face is not None and cmd.outward_face != self._outward[p]:
+            self._outward[p] = cmd.outward_face
+            self.world.set_outward_face(p, cmd.outward_face)
+        if cmd.unlock_side:
+            self.world.unlock_side(p)
+
+    def step(self):
+        """Send the staged wheel speeds and advance the world one control step."""
+        self.world.set_wheel_speeds(self._left, self._right)
+        return self.world.step()
+
+    # -- radio geometry ------------------------------------------------------
+    def positions(self) -> np.ndarray:
+        """Ground positions of every agent by agent id (robots, then pieces)."""
+        rp = self.world.robot_poses()
+        pp = self.world.piece_poses()
+        out = np.empty((self.n_robots + self.n_pieces, 2))
+        out[: self.n_robots] = rp[:, :2]
+        out[self.n_robots :] = pp[:, :2]
+        return out
+
+    def direction(self, agent: int, points: np.ndarray) -> np.ndarray:
+        """Unit directions from agent ``agent`` to ``points`` in its own frame."""
+        if agent < self.n_robots:
+            return self.world.robot_direction_to(agent, points)
+        return self.world.piece_direction_to(agent - self.n_robots, points)

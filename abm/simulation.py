@@ -1,0 +1,371 @@
+"""The run: physics world, controllers, radio and metrics on the SimPy clock.
+
+:func:`run_scenario` builds a :class:`Simulation` and runs it. One SimPy
+process steps everything once per 32 ms control step (see
+``docs/simulation.md``):
+
+1. robots: sensors for all robots at once (IR vectorised), each controller
+   steps, commands are applied (wheels in one call);
+2. awake pieces step (sleeping pieces cost nothing: a FREE piece is a radio
+   beacon until a robot message names it or a magnet touches it, a piece in
+   NULL_STATE never wakes);
+3. the world steps; lock and unlock events update the assembly book
+   (species, bonds, invariants) and the event log;
+4. the radio routes this step's packets into the next step's inboxes.
+
+A second SimPy process samples species counts every ``sample_interval_s``.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from abm.animation import Animator
+from abm.body_interface import BodyInterface, PlanConnectorRule
+from abm.errors import ScenarioError
+from abm.invariants import AssemblyBook
+from abm.radio import RadioFaults, RadioMedium
+from abm.recorder import Recorder
+from abm.scenario import Scenario
+from abm.scheduler import CONTROL_STEP_MS, ControlClock
+from abm.seam import Received
+from abm.sleep import PieceAgents
+
+try:
+    VERSION = metadata.version("swarm-assembly")
+except metadata.PackageNotFoundError:  # pragma: no cover - not installed
+    VERSION = "0+unknown"
+
+
+def _controller_factories(scenario: Scenario):
+    """Robot and piece controller constructors for the scenario's strategy."""
+    from abm.piece_controller import PieceController
+    from abm.robot_controller import RobotController
+    from abm.strategy import make_strategy
+
+    params = {}
+    if scenario.strategy == "stochastic" and scenario.bond_prob is not None:
+        params["bond_prob"] = scenario.bond_prob
+    strategy = make_strategy(scenario.strategy, scenario.plan, **params)
+
+    def robot(r: int):
+        return RobotController(r, scenario.plan, strategy)
+
+    def piece(agent_id: int, piece_type: str):
+        return PieceController(agent_id, piece_type, scenario.plan)
+
+    return robot, piece
+
+
+class Simulation:
+    """One run of a scenario.
+
+    Args:
+        scenario: What to simulate.
+        animate: Collect frames for ``run.gif``.
+        event_driven: Let FREE / NULL_STATE pieces sleep (default). ``False``
+            steps every piece every step (the reference the sleeping agents
+            must match byte for byte).
+    """
+
+    def __init__(
+        self, scenario: Scenario, *, animate: bool = False, event_driven: bool = True
+    ) -> None:
+        from physics import HexArena, World
+        from physics.errors import PhysicsConfigError
+
+        self.scenario = scenario
+        seeds = np.random.SeedSequence(scenario.seed).spawn(4)
+        world_rng, place_rng, radio_rng, self.agent_rng = (np.random.default_rng(s) for s in seeds)
+        R, P = scenario.robots, scenario.n_pieces
+        self.n_robots, self.n_pieces = R, P
+        self.piece_types = scenario.piece_types
+        self.plan = scenario.plan
+        self.book = AssemblyBook(self.plan, self.piece_types, R)
+        try:
+            arena = (
+                HexArena(circumradius=float(scenario.arena_radius))
+                if scenario.arena_radius is not None
+                else HexArena.for_population(R, P)
+            )
+        except PhysicsConfigError as err:
+            raise ScenarioError(f"arena_radius={scenario.arena_radius!r}: {err}") from err
+        self.arena = arena
+        self.rule = PlanConnectorRule(
+            self.plan,
+            self.piece_types,
+            lambda p: self.book.species_of[p],
+            lambda p: self.book.group_of[p],
+            _puzzle_face_pairs(self.plan),
+        )
+        self.world = World(
+            arena, rng=world_rng, ir_noise=scenario.faults.ir_noise, connector_rule=self.rule
+        )
+        try:
+            self.world.place_random(R, self.piece_types, place_rng)
+        except PhysicsConfigError as err:
+            self.world.close()
+            raise ScenarioError(
+                f"{R} robots and {P} pieces do not fit in an arena of circumradius "
+                f"{arena.circumradius:.3f} m; valid: fewer bodies or a larger arena_radius"
+            ) from err
+        self.body = BodyInterface(self.world, R, P)
+        make_robot, make_piece = _controller_factories(scenario)
+        self.robots = [make_robot(r) for r in range(R)]
+        self.pieces = PieceAgents(
+            [make_piece(R + p, t) for p, t in enumerate(self.piece_types)], R, event_driven
+        )
+        self.radio = RadioMedium(
+            radio_rng,
+            RadioFaults(scenario.faults.packet_loss, scenario.faults.direction_noise),
+            make_received=Received,
+        )
+        self.recorder = Recorder(self.plan.species)
+        self.clock = ControlClock(CONTROL_STEP_MS)
+        self.inboxes: dict[int, list] = {}
+        self.possible = scenario.possible
+        self.completion_ms: int | None = None
+        self.animator = (
+            Animator(arena.circumradius, self.piece_types, piece_half=_piece_half())
+            if animate
+            else None
+        )
+        self._robot_state = [c.state.value for c in self.robots]
+        self.wall_time_s = 0.0
+
+    # -- the control step ------------------------------------------------
+    def step(self, k: int) -> bool:
+        """One control step (the SimPy control loop's callback).
+
+        Args:
+            k: Step index; the step ends at ``now = (k + 1) * 32`` ms.
+
+        Returns:
+            True when every possible final assembly is complete.
+        """
+        now = self.clock.now_ms
+        body, radio, book = self.body, self.radio, self.book
+        inboxes = self.inboxes
+        # 1. robots
+        sensors = body.robot_sensors(k, book.held, inboxes)
+        named = []
+        for r, (ctrl, s) in enumerate(zip(self.robots, sensors, strict=True)):
+            cmd = ctrl.step(s)
+            body.apply_robot(r, cmd)
+            msg = cmd.emit
+            if msg is not None:
+                radio.send(r, msg)
+                if msg.piece_id >= 0:
+                    named.append((r, msg.piece_id))
+        # 2. awake pieces
+        self.pieces.step_awake(k, body, book.holder, inboxes, radio)
+        # 3. world
+        events = body.step()
+        self._log_transitions(now)
+        self._handle_events(k, now, events)
+        # 4. radio
+        positions = body.positions()
+        self.pieces.wake_named(named, positions, radio.radius)
+        receivers = list(range(self.n_robots)) + self.pieces.awake_agent_ids()
+        self.inboxes = radio.route(positions, receivers, body.direction)
+        if self.animator is not None:
+            self.animator.maybe_capture(
+                k, now, self.world, self._robot_state, self._groups_for_frames()
+            )
+        return self.possible > 0 and book.completed() >= self.possible
+
+    def _log_transitions(self, now: int) -> None:
+        rec = self.recorder
+        for r, ctrl in enumerate(self.robots):
+            tr = ctrl.transitions
+            if tr:
+                for _step, a, b in tr:
+                    rec.event(now, "robot_state", robot=r, from_state=_name(a), to_state=_name(b))
+                tr.clear()
+                self._robot_state[r] = ctrl.state.value
+        for p, a, b in self.pieces.drain_transitions():
+            rec.event(now, "piece_state", piece=p, from_state=a, to_state=b)
+
+    def _handle_events(self, k: int, now: int, events) -> None:
+        book, rec = self.book, self.recorder
+        side_locks: list[tuple[int, int]] = []
+        side_changed = False
+        for kind, a, b in events.locks:
+            if kind == "bar":
+                book.bar_lock(k, a, b)
+                self.pieces.touch(b)
+                rec.event(now, "lock", robot=a, piece=b, reactants="bar")
+            else:
+                side_locks.append((a, b))
+                side_changed = True
+                self.pieces.touch(a)
+                self.pieces.touch(b)
+                rec.event(now, "lock", piece=a, reactants="side", product=str(b))
+        for kind, a, b in events.unlocks:
+            if kind == "bar":
+                book.bar_unlock(a, b)
+                self.pieces.touch(b)
+                rec.event(now, "unlock", robot=a, piece=b, reactants="bar")
+            else:
+                side_changed = True
+                self.pieces.touch(a)
+                self.pieces.touch(b)
+                rec.event(now, "unlock", piece=a, reactants="side", product=str(b))
+        if side_changed:
+            for bond in book.regroup(k, self.world.groups(), side_locks):
+                rec.event(
+                    now,
+                    "bond",
+                    piece=min(bond.pieces),
+                    reactants="+".join(bond.reactants),
+                    product=bond.product,
+                )
+                if bond.product in self.plan.finals:
+                    self.completion_ms = now
+
+    def _groups_for_frames(self):
+        return {g for g in self.book.group_of if len(g) > 1}
+
+    # -- running -----------------------------------------------------------
+    def run(self, progress: bool = False) -> dict:
+        """Run to the scenario's duration or to completion; returns the summary."""
+        sc = self.scenario
+        clock, rec = self.clock, self.recorder
+        clock.every(sc.sample_interval_ms, lambda now: rec.sample(now, self.book.species_counts()))
+        bar = None
+        step = self.step
+        if progress:
+            from tqdm import tqdm
+
+            bar = tqdm(total=sc.duration_ms // CONTROL_STEP_MS, unit="step", leave=False)
+
+            def step(k: int) -> bool:
+                done = self.step(k)
+                if k % 100 == 99:
+                    bar.update(100)
+                return done
+
+        clock.every_step(step)
+        t0 = time.perf_counter()
+        try:
+            end_ms = clock.run(sc.duration_ms)
+        finally:
+            self.wall_time_s = time.perf_counter() - t0
+            if bar is not None:
+                bar.close()
+        rec.sample(end_ms, self.book.species_counts())
+        self.book.check_holdings(
+            clock.steps_done, [self.world.bar_piece(r) for r in range(self.n_robots)]
+        )
+        return self.summary(end_ms)
+
+    def summary(self, end_ms: int) -> dict:
+        """The run's summary dictionary (``summary.json``)."""
+        completed = self.book.completed()
+        sim_s = end_ms / 1000.0
+        wall = self.wall_time_s
+        return {
+            "completed": completed,
+            "possible": self.possible,
+            "yield": completed / self.possible if self.possible else 0.0,
+            "completion_time_s": None if self.completion_ms is None else self.completion_ms / 1000,
+            "sim_time_s": sim_s,
+            "steps": self.clock.steps_done,
+            "wall_time_s": wall,
+            "real_time_factor": sim_s / wall if wall > 0 else math.inf,
+            "seed": self.scenario.seed,
+            "robots": self.n_robots,
+            "pieces": dict(self.scenario.pieces),
+            "strategy": self.scenario.strategy,
+            "arena_radius": self.arena.circumradius,
+            "species_final": self.book.species_counts(),
+            "packets_lost": self.radio.lost,
+            "version": VERSION,
+        }
+
+    def close(self) -> None:
+        """Release the physics world."""
+        self.world.close()
+
+
+def _name(state) -> str:
+    return getattr(state, "value", state)
+
+
+def _piece_half() -> float:
+    try:
+        from physics.puzzle import PIECE_SIZE
+
+        return PIECE_SIZE / 2
+    except ImportError:  # pragma: no cover
+        return 0.025
+
+
+def _puzzle_face_pairs(plan):
+    """Bond name -> allowed face pairings from ``physics/puzzle.py`` (None: any faces)."""
+    try:
+        from physics import puzzle
+    except ImportError:  # pragma: no cover
+        return None
+    pairs = getattr(puzzle, "BOND_FACES", None)
+    if pairs is None:
+        return None
+    return {name: {(*a, *b)} for name, (a, b) in pairs.items()}
+
+
+def run_scenario(
+    scenario: Scenario,
+    out_dir: Path | None,
+    *,
+    animate: bool = False,
+    plot: bool = True,
+    progress: bool = False,
+) -> dict:
+    """Run a scenario and write its outputs.
+
+    Args:
+        scenario: What to simulate.
+        out_dir: Existing folder for ``summary.json``, ``species.csv``,
+            ``events.csv``, ``yield.png`` (unless ``plot=False``) and
+            ``run.gif`` (if ``animate``); ``None`` writes nothing and adds
+            ``species_table`` and ``events_table`` (DataFrames) to the summary.
+        animate: Also write ``run.gif``.
+        plot: Write ``yield.png``.
+        progress: Show a tqdm progress bar.
+
+    Returns:
+        The summary dictionary.
+
+    Raises:
+        ScenarioError: bodies that do not fit, or a bad arena.
+        InvariantError: an invariant violated during the run.
+    """
+    sim = Simulation(scenario, animate=animate and out_dir is not None)
+    try:
+        summary = sim.run(progress=progress)
+    finally:
+        sim.close()
+    if out_dir is None:
+        summary["species_table"] = sim.recorder.species_table()
+        summary["events_table"] = sim.recorder.events_table()
+        return summary
+    out_dir = Path(out_dir)
+    sim.recorder.write(out_dir, summary)
+    if plot:
+        from abm.plots import plot_yield
+
+        plot_yield(
+            sim.recorder.species_table(),
+            scenario.plan.finals,
+            sim.possible,
+            out_dir / "yield.png",
+            title=f"{scenario.robots} robots, {scenario.n_pieces} pieces, seed {scenario.seed}",
+        )
+    if sim.animator is not None:
+        sim.animator.write(out_dir / "run.gif")
+    return summary

@@ -1,0 +1,144 @@
+"""Event-driven piece agents: sleeping pieces cost nothing.
+
+Every piece is stepped once at the start. After a step in which its
+controller reports ``sleeping`` (FREE: nothing happens until a message names
+it; NULL_STATE: nothing ever happens), the piece goes to sleep:
+
+- a FREE piece becomes a radio *beacon*: the medium repeats the message it
+  emitted in that step to everyone in range, every step, without calling the
+  controller (the FREE state has no clock, so this is exactly what the
+  controller would have emitted);
+- a piece that emitted nothing (NULL_STATE) sleeps for good.
+
+A beacon wakes, and is stepped from the next step on with the inbox the
+radio delivers to it, when a robot's packet of this step names it
+(``piece_id``) from within radio range, or when one of its magnets locks or
+unlocks. A packet that does not name it could not change a FREE piece, so
+the run is the same as stepping every piece every step
+(``event_driven=False``), which the tests check byte for byte.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from abm.radio import RADIO_RANGE_M
+
+
+class PieceAgents:
+    """The pieces' controllers with sleep and wake bookkeeping.
+
+    Args:
+        controllers: Piece controllers by piece index.
+        n_robots: Number of robots (piece ``p`` has agent id ``n_robots + p``).
+        event_driven: Let pieces sleep; ``False`` steps all pieces every step.
+    """
+
+    def __init__(self, controllers: Sequence, n_robots: int, event_driven: bool = True) -> None:
+        self.ctrls = list(controllers)
+        self.offset = n_robots
+        self.event_driven = event_driven
+        n = len(self.ctrls)
+        self.awake = np.ones(n, dtype=bool)
+        self.forever = np.zeros(n, dtype=bool)
+        self._awake_list: list[int] | None = None
+        self._woken: list[int] = []
+        self._transitions: list[tuple[int, str, str]] = []
+        self.steps_taken = 0
+
+    def awake_pieces(self) -> list[int]:
+        """Indices of awake pieces, ascending."""
+        if self._awake_list is None:
+            self._awake_list = np.flatnonzero(self.awake).tolist()
+        return self._awake_list
+
+    def awake_agent_ids(self) -> list[int]:
+        """Agent ids of awake pieces, ascending."""
+        off = self.offset
+        return [off + p for p in self.awake_pieces()]
+
+    def _wake(self, p: int) -> None:
+        if not self.awake[p] and not self.forever[p]:
+            self.awake[p] = True
+            self._awake_list = None
+            self._woken.append(p)
+
+    def touch(self, p: int) -> None:
+        """A magnet of piece ``p`` locked or unlocked: wake it (unless asleep for good)."""
+        self._wake(p)
+
+    def wake_named(
+        self,
+        named: Sequence[tuple[int, int]],
+        positions: np.ndarray,
+        radius: float = RADIO_RANGE_M,
+    ) -> None:
+        """Wake beacons that robot packets of this step name from within range.
+
+        Args:
+            named: ``(robot agent id, piece agent id)`` from this step's robot
+                packets (``Message.piece_id``).
+            positions: Agent positions by agent id.
+            radius: Radio range.
+        """
+        off, n = self.offset, len(self.ctrls)
+        for sender, agent in named:
+            p = agent - off
+            if 0 <= p < n and not self.awake[p] and not self.forever[p]:
+                dx, dy = positions[agent] - positions[sender]
+                if dx * dx + dy * dy <= radius * radius:
+                    self._wake(p)
+
+    def step_awake(self, k: int, body, holder: dict[int, int], inboxes: dict, radio) -> None:
+        """Step every awake piece once; put sleepers to sleep.
+
+        Args:
+            k: Step index.
+            body: The :class:`~abm.body_interface.BodyInterface`.
+            holder: Piece -> robot whose bar holds it.
+            inboxes: Agent id -> messages delivered this step.
+            radio: The radio medium.
+        """
+        off = self.offset
+        for p in self._woken:
+            radio.set_beacon(off + p, None)
+        self._woken.clear()
+        asleep = []
+        empty = ()
+        for p in self.awake_pieces():
+            ctrl = self.ctrls[p]
+            aid = off + p
+            cmd = ctrl.step(body.piece_sensors(k, p, p in holder, inboxes.get(aid, empty)))
+            self.steps_taken += 1
+            body.apply_piece(p, cmd)
+            if self.event_driven and ctrl.sleeping:
+                asleep.append((p, cmd.emit))
+            elif cmd.emit is not None:
+                radio.send(aid, cmd.emit)
+            tr = ctrl.transitions
+            if tr:
+                for _s, a, b in tr:
+                    self._transitions.append((p, _name(a), _name(b)))
+                tr.clear()
+        for p, beacon in asleep:
+            self.awake[p] = False
+            self._awake_list = None
+            if beacon is None:
+                self.forever[p] = True
+            else:  # the beacon carries this step's packet and repeats it
+                radio.set_beacon(off + p, beacon)
+
+    def drain_transitions(self) -> list[tuple[int, str, str]]:
+        """Piece state transitions since the last call: ``(piece, from, to)``."""
+        out, self._transitions = self._transitions, []
+        return out
+
+    def states(self) -> list[str]:
+        """Current state name of every piece."""
+        return [_name(c.state) for c in self.ctrls]
+
+
+def _name(state) -> str:
+    return getattr(state, "value", state)
