@@ -25,6 +25,7 @@ import numpy as np
 
 from abm.braitenberg import braitenberg_speeds
 from abm.seam import PieceCommand, PieceSensors, Received, RobotCommand, RobotSensors
+from physics.magnets import ConnectorRule
 from reactions.plan import AssemblyPlan
 
 
@@ -47,8 +48,10 @@ FacePairs = dict[str, set[tuple[str, str, str, str]]]
 """Bond name -> allowed (type_a, face_a, type_b, face_b) side-magnet pairings."""
 
 
-class PlanConnectorRule:
+class PlanConnectorRule(ConnectorRule):
     """Which side-magnet pairs may lock: only the plan's bonds, at their faces.
+
+    Tolerances are the report's (2 cm, 0.2 rad), from ``physics.magnets``.
 
     Args:
         plan: The assembly plan.
@@ -68,6 +71,7 @@ class PlanConnectorRule:
         group_of: Callable[[int], frozenset],
         face_pairs: FacePairs | None = None,
     ) -> None:
+        super().__init__()
         self.plan = plan
         self.piece_types = list(piece_types)
         self.species_of = species_of
