@@ -56,6 +56,10 @@ class RobotSensors:
         magnet_locked: The bar magnet is locked to a piece.
         servo_angle: Current absolute servo angle (rad).
         inbox: Messages delivered this step, in order.
+        braitenberg: Optional ``(left, right)`` of equation (1) for this
+            robot, precomputed for all robots at once with
+            ``abm.braitenberg.braitenberg_speeds``; None: the controller
+            computes it from ``ir``.
     """
 
     step: int
@@ -63,6 +67,7 @@ class RobotSensors:
     magnet_locked: bool
     servo_angle: float
     inbox: tuple[Received, ...] = ()
+    braitenberg: tuple[float, float] | None = None
 
 
 @dataclass

@@ -1,0 +1,461 @@
+"""The robot controller of report section 3.1: a nine-state machine.
+
+One handler per state, named as the report (``_search_for_piece`` is 3.1.1,
+... ``_separate_robots`` is 3.1.9); each does the state's action, then its
+transitions in the report's order, then its error checks. The mapping to
+the report and every interpretation are in ``docs/controllers.md``.
+
+Each step the robot emits (3.1): its id, state, the type and id of the piece
+it carries (or goes for, in ALIGN_WITH_PIECE / APPROACH_PIECE /
+ROTATE_PIECE), and the type and id of the robot it pairs with.
+
+Back-ups ("backs up for 200 time steps and then reverts") are manoeuvres:
+the robot stays in the state that timed out while it backs up, then the
+transition is made.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import TYPE_CHECKING, ClassVar
+
+from abm.braitenberg import braitenberg_wheels
+from abm.messages import NO_ID, NO_TYPE, PIECE, ROBOT, Message
+from abm.seam import Received, RobotCommand, RobotSensors
+from abm.states import (
+    ALIGN_SLOW_Z,
+    ALIGN_X_TOL,
+    ALIGN_Z_TOL,
+    APPROACH_ROBOT_BACKUP_STEPS,
+    APPROACH_SPEED,
+    BACKUP_SPEED,
+    BACKUP_STEPS,
+    MESSAGE_SILENCE_STEPS,
+    SEPARATE_BACKUP_STEPS,
+    SEPARATE_SPIN_SPEED,
+    SEPARATE_SPIN_STEPS,
+    SERVO_SETTLED_TOL,
+    SPIN_SPEED_FAST,
+    SPIN_SPEED_SLOW,
+    STATE_TIMEOUT_STEPS,
+    PieceState,
+    RobotState,
+)
+from abm.strategy import PlannedStrategy, Strategy
+
+if TYPE_CHECKING:
+    from reactions.plan import AssemblyPlan
+
+RS = RobotState
+_CLAIM_STATES = (PieceState.CLAIMED.value, PieceState.ROTATING.value)
+_PAIRING_STATES = frozenset(
+    s.value for s in (RS.ALIGN_WITH_ROBOT, RS.WAIT, RS.APPROACH_ROBOT, RS.SEPARATE_ROBOTS)
+)
+PAIRING_GRACE_STEPS = 5
+"""Steps a partner may still report SEARCH_FOR_ROBOT (radio delay) before it
+counts as having left the pairing."""
+
+
+def is_aligned(direction: tuple[float, float, float]) -> bool:
+    """``|x| < 0.04`` and ``|z + 1| < 0.03``: the emitter is dead ahead (3.1.2)."""
+    return abs(direction[0]) < ALIGN_X_TOL and abs(direction[2] + 1.0) < ALIGN_Z_TOL
+
+
+def spin_command(direction: tuple[float, float, float] | None) -> RobotCommand:
+    """Spin on the spot (``phi_1 = -phi_2``), counter-clockwise, slower near alignment."""
+    near = direction is not None and direction[2] < ALIGN_SLOW_Z
+    w = SPIN_SPEED_SLOW if near else SPIN_SPEED_FAST
+    return RobotCommand(-w, w)
+
+
+def _stop() -> RobotCommand:
+    return RobotCommand(0.0, 0.0)
+
+
+class RobotController:
+    """Finite state machine of one robot (report 3.1).
+
+    Args:
+        robot_id: The robot's unique id (robots are ``0..R-1``).
+        plan: The assembly plan.
+        strategy: The strategy; default :class:`PlannedStrategy`.
+
+    Attributes:
+        state: The current :class:`RobotState`.
+        transitions: ``(step, from, to)`` since last drained.
+        carried_type: Species carried (``"0"`` none); in ALIGN_WITH_PIECE,
+            APPROACH_PIECE and ROTATE_PIECE the type of the target piece.
+        carried_id: Id of the piece under the magnet or targeted (-1 none).
+        partner_id: Robot paired with (-1 none); ``partner_type`` its species.
+        flipped: The carried piece 2 is turned by pi (report 3.1.5).
+    """
+
+    def __init__(self, robot_id: int, plan: AssemblyPlan, strategy: Strategy | None = None) -> None:
+        self.robot_id = robot_id
+        self.plan = plan
+        self.strategy = strategy if strategy is not None else PlannedStrategy(plan)
+        self.state = RS.SEARCH_FOR_PIECE
+        self.transitions: list[tuple[int, RobotState, RobotState]] = []
+        self.carried_type = NO_TYPE
+        self.carried_id = NO_ID
+        self.partner_id = NO_ID
+        self.partner_type = NO_TYPE
+        self.flipped = False
+        self.lock_type: str | None = None
+        self.is_robot1 = False
+        self._reentered = False  # robot 2 is back in ALIGN_WITH_ROBOT from WAIT
+        self._paired_at = 0
+        self._begun = False  # SEPARATE_ROBOTS has made its role decision
+        self._now = 0
+        self._entered: int | None = None
+        self._last_heard = 0
+        self._direction: tuple[float, float, float] | None = None
+        self._servo_hold: float | None = None
+        self._maneuver: deque[list] = deque()
+        self._after: RobotState | None = None
+        self._message: Message | None = None
+        self._message_key: tuple | None = None
+
+    # --- the step -------------------------------------------------------------
+    def step(self, sensors: RobotSensors) -> RobotCommand:
+        """Advance one control step.
+
+        Args:
+            sensors: This step's sensor readings and inbox.
+
+        Returns:
+            Wheel speeds, servo and magnet commands and the message to emit.
+        """
+        self._now = sensors.step
+        if self._entered is None:
+            self._entered = self._last_heard = sensors.step
+        if self._maneuver:
+            command = self._next_maneuver_command()
+        else:
+            if self._after is not None:
+                self._enter(self._after)
+                self._after = None
+            command = self._HANDLERS[self.state](self, sensors)
+        command.emit = self._emit()
+        return command
+
+    def drain_transitions(self) -> list[tuple[int, RobotState, RobotState]]:
+        """Return and clear the transitions recorded since the last call."""
+        out, self.transitions = self.transitions, []
+        return out
+
+    @property
+    def elapsed(self) -> int:
+        """Steps spent in the current state."""
+        return self._now - (self._entered if self._entered is not None else self._now)
+
+    # --- 3.1.1 ----------------------------------------------------------------
+    def _search_for_piece(self, s: RobotSensors) -> RobotCommand:
+        free = [
+            r
+            for r in s.inbox
+            if r.message.sender_kind == PIECE
+            and r.message.state == PieceState.FREE.value
+            and self.strategy.accepts_piece(r.message.piece_type)
+        ]
+        if free:
+            best = min(free, key=lambda r: (r.distance, r.message.sender))
+            self.carried_type, self.carried_id = best.message.piece_type, best.message.sender
+            self._direction = best.direction
+            self._enter(RS.ALIGN_WITH_PIECE)
+            return _stop()
+        return RobotCommand(*self._avoid(s))
+
+    # --- 3.1.2 ----------------------------------------------------------------
+    def _align_with_piece(self, s: RobotSensors) -> RobotCommand:
+        rec = self._heard(s, self.carried_id)
+        if rec is not None:
+            m = rec.message
+            if m.state in _CLAIM_STATES and m.claimed_by not in (NO_ID, self.robot_id):
+                return self._give_up_piece()  # another robot claimed it first
+            if is_aligned(rec.direction):
+                self._enter(RS.APPROACH_PIECE)
+                return RobotCommand(0.0, 0.0, magnet=True)
+        if self.elapsed > STATE_TIMEOUT_STEPS:
+            return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_PIECE, forget_piece=True)
+        if self._silent():
+            return self._give_up_piece()
+        return spin_command(self._direction)
+
+    # --- 3.1.3 ----------------------------------------------------------------
+    def _approach_piece(self, s: RobotSensors) -> RobotCommand:
+        if s.magnet_locked:
+            self._servo_hold = None
+            self._enter(RS.ROTATE_PIECE)
+            return _stop()
+        if self.elapsed > STATE_TIMEOUT_STEPS:
+            return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_PIECE, forget_piece=True)
+        return RobotCommand(APPROACH_SPEED, APPROACH_SPEED)
+
+    # --- 3.1.4 ----------------------------------------------------------------
+    def _rotate_piece(self, s: RobotSensors) -> RobotCommand:
+        command = _stop()
+        rec = self._heard(s, self.carried_id)
+        if rec is not None:
+            m = rec.message
+            if m.state == PieceState.CARRIED.value:
+                self._enter(self.strategy.state_after_pickup)
+                return command
+            if m.angle is not None and self._servo_settled(s):
+                self._servo_hold = s.servo_angle + m.angle
+                command.servo_target = self._servo_hold
+        if self.elapsed > STATE_TIMEOUT_STEPS:
+            return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_PIECE, forget_piece=True, release=True)
+        return command
+
+    # --- 3.1.5 ----------------------------------------------------------------
+    def _search_for_robot(self, s: RobotSensors) -> RobotCommand:
+        if not s.magnet_locked:
+            return self._give_up_piece(release=True)  # the piece has come off
+        rec = self._compatible_robot(s) if self.strategy.pairs_robots else None
+        if rec is None:
+            return RobotCommand(*self._avoid(s))
+        m = rec.message
+        self.partner_id, self.partner_type = m.sender, m.piece_type
+        self.is_robot1 = self.robot_id < m.sender
+        self._reentered = False
+        self._paired_at = self._now
+        self._direction = rec.direction
+        command = _stop()
+        want_flip = self.strategy.flip_for(self.carried_type, m.piece_type)
+        if want_flip is not None and want_flip != self.flipped:
+            turn = self.strategy.flip_angle if want_flip else -self.strategy.flip_angle
+            self._servo_hold = self._held_servo(s) + turn
+            self.flipped = want_flip
+            command.servo_target = self._servo_hold
+        self._enter(RS.ALIGN_WITH_ROBOT)
+        return command
+
+    # --- 3.1.6 ----------------------------------------------------------------
+    def _align_with_robot(self, s: RobotSensors) -> RobotCommand:
+        rec = self._heard(s, self.partner_id)
+        if rec is not None and self._partner_left(rec):
+            return self._leave_pairing()
+        if self.is_robot1:
+            if rec is not None and is_aligned(rec.direction):
+                self._enter(RS.WAIT)
+                return _stop()
+            command = spin_command(self._direction)
+        elif not self._reentered:
+            if rec is not None and rec.message.state in (RS.ALIGN_WITH_ROBOT.value, RS.WAIT.value):
+                self._enter(RS.WAIT)
+                return _stop()
+            command = _stop()
+        else:
+            if rec is not None and rec.message.state == RS.WAIT.value and is_aligned(rec.direction):
+                self._enter(RS.APPROACH_ROBOT)
+                return _stop()
+            command = spin_command(self._direction)
+        return self._robot_checks() or command
+
+    # --- 3.1.7 ----------------------------------------------------------------
+    def _wait(self, s: RobotSensors) -> RobotCommand:
+        rec = self._heard(s, self.partner_id)
+        if rec is not None:
+            if self._partner_left(rec):
+                return self._leave_pairing()
+            state = rec.message.state
+            if not self.is_robot1 and state == RS.WAIT.value:
+                self._reentered = True
+                self._enter(RS.ALIGN_WITH_ROBOT)
+                return _stop()
+            if self.is_robot1 and state == RS.APPROACH_ROBOT.value:
+                self._enter(RS.APPROACH_ROBOT)
+                return RobotCommand(APPROACH_SPEED, APPROACH_SPEED)
+        return self._robot_checks() or _stop()
+
+    # --- 3.1.8 ----------------------------------------------------------------
+    def _approach_robot(self, s: RobotSensors) -> RobotCommand:
+        for r in s.inbox:
+            m = r.message
+            if m.is_lock and m.lock_robot == self.robot_id:
+                self.lock_type = m.lock_type
+                self._enter(RS.SEPARATE_ROBOTS)
+                return _stop()
+        if self.elapsed > STATE_TIMEOUT_STEPS:
+            return self._back_up(APPROACH_ROBOT_BACKUP_STEPS, RS.SEARCH_FOR_ROBOT)
+        return RobotCommand(APPROACH_SPEED, APPROACH_SPEED)
+
+    # --- 3.1.9 ----------------------------------------------------------------
+    def _separate_robots(self, s: RobotSensors) -> RobotCommand:
+        if not self._begun:
+            self._begun = True
+            return self._separate_begin(s)
+        # A keeper stays put while the other robot backs away and its servo turns.
+        settled = self._servo_settled(s) or self.elapsed > STATE_TIMEOUT_STEPS
+        if self.elapsed >= SEPARATE_BACKUP_STEPS + SEPARATE_SPIN_STEPS and settled:
+            self._clear_partner()
+            self._enter(RS.SEARCH_FOR_ROBOT)
+        return _stop()
+
+    def _separate_begin(self, s: RobotSensors) -> RobotCommand:
+        new_type = self.lock_type if self.lock_type is not None else NO_TYPE
+        bond = self.plan.bond_for(self.carried_type, self.partner_type)
+        if bond is None:
+            bond = self.plan.bond_producing(new_type)
+        keeps = bond is not None and self.strategy.keeps_product(self.carried_type, bond)
+        if not keeps:
+            return self.detach_and_leave()
+        self.carried_type, self.flipped = new_type, False
+        command = _stop()
+        turn = self.strategy.turn_after_bond(new_type)
+        if turn:
+            self._servo_hold = self._held_servo(s) + turn
+            command.servo_target = self._servo_hold
+        return command
+
+    def detach_and_leave(self) -> RobotCommand:
+        """Unlock, back up 25 steps, spin 25 steps, then SEARCH_FOR_PIECE (3.1.9)."""
+        self._forget_piece()
+        self._clear_partner()
+        self._maneuver.extend(
+            [
+                [SEPARATE_BACKUP_STEPS, -BACKUP_SPEED, -BACKUP_SPEED],
+                [SEPARATE_SPIN_STEPS, -SEPARATE_SPIN_SPEED, SEPARATE_SPIN_SPEED],
+            ]
+        )
+        self._after = RS.SEARCH_FOR_PIECE
+        command = self._next_maneuver_command()
+        command.magnet, command.servo_target = False, 0.0
+        return command
+
+    _HANDLERS: ClassVar[dict] = {
+        RS.SEARCH_FOR_PIECE: _search_for_piece,
+        RS.ALIGN_WITH_PIECE: _align_with_piece,
+        RS.APPROACH_PIECE: _approach_piece,
+        RS.ROTATE_PIECE: _rotate_piece,
+        RS.SEARCH_FOR_ROBOT: _search_for_robot,
+        RS.ALIGN_WITH_ROBOT: _align_with_robot,
+        RS.WAIT: _wait,
+        RS.APPROACH_ROBOT: _approach_robot,
+        RS.SEPARATE_ROBOTS: _separate_robots,
+    }
+
+    # --- helpers ----------------------------------------------------------------
+    def _enter(self, new: RobotState) -> None:
+        self.transitions.append((self._now, self.state, new))
+        self.state = new
+        self._entered = self._last_heard = self._now
+        self._begun = False
+
+    def _heard(self, s: RobotSensors, sender: int) -> Received | None:
+        """The last message of ``sender`` in this step's inbox (updates silence)."""
+        found = None
+        for r in s.inbox:
+            if r.message.sender == sender and not r.message.is_lock:
+                found = r
+        if found is not None:
+            self._last_heard = self._now
+            self._direction = found.direction
+        return found
+
+    def _silent(self) -> bool:
+        return self._now - self._last_heard > MESSAGE_SILENCE_STEPS
+
+    def _robot_checks(self) -> RobotCommand | None:
+        """Error checks of ALIGN_WITH_ROBOT and WAIT (3.1.6, 3.1.7)."""
+        if self.elapsed > STATE_TIMEOUT_STEPS:
+            return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_ROBOT)
+        if self._silent():
+            return self._leave_pairing()
+        return None
+
+    def _compatible_robot(self, s: RobotSensors) -> Received | None:
+        found = [
+            r
+            for r in s.inbox
+            if r.message.sender_kind == ROBOT
+            and r.message.state == RS.SEARCH_FOR_ROBOT.value
+            and r.message.partner_id in (NO_ID, self.robot_id)
+            and self.strategy.pairing_bond(self.carried_type, r.message.piece_type) is not None
+        ]
+        return min(found, key=lambda r: (r.distance, r.message.sender)) if found else None
+
+    def _partner_left(self, rec: Received) -> bool:
+        """The partner pairs with another robot, or is searching again."""
+        m = rec.message
+        if m.partner_id not in (NO_ID, self.robot_id):
+            return True
+        return m.state not in _PAIRING_STATES and self._now - self._paired_at > PAIRING_GRACE_STEPS
+
+    def _leave_pairing(self) -> RobotCommand:
+        self._clear_partner()
+        self._enter(RS.SEARCH_FOR_ROBOT)
+        return _stop()
+
+    def _give_up_piece(self, release: bool = False) -> RobotCommand:
+        self._forget_piece()
+        self._enter(RS.SEARCH_FOR_PIECE)
+        command = _stop()
+        if release:
+            command.magnet, command.servo_target = False, 0.0
+        return command
+
+    def _back_up(
+        self, steps: int, then: RobotState, forget_piece: bool = False, release: bool = False
+    ) -> RobotCommand:
+        if forget_piece:
+            self._forget_piece()
+        self._clear_partner()
+        self._maneuver.append([steps, -BACKUP_SPEED, -BACKUP_SPEED])
+        self._after = then
+        command = self._next_maneuver_command()
+        if forget_piece:
+            command.magnet = False
+        if release:
+            command.servo_target = 0.0
+        return command
+
+    def _next_maneuver_command(self) -> RobotCommand:
+        phase = self._maneuver[0]
+        phase[0] -= 1
+        if phase[0] <= 0:
+            self._maneuver.popleft()
+        return RobotCommand(phase[1], phase[2])
+
+    def _forget_piece(self) -> None:
+        self.carried_type, self.carried_id = NO_TYPE, NO_ID
+        self.flipped, self.lock_type, self._servo_hold = False, None, None
+
+    def _clear_partner(self) -> None:
+        self.partner_id, self.partner_type = NO_ID, NO_TYPE
+        self._reentered = False
+
+    def _held_servo(self, s: RobotSensors) -> float:
+        return self._servo_hold if self._servo_hold is not None else s.servo_angle
+
+    def _servo_settled(self, s: RobotSensors) -> bool:
+        hold = self._servo_hold
+        return hold is None or abs(s.servo_angle - hold) < SERVO_SETTLED_TOL
+
+    def _avoid(self, s: RobotSensors) -> tuple[float, float]:
+        pre = s.braitenberg
+        return pre if pre is not None else braitenberg_wheels(s.ir)
+
+    def _emit(self) -> Message:
+        key = (
+            self.state,
+            self.carried_type,
+            self.carried_id,
+            self.partner_type,
+            self.partner_id,
+            self.flipped,
+        )
+        if key != self._message_key:
+            self._message_key = key
+            self._message = Message(
+                sender=self.robot_id,
+                sender_kind=ROBOT,
+                state=self.state.value,
+                piece_type=self.carried_type,
+                piece_id=self.carried_id,
+                partner_type=self.partner_type,
+                partner_id=self.partner_id,
+                piece_flipped=self.flipped,
+            )
+        return self._message
