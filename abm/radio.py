@@ -120,6 +120,7 @@ class _Emitter:
 
 
 DirectionFn = Callable[[int, np.ndarray], np.ndarray]
+BatchDirectionFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 class RadioMedium:
@@ -219,7 +220,9 @@ class RadioMedium:
         self,
         positions: np.ndarray,
         receivers: Sequence[int],
-        direction: DirectionFn,
+        direction: DirectionFn | None = None,
+        *,
+        directions: BatchDirectionFn | None = None,
     ) -> dict[int, list]:
         """Deliver this step's packets; returns the next step's inboxes.
 
@@ -227,7 +230,9 @@ class RadioMedium:
             positions: ``(A, 2)`` ground positions of every agent, by agent id.
             receivers: Ids of agents that listen this step (awake agents).
             direction: ``direction(receiver_id, points (K, 2)) -> (K, 3)`` unit
-                vectors in the receiver's frame.
+                vectors in the receiver's frame (one call per receiver).
+            directions: Vectorised alternative, ``directions(receiver_ids (M,),
+                points (M, 2)) -> (M, 3)`` for all deliveries at once.
 
         Returns:
             ``{receiver_id: [received, ...]}`` for receivers that got packets,
@@ -247,30 +252,46 @@ class RadioMedium:
         recv_arr = np.asarray(receivers, dtype=np.int64)
         tree = cKDTree(positions[sender_arr])
         hits = tree.query_ball_point(positions[recv_arr], self.radius, return_sorted=True)
-        inboxes: dict[int, list] = {}
+        lengths = np.fromiter((len(h) for h in hits), dtype=np.int64, count=len(hits))
+        if lengths.sum() == 0:
+            return {}
+        pair_idx = np.fromiter(
+            (i for h in hits for i in h), dtype=np.int64, count=int(lengths.sum())
+        )
+        pair_recv = np.repeat(recv_arr, lengths)
+        keep = sender_arr[pair_idx] != pair_recv
         loss = self.faults.packet_loss
+        if loss > 0.0:
+            alive = self.rng.random(int(keep.sum())) >= loss
+            self.lost += int((~alive).sum())
+            keep[np.flatnonzero(keep)[~alive]] = False
+        pair_idx, pair_recv = pair_idx[keep], pair_recv[keep]
+        if len(pair_idx) == 0:
+            return {}
+        pts = positions[sender_arr[pair_idx]]
+        if directions is not None:
+            dirs = np.asarray(directions(pair_recv, pts), dtype=float)
+        else:
+            dirs = np.empty((len(pair_idx), 3))
+            bounds = np.flatnonzero(np.diff(pair_recv)) + 1
+            for lo, hi in zip(
+                np.r_[0, bounds].tolist(), np.r_[bounds, len(pair_recv)].tolist(), strict=True
+            ):
+                dirs[lo:hi] = direction(int(pair_recv[lo]), pts[lo:hi])
         noise = self.faults.direction_noise
-        for rid, idx in zip(recv_arr.tolist(), hits, strict=True):
-            if not idx:
-                continue
-            idx = [i for i in idx if senders[i] != rid]
-            if loss > 0.0 and idx:
-                keep = self.rng.random(len(idx)) >= loss
-                self.lost += int(len(idx) - keep.sum())
-                idx = [i for i, k in zip(idx, keep, strict=True) if k]
-            if not idx:
-                continue
-            pts = positions[sender_arr[idx]]
-            dirs = np.asarray(direction(rid, pts), dtype=float)
-            if noise > 0.0:
-                dirs = dirs + self.rng.normal(0.0, noise, dirs.shape)
-                dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-            dist = np.hypot(*(pts - positions[rid]).T)
-            mk = self.make_received
-            inboxes[rid] = [
-                mk(messages[i], (float(d[0]), float(d[1]), float(d[2])), float(r))
-                for i, d, r in zip(idx, dirs.tolist(), dist.tolist(), strict=True)
-            ]
+        if noise > 0.0:
+            dirs = dirs + self.rng.normal(0.0, noise, dirs.shape)
+            dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        dist = np.hypot(*(pts - positions[pair_recv]).T)
+        mk = self.make_received
+        inboxes: dict[int, list] = {}
+        for rid, i, d, r in zip(
+            pair_recv.tolist(), pair_idx.tolist(), dirs.tolist(), dist.tolist(), strict=True
+        ):
+            box = inboxes.get(rid)
+            if box is None:
+                box = inboxes[rid] = []
+            box.append(mk(messages[i], (d[0], d[1], d[2]), r))
         return inboxes
 
 

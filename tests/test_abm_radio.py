@@ -144,3 +144,27 @@ def test_report_messages_use_their_encoded_size():
 
     m = Message(0, "robot", "SEARCH_FOR_PIECE", "0", -1)
     assert message_bytes(m) == len(encode(m)) < BYTES_PER_STEP
+
+
+def test_batch_directions_equal_per_receiver():
+    rng = np.random.default_rng(2)
+    pos = rng.uniform(-1, 1, (80, 2))
+
+    def per(rid, pts):
+        d = pts - pos[rid]
+        n = np.hypot(*d.T)[:, None]
+        return np.c_[d[:, :1], np.zeros(len(d)), d[:, 1:]] / n
+
+    def batch(rids, pts):
+        d = pts - pos[rids]
+        n = np.hypot(*d.T)[:, None]
+        return np.c_[d[:, :1], np.zeros(len(d)), d[:, 1:]] / n
+
+    def run(**kw):
+        radio = medium()
+        for s in range(0, 80, 2):
+            radio.send(s, Msg(s))
+        box = radio.route(pos, list(range(80)), **kw)
+        return {k: [(m.message.sender, m.direction, m.distance) for m in v] for k, v in box.items()}
+
+    assert run(direction=per) == run(directions=batch)

@@ -1,0 +1,126 @@
+"""The run on the real physics world: outputs, determinism, sleeping agents, invariants."""
+
+import csv
+import json
+from types import SimpleNamespace
+
+import pytest
+
+from abm.errors import InvariantError, ScenarioError
+from abm.recorder import EVENT_COLUMNS
+from abm.scenario import Scenario
+from abm.simulation import Simulation, run_scenario
+
+SHORT = Scenario(duration_s=12.0)
+
+
+def _read(path):
+    with open(path, newline="") as f:
+        return list(csv.reader(f))
+
+
+def test_report_scenario_short_writes_outputs(tmp_path):
+    summary = run_scenario(SHORT, tmp_path, plot=True)
+    names = sorted(p.name for p in tmp_path.iterdir())
+    assert names == ["events.csv", "species.csv", "summary.json", "yield.png"]
+    data = json.loads((tmp_path / "summary.json").read_text())
+    for key in (
+        "completed",
+        "yield",
+        "completion_time_s",
+        "sim_time_s",
+        "wall_time_s",
+        "real_time_factor",
+        "seed",
+        "robots",
+        "pieces",
+        "strategy",
+        "version",
+    ):
+        assert key in data
+    assert data == json.loads(json.dumps(summary))
+    assert data["robots"] == 4 and data["pieces"] == {"1": 1, "2": 2, "3": 1, "4": 1}
+    assert data["sim_time_s"] == pytest.approx(12.0, abs=0.032)
+    species = _read(tmp_path / "species.csv")
+    assert species[0] == ["time_s", "species", "count"]
+    times = sorted({float(r[0]) for r in species[1:]})
+    assert times[:3] == [0.0, 1.0, 2.0] and times[-1] == data["sim_time_s"]
+    first = {r[1]: int(r[2]) for r in species[1:] if float(r[0]) == 0.0}
+    assert first == {"1": 1, "2": 2, "3": 1, "4": 1, "5": 0, "6": 0, "7": 0, "8": 0}
+    events = _read(tmp_path / "events.csv")
+    assert tuple(events[0]) == EVENT_COLUMNS
+    kinds = {r[1] for r in events[1:]}
+    assert "robot_state" in kinds  # robots find pieces within seconds
+    for r in events[1:]:
+        if r[1] == "robot_state":
+            assert r[2] != "" and r[4] and r[5] and r[4] != r[5]
+
+
+def test_same_seed_byte_identical(tmp_path):
+    a, b, c = tmp_path / "a", tmp_path / "b", tmp_path / "c"
+    for d in (a, b, c):
+        d.mkdir()
+    sc = Scenario(duration_s=10.0, seed=3)
+    run_scenario(sc, a, plot=False)
+    run_scenario(sc, b, plot=False)
+    run_scenario(sc.replace(seed=4), c, plot=False)
+    for name in ("species.csv", "events.csv"):
+        assert (a / name).read_bytes() == (b / name).read_bytes()
+    assert (a / "events.csv").read_bytes() != (c / "events.csv").read_bytes()
+
+
+def test_sleeping_pieces_match_stepping_every_piece():
+    sc = Scenario(duration_s=15.0, seed=1)
+    out = []
+    for event_driven in (True, False):
+        sim = Simulation(sc, event_driven=event_driven)
+        try:
+            sim.run()
+        finally:
+            sim.close()
+        out.append((sim.recorder.events_csv(), sim.recorder.species_csv(), sim.pieces.steps_taken))
+    assert out[0][0] == out[1][0] and out[0][1] == out[1][1]
+    assert out[0][2] < out[1][2]  # and sleeping saved piece steps
+
+
+def test_no_out_dir_returns_tables():
+    summary = run_scenario(Scenario(duration_s=3.0), None)
+    assert list(summary["species_table"].columns) == ["time_s", "species", "count"]
+    assert list(summary["events_table"].columns) == list(EVENT_COLUMNS)
+
+
+def test_animation(tmp_path):
+    run_scenario(Scenario(duration_s=4.0), tmp_path, plot=False, animate=True)
+    gif = tmp_path / "run.gif"
+    assert gif.exists() and gif.stat().st_size > 1000
+
+
+def test_too_many_bodies():
+    with pytest.raises(ScenarioError, match="do not fit"):
+        Simulation(Scenario(robots=60, arena_radius=0.5))
+
+
+def test_injected_bad_bond_is_caught():
+    sim = Simulation(SHORT)
+    try:
+        one = sim.piece_types.index("1")
+        three = sim.piece_types.index("3")
+        sim.world.groups = lambda: [frozenset({one, three})]  # a 1-3 bond: not in the plan
+        events = SimpleNamespace(locks=[("side", one, three)], unlocks=[])
+        with pytest.raises(InvariantError) as err:
+            sim._handle_events(17, 576, events)
+    finally:
+        sim.close()
+    msg = str(err.value)
+    assert "step 17" in msg and f"pieces {min(one, three)}, {max(one, three)}" in msg
+    assert "plan-bonds-only" in msg
+
+
+def test_injected_second_piece_on_a_bar_is_caught():
+    sim = Simulation(SHORT)
+    try:
+        sim._handle_events(5, 192, SimpleNamespace(locks=[("bar", 0, 1)], unlocks=[]))
+        with pytest.raises(InvariantError, match="one-assembly-per-robot"):
+            sim._handle_events(6, 224, SimpleNamespace(locks=[("bar", 0, 2)], unlocks=[]))
+    finally:
+        sim.close()
