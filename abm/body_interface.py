@@ -26,6 +26,7 @@ import numpy as np
 from abm.braitenberg import braitenberg_speeds
 from abm.seam import PieceCommand, PieceSensors, Received, RobotCommand, RobotSensors
 from physics.magnets import ConnectorRule
+from physics.radio_geometry import report_directions
 from reactions.plan import AssemblyPlan
 
 
@@ -112,6 +113,8 @@ class BodyInterface:
         self._right = np.zeros(n_robots)
         self.servo_angles = np.zeros(n_robots)
         self._servo_moving = np.ones(n_robots, dtype=bool)
+        self._origin = np.zeros((n_robots + n_pieces, 2))
+        self._forward = np.zeros(n_robots + n_pieces)
 
     # -- sensors -----------------------------------------------------------
     def robot_sensors(
@@ -184,13 +187,42 @@ class BodyInterface:
 
     # -- radio geometry ------------------------------------------------------
     def positions(self) -> np.ndarray:
-        """Ground positions of every agent by agent id (robots, then pieces)."""
+        """Ground positions of every agent by agent id (robots, then pieces).
+
+        Also caches the poses and the robots' headings for :meth:`directions`.
+        """
         rp = self.world.robot_poses()
         pp = self.world.piece_poses()
-        out = np.empty((self.n_robots + self.n_pieces, 2))
-        out[: self.n_robots] = rp[:, :2]
-        out[self.n_robots :] = pp[:, :2]
+        R = self.n_robots
+        out = np.empty((R + self.n_pieces, 2))
+        out[:R] = rp[:, :2]
+        out[R:] = pp[:, :2]
+        fwd = np.zeros(R + self.n_pieces)
+        fwd[:R] = rp[:, 2]
+        self._origin, self._forward = out, fwd
         return out
+
+    def cache_forward(self, listening_pieces: Sequence[int]) -> None:
+        """Cache ``World.piece_forward`` (the outward face's axis) of listening pieces."""
+        R, fwd = self.n_robots, self._forward
+        for q in listening_pieces:
+            fwd[R + q] = self.world.piece_forward(q)
+
+    def directions(self, receivers: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Unit directions from each receiver to its point, in the receiver's report frame.
+
+        Vectorised form of ``World.robot_direction_to`` / ``piece_direction_to``
+        (same function, ``physics.radio_geometry.report_directions``), using the
+        poses and forward angles cached by :meth:`positions`.
+
+        Args:
+            receivers: Agent ids, shape ``(M,)``.
+            points: Emitter positions, shape ``(M, 2)``.
+
+        Returns:
+            Shape ``(M, 3)``.
+        """
+        return report_directions(self._origin[receivers], self._forward[receivers], points)
 
     def direction(self, agent: int, points: np.ndarray) -> np.ndarray:
         """Unit directions from agent ``agent`` to ``points`` in its own frame."""
