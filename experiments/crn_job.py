@@ -15,6 +15,7 @@ Job keys (the ``[base]`` table of a sweep, every key optional)::
     bond_rate = 0.02            # robot: bond constant per pair of carrying robots
     t_end = 1200.0              # simulated seconds
     points = 121                # species samples from 0 to t_end inclusive
+    completion_time = "exact"   # "exact" (event log) | "grid" (first sample at the end count)
     [initial]                   # override initial counts (any network species)
 
 Rate constants not given default to the geometric ones of
@@ -24,9 +25,11 @@ parameter). For a network file, the rates and initial counts are the file's
 
 A replicate reports ``completed`` (final products at ``t_end``), ``yield``
 (completed over the finals the base pieces allow), ``completion_time_s``
-(exact time of the last reaction that made a final product, from the event
-log) and a species table in which a plan species counts free and carried
-copies together (as the robot simulation counts them), plus the robot
+(with ``completion_time = "exact"`` the time of the last reaction that made a
+final product, from the event log; with ``"grid"`` the first sample at the
+final count, which avoids recording every event of a long reversible run)
+and a species table in which a plan species counts free and carried copies
+together (as the robot simulation counts them), plus the robot
 species ``idle`` and ``carrying_<s>`` of the robot network.
 """
 
@@ -45,7 +48,7 @@ from experiments.errors import ConfigError
 NETWORK_KINDS = ("planned", "stochastic", "robot")
 KEYS = ("network", "plan", "puzzles", "pieces", "robots", "arena_radius", "rate",
         "bond_probability", "encounter_rate", "detachment_rate", "pickup_rate", "bond_rate",
-        "t_end", "points", "initial")
+        "t_end", "points", "initial", "completion_time")
 DEFAULTS = {"network": "planned", "puzzles": 1, "robots": 4, "t_end": 1200.0, "points": 121,
             "bond_probability": 0.5, "detachment_rate": 0.001}
 
@@ -115,6 +118,9 @@ def build_crn(job: Mapping[str, Any], base_dir: Path):
         raise ConfigError(f"t_end = {t_end!r}: must be a number > 0 (seconds)")
     if isinstance(points, bool) or not isinstance(points, int) or points < 2:
         raise ConfigError(f"points = {points!r}: must be an integer >= 2")
+    if job.get("completion_time", "exact") not in ("exact", "grid"):
+        raise ConfigError(f"completion_time = {job['completion_time']!r}: must be 'exact' or "
+                          "'grid'")
     return net, plan
 
 
@@ -173,18 +179,23 @@ def run_crn_job(job: Mapping[str, Any], seed: int, base_dir: Path,
     net, plan = build_crn(job, base_dir)
     full = {**DEFAULTS, **job}
     times = time_grid(float(full["t_end"]), int(full["points"]))
-    res = simulate_ssa(net, times, 1, seed, quantiles=None, event_log=True)
+    exact = full.get("completion_time", "exact") == "exact"
+    res = simulate_ssa(net, times, 1, seed, quantiles=None, event_log=exact or events)
     counts = np.rint(res.mean).astype(np.int64)
     columns = plan_species_counts(plan, net.species, counts)
     finals = [s for s in plan.finals if s in columns]
     completed = int(sum(columns[s][-1] for s in finals))
     possible = plan.max_products(_base_content(plan, net))
-    log = res.event_logs[0]
-    final_idx = [net.index[s] for s in plan.finals if s in net.index]
-    makes_final = (net.stoichiometry[:, final_idx].sum(axis=1) > 0
-                   if final_idx else np.zeros(net.n_reactions, bool))
-    fired_final = log.times[makes_final[log.reactions]] if log.times.size else log.times
-    completion = float(fired_final[-1]) if completed > 0 and fired_final.size else None
+    final_count = sum(columns[s] for s in finals) if finals else np.zeros(times.size, int)
+    completion = None
+    if completed > 0 and exact:
+        log = res.event_logs[0]
+        final_idx = [net.index[s] for s in plan.finals if s in net.index]
+        makes_final = net.stoichiometry[:, final_idx].sum(axis=1) > 0
+        fired = log.times[makes_final[log.reactions]]
+        completion = float(fired[-1]) if fired.size else None
+    elif completed > 0:
+        completion = float(times[np.argmax(final_count == final_count[-1])])
     names = list(columns)
     species_table = pd.DataFrame({
         "time_s": np.repeat(times, len(names)),
@@ -196,6 +207,7 @@ def run_crn_job(job: Mapping[str, Any], seed: int, base_dir: Path,
         "completion_time_s": completion, "sim_time_s": float(times[-1]),
         "species_table": species_table}
     if events:
+        log = res.event_logs[0]
         out["events_table"] = pd.DataFrame({
             "time_s": log.times, "kind": "reaction",
             "reaction": np.array([net.reactions[j].name for j in log.reactions], dtype=object)})

@@ -1,0 +1,110 @@
+"""Benchmark: parallel efficiency of a sweep with 2 workers against 1.
+
+Runs the same sweep twice, with ``workers=1`` (in this process) and with
+``workers=2`` (a process pool, start-up included), on replicates of a few
+seconds each, and prints ``efficiency = T1 / (2 T2)`` (target >= 0.90).
+
+Workloads: ``crn`` (default): exact SSA trajectories of the report's plan as a
+reversible stochastic network with many pieces, the horizon calibrated so one
+replicate takes ``seconds`` on this machine; ``toy``: a CPU-bound
+stand-in (``experiments.toy_jobs.birth_curve`` with ``busy_s``).
+
+Run: ``swarm-assembly bench sweep`` or ``python -m experiments.bench_sweep
+[--json] [--replicates N] [--seconds S] [--workload crn|toy]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+from experiments.sweep import run_sweep
+
+
+def _calibrated_crn_job(seconds: float) -> dict:
+    from experiments.crn_job import run_crn_job
+
+    job = {"network": "stochastic", "puzzles": 200, "bond_probability": 0.5,
+           "encounter_rate": 0.01, "detachment_rate": 0.05, "t_end": 20.0, "points": 51,
+           "completion_time": "grid"}
+    run_crn_job(job, 0, Path("."))  # numba compile / cache load outside the timing
+    for _ in range(3):
+        start = time.perf_counter()
+        run_crn_job(job, 0, Path("."))
+        wall = max(time.perf_counter() - start, 1e-3)
+        job["t_end"] = round(job["t_end"] * seconds / wall, 1)
+        if abs(wall - seconds) / seconds < 0.1:
+            break
+    return job
+
+
+def _write_config(path: Path, workload: str, replicates: int, seconds: float) -> None:
+    if workload == "crn":
+        job = _calibrated_crn_job(seconds)
+        base = "\n".join(f"{k} = {json.dumps(v)}" for k, v in job.items())
+        kind = "crn"
+    else:
+        base = f'target = "experiments.toy_jobs:birth_curve"\nbusy_s = {seconds}'
+        kind = "python"
+    path.write_text(f'name = "bench"\nkind = "{kind}"\nreplicates = {replicates}\nseed = 1\n'
+                    f"[base]\n{base}\n", encoding="utf-8")
+
+
+def measure(workload: str = "crn", replicates: int = 12, seconds: float = 2.5) -> dict:
+    """Time the same sweep with 1 and 2 workers.
+
+    Args:
+        workload: ``"crn"`` or ``"toy"``.
+        replicates: Replicates in the sweep (an even number keeps 2 workers busy).
+        seconds: Target wall time of one replicate.
+
+    Returns:
+        ``workload, replicates, seconds_per_replicate, t1_s, t2_s, speedup, efficiency``.
+    """
+    with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
+        config = Path(tmp) / "bench.toml"
+        _write_config(config, workload, replicates, seconds)
+        times = {}
+        for workers in (1, 2):
+            start = time.perf_counter()
+            run_sweep(config, Path(tmp) / f"w{workers}", workers=workers, progress=False)
+            times[workers] = time.perf_counter() - start
+    speedup = times[1] / times[2]
+    return {"workload": workload, "replicates": replicates,
+            "seconds_per_replicate": times[1] / replicates, "t1_s": times[1], "t2_s": times[2],
+            "speedup": speedup, "efficiency": speedup / 2}
+
+
+def main(as_json: bool = False, workload: str = "crn", replicates: int = 12,
+         seconds: float = 2.5) -> None:
+    """Print the parallel efficiency of 2 workers against 1.
+
+    Args:
+        as_json: Print one JSON object instead of a table.
+        workload: ``"crn"`` or ``"toy"``.
+        replicates: Replicates per run.
+        seconds: Target seconds per replicate.
+    """
+    row = measure(workload, replicates, seconds)
+    if as_json:
+        print(json.dumps(row))
+        return
+    print(f"sweep bench ({row['workload']}): {row['replicates']} replicates of "
+          f"{row['seconds_per_replicate']:.2f} s")
+    print(f"  1 worker : {row['t1_s']:8.2f} s")
+    print(f"  2 workers: {row['t2_s']:8.2f} s   speedup {row['speedup']:.2f}x")
+    print(f"  parallel efficiency (2 vs 1): {row['efficiency']:.1%}  (target >= 90%)")
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(prog="python -m experiments.bench_sweep")
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--workload", choices=("crn", "toy"), default="crn")
+    parser.add_argument("--replicates", type=int, default=12)
+    parser.add_argument("--seconds", type=float, default=2.5)
+    args = parser.parse_args()
+    main(as_json=args.json, workload=args.workload, replicates=args.replicates,
+         seconds=args.seconds)
