@@ -1,0 +1,119 @@
+"""Magnets as Webots connectors: the rule and the vectorised search for pairs in position.
+
+Two magnets are *in position* when their origins are closer than the rule's
+distance tolerance and their outward axes are anti-parallel within its axis
+tolerance (domain.md section 3); a pair locks only if the rule also calls it
+compatible. The search is pure NumPy/SciPy: the world turns the pairs it
+returns into Bullet constraints.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+DISTANCE_TOLERANCE = 0.02
+"""Report: magnets lock within 2 cm (m)."""
+AXIS_TOLERANCE = 0.2
+"""Report: and with their axes within 0.2 rad of anti-parallel (rad)."""
+
+
+class ConnectorRule:
+    """Which side-magnet pairs may lock, and the tolerances of being in position.
+
+    Subclass it (or pass any object with ``compatible`` and, optionally, the two
+    tolerance attributes) to make compatibility depend on the plan and the
+    current species.
+
+    Attributes:
+        distance_tolerance: largest distance between magnet origins (m).
+        axis_tolerance: largest angle between one axis and the other's opposite (rad).
+    """
+
+    def __init__(
+        self, distance_tolerance: float = DISTANCE_TOLERANCE, axis_tolerance: float = AXIS_TOLERANCE
+    ) -> None:
+        self.distance_tolerance = float(distance_tolerance)
+        self.axis_tolerance = float(axis_tolerance)
+
+    def compatible(self, piece_a: int, face_a: str, piece_b: int, face_b: str) -> bool:
+        """Whether side magnet ``face_a`` of ``piece_a`` may lock to ``face_b`` of ``piece_b``."""
+        return True
+
+
+class PuzzleConnectorRule(ConnectorRule):
+    """The default rule: a pair locks if its (type, face) pair is one of the puzzle's bonds.
+
+    Args:
+        piece_type: maps a piece index to its base type ("1".."4").
+        **tolerances: passed to :class:`ConnectorRule`.
+    """
+
+    def __init__(self, piece_type: Callable[[int], str], **tolerances: float) -> None:
+        super().__init__(**tolerances)
+        self._piece_type = piece_type
+
+    def compatible(self, piece_a: int, face_a: str, piece_b: int, face_b: str) -> bool:
+        """True when the two faces make one of the bonds of ``physics.puzzle.BOND_FACES``."""
+        from physics.puzzle import puzzle_compatible
+
+        return puzzle_compatible(
+            self._piece_type(piece_a), face_a, self._piece_type(piece_b), face_b
+        )
+
+
+def bar_candidates(tips: np.ndarray, tops: np.ndarray, distance: float) -> list[tuple[int, int]]:
+    """Bar-magnet / top-magnet pairs within ``distance``, nearest first per bar.
+
+    In the planar world both axes are vertical and opposed (the bar magnet faces
+    down, the top magnet up), so only the distance decides.
+
+    Args:
+        tips: bar magnet positions, shape (A, 2).
+        tops: free top magnet positions, shape (B, 2).
+        distance: distance tolerance (m).
+
+    Returns:
+        ``(i, j)`` index pairs into ``tips`` and ``tops``, ordered by i then distance.
+    """
+    if len(tips) == 0 or len(tops) == 0:
+        return []
+    tree = cKDTree(tops)
+    dist, idx = tree.query(tips, k=min(4, len(tops)), distance_upper_bound=distance)
+    dist = np.atleast_2d(dist.reshape(len(tips), -1))
+    idx = np.atleast_2d(idx.reshape(len(tips), -1))
+    out = []
+    for i in range(len(tips)):
+        for d, j in zip(dist[i], idx[i], strict=True):
+            if np.isfinite(d) and d < distance:
+                out.append((i, int(j)))
+    return out
+
+
+def side_candidates(
+    pos: np.ndarray, axis: np.ndarray, distance: float, axis_tolerance: float
+) -> list[tuple[int, int]]:
+    """Pairs of side magnets in position: close origins and opposed axes.
+
+    Args:
+        pos: magnet origins, shape (K, 2).
+        axis: outward unit axes, shape (K, 2).
+        distance: distance tolerance (m).
+        axis_tolerance: axis tolerance (rad).
+
+    Returns:
+        ``(i, j)`` with i < j, sorted by distance then indices.
+    """
+    if len(pos) < 2:
+        return []
+    pairs = cKDTree(pos).query_pairs(distance, output_type="ndarray")
+    if len(pairs) == 0:
+        return []
+    i, j = pairs[:, 0], pairs[:, 1]
+    d = np.linalg.norm(pos[i] - pos[j], axis=1)
+    cos_opp = -(axis[i] * axis[j]).sum(axis=1)
+    ok = (d < distance) & (cos_opp >= np.cos(axis_tolerance))
+    order = np.lexsort((j[ok], i[ok], d[ok]))
+    return [(int(a), int(b)) for a, b in zip(i[ok][order], j[ok][order], strict=True)]

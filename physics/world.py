@@ -1,0 +1,456 @@
+"""The PyBullet world the abm drives: robots, pieces, walls, magnets, one 32 ms step at a time.
+
+Planar world (see docs/physics.md): no gravity, no ground; robots and pieces
+stay at fixed heights. Each control step sets every robot's base velocity from
+the differential-drive equations (a kinematic drive) and Bullet resolves the
+contacts between robots, pieces and walls. Free pieces slide only while pushed
+(quasi-static floor friction). Poses are fetched once per step and cached.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+
+from physics.arena import WALL_HEIGHT, WALL_THICKNESS, HexArena
+from physics.bonds import BondBook, face_arrays
+from physics.errors import PhysicsConfigError
+from physics.ir import bullet_ir_distances, ir_distances
+from physics.magnets import ConnectorRule, PuzzleConnectorRule
+from physics.placement import place_discs
+from physics.puzzle import (
+    FACES,
+    PIECE_BOUND,
+    PIECE_MASS,
+    PIECE_SIZE,
+    PIECE_THICKNESS,
+    PIECE_TYPES,
+    default_outward_face,
+)
+from physics.radio_geometry import report_directions
+from physics.robot import (
+    BAR_LENGTH,
+    BODY_HEIGHT,
+    BODY_MASS,
+    BODY_RADIUS,
+    MAX_WHEEL_SPEED,
+    ir_noise_fraction,
+    ir_raw,
+)
+from physics.stepping import CONTROL_STEP, PIECE_Z, ROBOT_Z, StepMixin
+
+_FLAT_INERTIA = 1e3
+"""Inertia about the horizontal axes (kg m^2): contacts cannot tip bodies over."""
+
+
+def _yaw_quat(yaw: float) -> list[float]:
+    return [0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)]
+
+
+def _wrap(a: np.ndarray | float) -> np.ndarray | float:
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+class World(StepMixin):
+    """One PyBullet world in DIRECT mode with its own client.
+
+    Args:
+        arena: the walled hexagon (default: ``HexArena()``).
+        rng: the run's generator (IR noise, default placement).
+        ir_noise: add the response table's Gaussian noise to IR readings.
+        physics_substeps: Bullet steps per 32 ms control step (>= 1).
+        connector_rule: decides which side-magnet pairs may lock (default: the
+            puzzle's face pairs, :class:`physics.magnets.PuzzleConnectorRule`).
+
+    Raises:
+        PhysicsConfigError: for a non-positive or non-integer substep count.
+    """
+
+    def __init__(
+        self,
+        arena: HexArena | None = None,
+        rng: np.random.Generator | None = None,
+        ir_noise: bool = False,
+        physics_substeps: int = 1,
+        connector_rule: ConnectorRule | None = None,
+    ) -> None:
+        if not isinstance(physics_substeps, int) or physics_substeps < 1:
+            raise PhysicsConfigError(
+                f"physics_substeps must be a positive integer, got {physics_substeps!r}"
+            )
+        self.arena = arena if arena is not None else HexArena()
+        self.rng = rng if rng is not None else np.random.default_rng(0)
+        self.ir_noise = bool(ir_noise)
+        self.physics_substeps = physics_substeps
+        self.rule = (
+            connector_rule if connector_rule is not None else PuzzleConnectorRule(self.piece_type)
+        )
+        self._dist_tol = float(getattr(self.rule, "distance_tolerance", 0.02))
+        self._axis_tol = float(getattr(self.rule, "axis_tolerance", 0.2))
+        self.client_id = p.connect(p.DIRECT)
+        c = self.client_id
+        p.setGravity(0, 0, 0, physicsClientId=c)
+        p.setPhysicsEngineParameter(
+            fixedTimeStep=CONTROL_STEP, numSubSteps=physics_substeps,
+            deterministicOverlappingPairs=1, physicsClientId=c,
+        )  # fmt: skip
+        self._robot_shape = p.createCollisionShape(
+            p.GEOM_CYLINDER, radius=BODY_RADIUS, height=BODY_HEIGHT, physicsClientId=c
+        )
+        h = PIECE_SIZE / 2
+        self._piece_shape = p.createCollisionShape(
+            p.GEOM_BOX, halfExtents=[h, h, PIECE_THICKNESS / 2], physicsClientId=c
+        )
+        self.wall_body_ids: list[int] = []
+        for centre, yaw, length in self.arena.wall_segments():
+            shape = p.createCollisionShape(
+                p.GEOM_BOX, halfExtents=[WALL_THICKNESS / 2, length / 2, WALL_HEIGHT / 2],
+                physicsClientId=c,
+            )  # fmt: skip
+            self.wall_body_ids.append(
+                p.createMultiBody(0, shape, -1, [centre[0], centre[1], 0.05], _yaw_quat(yaw),
+                                  physicsClientId=c)
+            )  # fmt: skip
+        self.robot_body_ids: list[int] = []
+        self.piece_body_ids: list[int] = []
+        self._types: list[str] = []
+        self._rpose = np.zeros((0, 3))
+        self._ppose = np.zeros((0, 3))
+        self._rprev = np.zeros((0, 3))
+        self._pprev = np.zeros((0, 3))
+        self._left = np.zeros(0)
+        self._right = np.zeros(0)
+        self._servo = np.zeros(0)
+        self._servo_target = np.zeros(0)
+        self._armed = np.zeros(0, dtype=bool)
+        self._outward: list[str | None] = []
+        self.bonds = BondBook(c, self.robot_body_ids, self.piece_body_ids)
+        self._carried = np.zeros(0, dtype=bool)
+        self._pending_unlocks: list[tuple[str, int, int]] = []
+        self._step = 0
+        self._ir_cache: tuple[int, np.ndarray] | None = None
+        self.drift_corrections = 0
+        self._closed = False
+
+    # ---- building -----------------------------------------------------------
+    @property
+    def n_robots(self) -> int:
+        """Number of robots."""
+        return len(self.robot_body_ids)
+
+    @property
+    def n_pieces(self) -> int:
+        """Number of pieces."""
+        return len(self.piece_body_ids)
+
+    @property
+    def step_count(self) -> int:
+        """Control steps completed."""
+        return self._step
+
+    def _check_spot(self, what: str, x: float, y: float, heading: float, radius: float) -> None:
+        vals = (x, y, heading)
+        if not all(isinstance(v, int | float) and math.isfinite(v) for v in vals):
+            raise PhysicsConfigError(f"{what} pose must be finite numbers, got {vals!r}")
+        if self.arena.depth_outside(np.array([[x, y]]))[0] > -radius:
+            raise PhysicsConfigError(
+                f"{what} at ({x:.3f}, {y:.3f}) does not fit inside the arena "
+                f"(circumradius {self.arena.circumradius:.3f} m)"
+            )
+
+    def _new_body(self, mass: float, shape: int, x: float, y: float, z: float, heading: float,
+                  izz: float) -> int:  # fmt: skip
+        c = self.client_id
+        body = p.createMultiBody(mass, shape, -1, [x, y, z], _yaw_quat(heading), physicsClientId=c)
+        p.changeDynamics(
+            body, -1, linearDamping=0.0, angularDamping=0.0, restitution=0.0, lateralFriction=0.3,
+            localInertiaDiagonal=[_FLAT_INERTIA, _FLAT_INERTIA, izz],
+            activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=c,
+        )  # fmt: skip
+        return body
+
+    def add_robot(self, x: float, y: float, heading: float) -> int:
+        """Add a Khepera III at (x, y) facing ``heading`` (rad); returns its index."""
+        self._check_spot(f"robot {self.n_robots}", x, y, heading, BODY_RADIUS)
+        izz = 0.5 * BODY_MASS * BODY_RADIUS**2
+        body = self._new_body(BODY_MASS, self._robot_shape, x, y, ROBOT_Z, heading, izz)
+        self.robot_body_ids.append(body)
+        pose = np.array([[x, y, float(_wrap(heading))]])
+        self._rpose = np.vstack([self._rpose, pose])
+        self._rprev = np.vstack([self._rprev, pose])
+        self._left = np.append(self._left, 0.0)
+        self._right = np.append(self._right, 0.0)
+        self._servo = np.append(self._servo, 0.0)
+        self._servo_target = np.append(self._servo_target, 0.0)
+        self._armed = np.append(self._armed, False)
+        self._ir_cache = None
+        return self.n_robots - 1
+
+    def add_piece(self, piece_type: str, x: float, y: float, heading: float) -> int:
+        """Add a piece of type "1".."4" at (x, y) with yaw ``heading``; returns its index."""
+        if piece_type not in PIECE_TYPES:
+            raise PhysicsConfigError(
+                f"unknown piece type {piece_type!r}; valid types are {', '.join(PIECE_TYPES)}"
+            )
+        self._check_spot(f"piece {self.n_pieces}", x, y, heading, PIECE_BOUND)
+        izz = PIECE_MASS * PIECE_SIZE**2 / 6
+        body = self._new_body(PIECE_MASS, self._piece_shape, x, y, PIECE_Z, heading, izz)
+        self.piece_body_ids.append(body)
+        self._types.append(piece_type)
+        pose = np.array([[x, y, float(_wrap(heading))]])
+        self._ppose = np.vstack([self._ppose, pose])
+        self._pprev = np.vstack([self._pprev, pose])
+        self._outward.append(None)
+        self._carried = np.append(self._carried, False)
+        return self.n_pieces - 1
+
+    def place_random(
+        self,
+        n_robots: int,
+        piece_types: list[str],
+        rng: np.random.Generator | None = None,
+        max_tries: int = 2000,
+    ) -> tuple[list[int], list[int]]:
+        """Add robots and pieces at random non-overlapping spots with random headings.
+
+        Args:
+            n_robots: robots to add.
+            piece_types: the type of each piece to add.
+            rng: generator to draw from (default: the world's).
+            max_tries: candidate spots per body before giving up.
+
+        Returns:
+            ``(robot indices, piece indices)``.
+
+        Raises:
+            PhysicsConfigError: unknown piece type, negative count, or no room.
+        """
+        if not isinstance(n_robots, int) or n_robots < 0:
+            raise PhysicsConfigError(f"n_robots must be a non-negative integer, got {n_robots!r}")
+        for t in piece_types:
+            if t not in PIECE_TYPES:
+                raise PhysicsConfigError(
+                    f"unknown piece type {t!r}; valid types are {', '.join(PIECE_TYPES)}"
+                )
+        rng = rng if rng is not None else self.rng
+        radii = [BODY_RADIUS] * n_robots + [PIECE_BOUND] * len(piece_types)
+        labels = [f"robot {i}" for i in range(n_robots)] + [
+            f"piece {i} (type {t})" for i, t in enumerate(piece_types)
+        ]
+        existing = np.vstack([self._rpose[:, :2], self._ppose[:, :2]])
+        ex_r = np.array([BODY_RADIUS] * self.n_robots + [PIECE_BOUND] * self.n_pieces)
+        xy = place_discs(self.arena, radii, labels, rng, max_tries, existing, ex_r)
+        headings = rng.uniform(-np.pi, np.pi, size=len(radii))
+        robots = [self.add_robot(*xy[i], headings[i]) for i in range(n_robots)]
+        pieces = [
+            self.add_piece(t, *xy[n_robots + i], headings[n_robots + i])
+            for i, t in enumerate(piece_types)
+        ]
+        return robots, pieces
+
+    # ---- commands -----------------------------------------------------------
+    def _robot(self, r: int) -> int:
+        if not (isinstance(r, int | np.integer) and 0 <= r < self.n_robots):
+            raise PhysicsConfigError(f"robot index must be in 0..{self.n_robots - 1}, got {r!r}")
+        return int(r)
+
+    def _piece(self, q: int) -> int:
+        if not (isinstance(q, int | np.integer) and 0 <= q < self.n_pieces):
+            raise PhysicsConfigError(f"piece index must be in 0..{self.n_pieces - 1}, got {q!r}")
+        return int(q)
+
+    def set_wheel_speeds(self, left: np.ndarray, right: np.ndarray) -> None:
+        """Set every robot's wheel speeds (rad/s, shape (R,)), clamped to +/-19.1."""
+        left = np.asarray(left, dtype=float).reshape(-1)
+        right = np.asarray(right, dtype=float).reshape(-1)
+        if left.shape != (self.n_robots,) or right.shape != (self.n_robots,):
+            raise PhysicsConfigError(
+                f"wheel speeds need shape ({self.n_robots},), got {left.shape} and {right.shape}"
+            )
+        if not (np.isfinite(left).all() and np.isfinite(right).all()):
+            raise PhysicsConfigError("wheel speeds must be finite")
+        self._left = np.clip(left, -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED)
+        self._right = np.clip(right, -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED)
+
+    def set_servo_target(self, r: int, angle: float) -> None:
+        """Command robot r's servo to an absolute angle (rad; turns at most 3 rad/s)."""
+        r = self._robot(r)
+        if not math.isfinite(angle):
+            raise PhysicsConfigError(f"servo angle must be finite, got {angle!r}")
+        self._servo_target[r] = float(angle)
+
+    def servo_angle(self, r: int) -> float:
+        """Robot r's current servo angle (rad)."""
+        return float(self._servo[self._robot(r)])
+
+    def set_bar_magnet(self, r: int, armed: bool) -> None:
+        """Arm (lock when a top magnet is in position) or release robot r's bar magnet.
+
+        Releasing takes effect at once and is safe to repeat.
+        """
+        r = self._robot(r)
+        self._armed[r] = bool(armed)
+        if not armed:
+            q = self.bonds.unlock_bar(r)
+            if q is not None:
+                self._pending_unlocks.append(("bar", r, q))
+                self._links_changed()
+
+    def bar_magnet_locked(self, r: int) -> bool:
+        """Whether robot r's bar magnet holds a piece."""
+        return self._robot(r) in self.bonds.bar
+
+    def bar_piece(self, r: int) -> int | None:
+        """The piece robot r holds, or None."""
+        link = self.bonds.bar.get(self._robot(r))
+        return None if link is None else link.piece
+
+    def set_outward_face(self, q: int, face: str | None) -> None:
+        """Arm side magnet ``face`` of piece q (autoLock), or none with ``None``."""
+        q = self._piece(q)
+        if face is not None and face not in FACES[self._types[q]]:
+            raise PhysicsConfigError(
+                f"piece {q} (type {self._types[q]}) has no side magnet {face!r}; "
+                f"its faces are {', '.join(FACES[self._types[q]])}"
+            )
+        self._outward[q] = face
+
+    def outward_face(self, q: int) -> str | None:
+        """The armed side magnet of piece q, or None."""
+        return self._outward[self._piece(q)]
+
+    def unlock_side(self, q: int) -> None:
+        """Release every side link of piece q (safe to repeat)."""
+        released = self.bonds.unlock_side(self._piece(q))
+        for a, b in released:
+            self._pending_unlocks.append(("side", a, b))
+        if released:
+            self._links_changed()
+
+    def side_locked(self, q: int) -> bool:
+        """Whether piece q's armed side magnet is locked (any side link if none is armed)."""
+        q = self._piece(q)
+        face = self._outward[q]
+        if face is None:
+            return any(k[0] == q for k in self.bonds.side)
+        return (q, face) in self.bonds.side
+
+    def side_links(self, q: int) -> dict[str, tuple[int, str]]:
+        """Piece q's locked side magnets: face -> (other piece, other face)."""
+        q = self._piece(q)
+        return {f: (ln.other, ln.other_face) for (a, f), ln in self.bonds.side.items() if a == q}
+
+    def top_locked(self, q: int) -> bool:
+        """Whether a bar magnet holds piece q's top magnet."""
+        return self._piece(q) in self.bonds.top
+
+    def carrier(self, q: int) -> int | None:
+        """The robot holding piece q's top magnet, or None."""
+        return self.bonds.top.get(self._piece(q))
+
+    def piece_type(self, q: int) -> str:
+        """Base type of piece q."""
+        return self._types[q]
+
+    def groups(self) -> list[frozenset[int]]:
+        """Pieces joined by side locks: every group, singletons included."""
+        return self.bonds.groups(self.n_pieces)
+
+    def group_of(self, q: int) -> frozenset[int]:
+        """The group of piece q."""
+        return frozenset(self.bonds.group(self._piece(q)))
+
+    # ---- queries ------------------------------------------------------------
+    def robot_poses(self) -> np.ndarray:
+        """Robot poses (x, y, heading), shape (R, 3), as of the last step (a copy)."""
+        return self._rpose.copy()
+
+    def piece_poses(self) -> np.ndarray:
+        """Piece poses (x, y, yaw), shape (P, 3), as of the last step (a copy)."""
+        return self._ppose.copy()
+
+    def robot_velocities(self) -> np.ndarray:
+        """Robot (vx, vy, omega) over the last step, from the cached poses, shape (R, 3)."""
+        d = self._rpose - self._rprev
+        d[:, 2] = _wrap(d[:, 2])
+        return d / CONTROL_STEP
+
+    def piece_velocities(self) -> np.ndarray:
+        """Piece (vx, vy, omega) over the last step, shape (P, 3)."""
+        d = self._ppose - self._pprev
+        d[:, 2] = _wrap(d[:, 2])
+        return d / CONTROL_STEP
+
+    def bar_tips(self) -> np.ndarray:
+        """World positions of the bar magnets, shape (R, 2)."""
+        h = self._rpose[:, 2]
+        return self._rpose[:, :2] + BAR_LENGTH * np.stack([np.cos(h), np.sin(h)], axis=1)
+
+    def ir_distances(self) -> np.ndarray:
+        """Distance along each IR ray to the first obstacle (m, inf if none), shape (R, 9)."""
+        return ir_distances(self._rpose, self.arena)
+
+    def ir_distances_bullet(self) -> np.ndarray:
+        """The same by Bullet's ``rayTestBatch`` (reference for tests; slow)."""
+        return bullet_ir_distances(self.client_id, self.robot_body_ids, self._rpose)
+
+    def read_ir(self) -> np.ndarray:
+        """Raw IR values per domain.md section 1, shape (R, 9); noisy if ``ir_noise``.
+
+        Computed once per step (the noise too): repeated calls in a step agree.
+        """
+        if self._ir_cache is not None and self._ir_cache[0] == self._step:
+            return self._ir_cache[1].copy()
+        dist = self.ir_distances()
+        raw = ir_raw(dist)
+        if self.ir_noise:
+            sigma = ir_noise_fraction(dist) * raw
+            raw = np.maximum(raw + sigma * self.rng.standard_normal(raw.shape), 0.0)
+        self._ir_cache = (self._step, raw)
+        return raw.copy()
+
+    def robot_direction_to(self, r: int, points: np.ndarray) -> np.ndarray:
+        """Unit directions (K, 3) from robot r to points (K, 2) in its report frame.
+
+        x right, y up (0 here), z behind: a point dead ahead reads (0, 0, -1).
+        """
+        r = self._robot(r)
+        pose = self._rpose[r]
+        return report_directions(pose[:2], pose[2], np.asarray(points, dtype=float).reshape(-1, 2))
+
+    def piece_forward(self, q: int, face: str | None = None) -> float:
+        """World angle of the -z axis of piece q's report frame: its outward face's axis.
+
+        The face is ``face``, else the armed face, else the type's carried outward face.
+        """
+        q = self._piece(q)
+        face = face or self._outward[q] or default_outward_face(self._types[q])
+        _, axis = face_arrays([face])
+        return float(self._ppose[q, 2] + math.atan2(axis[0, 1], axis[0, 0]))
+
+    def piece_direction_to(self, q: int, points: np.ndarray, face: str | None = None) -> np.ndarray:
+        """Unit directions (K, 3) from piece q to points in its report frame.
+
+        The frame is the robot's with forward (-z) along the outward face's axis,
+        so an emitter straight behind that face (the carrying robot once the piece
+        is turned right) reads z = +1, and atan2(x, z) is the turn it still needs.
+        See docs/puzzle.md.
+        """
+        pose = self._ppose[self._piece(q)]
+        fwd = self.piece_forward(q, face)
+        return report_directions(pose[:2], fwd, np.asarray(points, dtype=float).reshape(-1, 2))
+
+    def render_top_down(self, path: str | Path | None = None, size_px: int = 600) -> np.ndarray:
+        """A top-down RGB image of the world (matplotlib); saved to ``path`` if given."""
+        from physics.render import render_world
+
+        return render_world(self, path, size_px)
+
+    def __enter__(self) -> World:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
