@@ -69,6 +69,7 @@ def run_abm_job(job: Mapping[str, Any], seed: int, base_dir: Path,
 
     scenario = build_scenario(job, seed, base_dir)
     summary = dict(run_scenario(scenario, None, animate=False, plot=False, progress=False))
+    summary.setdefault("possible", scenario.possible)
     if not events:
         summary.pop("events_table", None)
     return summary

@@ -204,6 +204,7 @@ def run_crn_job(job: Mapping[str, Any], seed: int, base_dir: Path,
     })
     out: dict[str, Any] = {
         "completed": completed, "yield": completed / possible if possible else 0.0,
+        "possible": possible,
         "completion_time_s": completion, "sim_time_s": float(times[-1]),
         "species_table": species_table}
     if events:

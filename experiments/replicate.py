@@ -14,6 +14,7 @@ Job kinds (the ``kind`` of the sweep config):
 - ``python``: ``target = "package.module:function"``; the function is called
   as ``function(seed=seed, **other_base_keys)`` and returns a mapping with at
   least ``completed``, ``yield`` and ``completion_time_s`` and optionally
+  ``possible`` (finals the pieces allow), ``sim_time_s``,
   ``species_table`` (``time_s, species, count``) and ``events_table``.
 """
 
@@ -67,7 +68,7 @@ class ReplicateResult:
 
     Attributes:
         row: ``run, point, replicate, <params>, seed, completed, yield,
-            completion_time_s, sim_time_s, wall_time_s, status, error``.
+            possible, completion_time_s, sim_time_s, wall_time_s, status, error``.
         species: Long table ``time_s, species, count`` (may be empty).
         events: Event log (``None`` unless asked for).
     """
@@ -142,7 +143,9 @@ def run_replicate(task: ReplicateTask) -> ReplicateResult:
         species = (pd.DataFrame(columns=list(SPECIES_COLUMNS)) if species is None
                    else pd.DataFrame(species)[list(SPECIES_COLUMNS)])
         events = out.get("events_table") if task.events else None
+        possible = out.get("possible")
         row.update(completed=int(out["completed"]), **{"yield": float(out["yield"])},
+                   possible=None if possible is None else int(possible),
                    completion_time_s=_none_if_nan(out.get("completion_time_s")),
                    sim_time_s=_none_if_nan(out.get("sim_time_s")),
                    status="ok", error=None)
@@ -152,7 +155,8 @@ def run_replicate(task: ReplicateTask) -> ReplicateResult:
         last = traceback.extract_tb(err.__traceback__)[-1] if err.__traceback__ else None
         where = f" ({Path(last.filename).name}:{last.lineno})" if last else ""
         message = f"{type(err).__name__}: {err}{where}".replace("\n", " ")
-        row.update(completed=None, **{"yield": None}, completion_time_s=None, sim_time_s=None,
+        row.update(completed=None, **{"yield": None}, possible=None, completion_time_s=None,
+                   sim_time_s=None,
                    status="error", error=message)
         result = ReplicateResult(row, pd.DataFrame(columns=list(SPECIES_COLUMNS)),
                                  None)

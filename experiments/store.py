@@ -34,8 +34,8 @@ from experiments.replicate import SPECIES_COLUMNS, ReplicateResult
 from experiments.sweep_config import SweepConfig
 
 PART_RE = re.compile(r"^r(\d{7})$")
-RESULT_COLUMNS = ("seed", "completed", "yield", "completion_time_s", "sim_time_s",
-                  "wall_time_s", "status", "error")
+RESULT_COLUMNS = ("seed", "completed", "yield", "possible", "completion_time_s",
+                  "sim_time_s", "wall_time_s", "status", "error")
 KEY_COLUMNS = ("run", "point", "replicate")
 
 
@@ -151,6 +151,7 @@ class SweepStore:
             table[col] = table[col].astype("int64")
         table["seed"] = table["seed"].astype("int64")
         table["completed"] = table["completed"].astype("Int64")
+        table["possible"] = table["possible"].astype("Int64")
         for col in ("yield", "completion_time_s", "sim_time_s", "wall_time_s"):
             table[col] = table[col].astype("float64")
         table["status"] = table["status"].astype(str)

@@ -59,7 +59,8 @@ def _failed_result(task: ReplicateTask, err: BaseException) -> ReplicateResult:
     import pandas as pd
 
     row = {"run": task.run, "point": task.point, "replicate": task.replicate, **task.params,
-           "seed": task.seed, "completed": None, "yield": None, "completion_time_s": None,
+           "seed": task.seed, "completed": None, "yield": None, "possible": None,
+           "completion_time_s": None,
            "sim_time_s": None, "wall_time_s": None, "status": "error",
            "error": f"{type(err).__name__}: {err}".replace("\n", " ")}
     return ReplicateResult(row, pd.DataFrame(columns=["time_s", "species", "count"]))

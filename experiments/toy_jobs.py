@@ -49,7 +49,7 @@ def birth_curve(seed: int, n: int = 10, rate: float = 0.1, t_end: float = 60.0,
     grid = np.linspace(0.0, t_end, points)
     counts = np.searchsorted(times, grid, side="right")
     done = times[times <= t_end]
-    return {"completed": int(done.size), "yield": done.size / n,
+    return {"completed": int(done.size), "yield": done.size / n, "possible": n,
             "completion_time_s": float(done[-1]) if done.size else None,
             "sim_time_s": t_end,
             "events_table": pd.DataFrame({"time_s": done, "kind": "bond", "product": "8"}),
