@@ -160,7 +160,9 @@ def test_emits_id_state_and_carried_piece_every_step():
         3, "robot", "SEARCH_FOR_PIECE", "0", -1,
     )  # fmt: skip
     to_align_with_piece(d, "4", 12)
-    m = d(rec(piece_msg(12, "CLAIMED", "4")), ).emit
+    m = d(
+        rec(piece_msg(12, "CLAIMED", "4")),
+    ).emit
     assert (m.state, m.piece_type, m.piece_id) == ("APPROACH_PIECE", "4", 12)
 
 
@@ -522,7 +524,7 @@ def test_robot_carrying_2_3_or_5_detaches_backs_spins_and_searches_for_piece(
     d = separate(4, 0, ptype, partner_type, product)
     cmd = d(locked=True)
     assert cmd.magnet is False
-    cmds = [cmd] + run_until_state_changes(d, 60, locked=False)
+    cmds = [cmd, *run_until_state_changes(d, 60, locked=False)]
     back = cmds[:SEPARATE_BACKUP_STEPS]
     spin = cmds[SEPARATE_BACKUP_STEPS : SEPARATE_BACKUP_STEPS + SEPARATE_SPIN_STEPS]
     assert all(c.left == c.right < 0 for c in back)
@@ -533,9 +535,7 @@ def test_robot_carrying_2_3_or_5_detaches_backs_spins_and_searches_for_piece(
 
 
 @pytest.mark.parametrize("ptype,partner_type,product", [("1", "2", "5"), ("4", "3", "6")])
-def test_robot_carrying_1_or_4_stores_new_type_and_searches_for_robot(
-    ptype, partner_type, product
-):
+def test_robot_carrying_1_or_4_stores_new_type_and_searches_for_robot(ptype, partner_type, product):
     d = separate(0, 4, ptype, partner_type, product)
     cmds = run_until_state_changes(d, 200, locked=True)
     assert all(c.magnet is None and (c.left, c.right) == (0, 0) for c in cmds)
