@@ -8,8 +8,11 @@ Faces follow the lead's puzzle decision (docs/CONTRACTS.md): the final 8 is
 the chain ``1 | 2a | 3 | 4 | 2b``; a carried piece arms one outward face
 (1: E, 2: A, or B once its robot has turned it by pi, 3: E, 4: W); after a
 bond the piece that holds the product's outward face arms it (5: 2.B,
-6: 3.W, 7: 4.E). A piece's "outward-facing magnet locks" is an unlocked ->
-locked change of ``PieceSensors.side_locked`` seen in the current state.
+6: 3.W, 7: 4.E). A piece's "outward-facing magnet locks" is a change of
+``PieceSensors.side_locked`` to True: a reading True right after a fresh
+face is armed (readings describe the face last armed), or after a reading
+False; a face that stays locked from one state into the next does not lock
+again.
 
 "Lock" messages go to the two robots of the bond that formed the piece
 (the robot holding the piece's group and the robot it paired with, learned
@@ -105,7 +108,7 @@ class PieceController:
         self.outward_face: str | None = None
         self._now = 0
         self._entered = 0
-        self._side_ready = False  # side magnet seen unlocked since the face was armed
+        self._side_ready = False  # a lock now is a change: face fresh or seen unlocked
         self._carrier_msg: Message | None = None
         self._holder = NO_ID
         self._holder_msg: Message | None = None
@@ -235,9 +238,9 @@ class PieceController:
         self._entered = self._now
 
     def _arm(self, face: str | None) -> str | None:
-        if face is not None:
+        if face is not None:  # a fresh face: the next reading is of this face
             self.outward_face = face
-            self._side_ready = False
+            self._side_ready = True
         return face
 
     def _back_to_free(self) -> PieceCommand:
@@ -287,8 +290,8 @@ class PieceController:
         if new is PS.NULL_STATE:
             return PieceCommand(outward_face=self._arm(NULL_OUTWARD.get(self.piece_type)))
         face = PRODUCT_OUTWARD.get(new, {}).get(self.piece_type)
-        self._side_ready = False
-        return PieceCommand(outward_face=self._arm(face))
+        self._side_ready = False  # the face that just locked is still armed ...
+        return PieceCommand(outward_face=self._arm(face))  # ... unless a fresh one is
 
     def _lock_due(self, s: PieceSensors) -> list[int]:
         """Robots of the bond, approaching and still reporting a reactant type."""
