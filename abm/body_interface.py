@@ -18,6 +18,7 @@ puzzle geometry (``physics/puzzle.py``).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -26,6 +27,7 @@ import numpy as np
 from abm.braitenberg import braitenberg_speeds
 from abm.seam import PieceCommand, PieceSensors, Received, RobotCommand, RobotSensors
 from physics.magnets import ConnectorRule
+from physics.puzzle import FACE_AXES, default_outward_face
 from physics.radio_geometry import report_directions
 from reactions.plan import AssemblyPlan
 
@@ -44,6 +46,9 @@ class RobotSensorsWithAvoidance(RobotSensors):
 
     braitenberg: tuple[float, float] | None = None
 
+
+FACE_ANGLE = {f: math.atan2(a[1], a[0]) for f, a in FACE_AXES.items()}
+"""Angle of each face's outward axis in the piece frame (rad)."""
 
 FacePairs = dict[str, set[tuple[str, str, str, str]]]
 """Bond name -> allowed (type_a, face_a, type_b, face_b) side-magnet pairings."""
@@ -115,6 +120,11 @@ class BodyInterface:
         self._servo_moving = np.ones(n_robots, dtype=bool)
         self._origin = np.zeros((n_robots + n_pieces, 2))
         self._forward = np.zeros(n_robots + n_pieces)
+        self._pposes = np.zeros((n_pieces, 3))
+        types = [world.piece_type(q) for q in range(n_pieces)]
+        self._face_angle = np.array(
+            [FACE_ANGLE[default_outward_face(t)] for t in types], dtype=float
+        )
 
     # -- sensors -----------------------------------------------------------
     def robot_sensors(
@@ -177,6 +187,7 @@ class BodyInterface:
         if cmd.outward_face is not None and cmd.outward_face != self._outward[p]:
             self._outward[p] = cmd.outward_face
             self.world.set_outward_face(p, cmd.outward_face)
+            self._face_angle[p] = FACE_ANGLE[cmd.outward_face]
         if cmd.unlock_side:
             self.world.unlock_side(p)
 
@@ -199,14 +210,18 @@ class BodyInterface:
         out[R:] = pp[:, :2]
         fwd = np.zeros(R + self.n_pieces)
         fwd[:R] = rp[:, 2]
-        self._origin, self._forward = out, fwd
+        self._origin, self._forward, self._pposes = out, fwd, pp
         return out
 
-    def cache_forward(self, listening_pieces: Sequence[int]) -> None:
-        """Cache ``World.piece_forward`` (the outward face's axis) of listening pieces."""
-        R, fwd = self.n_robots, self._forward
-        for q in listening_pieces:
-            fwd[R + q] = self.world.piece_forward(q)
+    def cache_forward(self) -> None:
+        """Cache every piece's report-frame forward angle (``World.piece_forward``).
+
+        ``World.piece_forward`` is the piece's yaw plus the angle of its armed
+        face's axis (the type's carried outward face when none is armed); the
+        armed faces are the ones this interface commanded, so one vector
+        addition gives all of them.
+        """
+        self._forward[self.n_robots :] = self._pposes[:, 2] + self._face_angle
 
     def directions(self, receivers: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Unit directions from each receiver to its point, in the receiver's report frame.

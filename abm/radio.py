@@ -27,9 +27,8 @@ as if the agent emitted it itself. Neighbour search uses
 from __future__ import annotations
 
 import dataclasses
-from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -41,6 +40,8 @@ BAUD_BIT_S = 57600
 STEP_S = 0.032
 BYTES_PER_STEP = int(BAUD_BIT_S * STEP_S / 8)  # 230
 QUEUE_LIMIT_BYTES = 4096
+DENSE_PAIRS = 4096
+"""Up to this many (receiver, sender) candidates the pairs come from a dense matrix."""
 HEADER_BYTES = 8
 
 
@@ -113,12 +114,6 @@ class Delivery:
     distance: float
 
 
-@dataclass
-class _Emitter:
-    queue: deque = field(default_factory=deque)
-    queued_bytes: int = 0
-
-
 DirectionFn = Callable[[int, np.ndarray], np.ndarray]
 BatchDirectionFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -155,7 +150,8 @@ class RadioMedium:
         self.radius = float(radius)
         self.budget = int(budget)
         self.make_received = make_received or Delivery
-        self._emitters: dict[int, _Emitter] = {}
+        self._pending: list[tuple[int, object]] = []
+        self._backlog: list[tuple[int, object]] = []
         self._beacons: dict[int, object] = {}
         self.dropped_budget = 0
         self.lost = 0
@@ -168,15 +164,7 @@ class RadioMedium:
             sender: Agent id of the emitter.
             message: The packet.
         """
-        em = self._emitters.get(sender)
-        if em is None:
-            em = self._emitters[sender] = _Emitter()
-        size = message_bytes(message)
-        if em.queued_bytes + size > QUEUE_LIMIT_BYTES:
-            self.dropped_budget += 1
-            return
-        em.queue.append((message, size))
-        em.queued_bytes += size
+        self._pending.append((sender, message))
 
     def set_beacon(self, sender: int, message) -> None:
         """Make ``sender`` repeat ``message`` every step (``None`` stops it).
@@ -195,27 +183,53 @@ class RadioMedium:
         """Sleeping emitters and the packet each repeats (read-only use)."""
         return self._beacons
 
-    def _transmit(self) -> tuple[list[int], list[object]]:
-        """Packets leaving their emitters this step, within budget, ordered."""
-        senders: list[int] = []
-        messages: list[object] = []
-        for sid in sorted(self._emitters):
-            em = self._emitters[sid]
-            left = self.budget
-            while em.queue and em.queue[0][1] <= left:
-                msg, size = em.queue.popleft()
-                em.queued_bytes -= size
+    def _transmit(self) -> list[tuple[int, object]]:
+        """Packets leaving their emitters this step, within budget, by sender (stable)."""
+        items = self._backlog + self._pending if self._backlog else self._pending
+        self._pending, self._backlog = [], []
+        items.sort(key=_first)  # stable: backlog, then this step's, per sender
+        out: list[tuple[int, object]] = []
+        budget = self.budget
+        sender, left, blocked, queued = None, 0, False, 0
+        for item in items:
+            sid, msg = item
+            if sid != sender:
+                sender, left, blocked, queued = sid, budget, False, 0
+            size = message_bytes(msg)
+            if size > budget:
+                self.dropped_budget += 1  # can never fit in one step
+            elif not blocked and size <= left:
                 left -= size
-                senders.append(sid)
-                messages.append(msg)
-            if em.queue and em.queue[0][1] > self.budget:  # can never fit: drop
-                em.queue.popleft()
+                out.append(item)
+            elif queued + size > QUEUE_LIMIT_BYTES:
                 self.dropped_budget += 1
-            if not em.queue:
-                del self._emitters[sid]
-        return senders, messages
+            else:  # waits for the next step, keeping the sender's order
+                blocked = True
+                queued += size
+                self._backlog.append(item)
+        return out
 
     # -- routing -------------------------------------------------------
+    def _pairs(self, recv_xy: np.ndarray, send_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(receiver index, sender index) pairs within range, sorted by receiver then sender.
+
+        Small problems use one dense distance matrix; large ones a pair of
+        ``cKDTree``s. Both keep exactly the pairs with ``dx^2 + dy^2 <= r^2``.
+        """
+        r2 = self.radius * self.radius
+        if len(recv_xy) * len(send_xy) <= DENSE_PAIRS:
+            d = recv_xy[:, None, :] - send_xy[None, :, :]
+            ri, si = np.nonzero(d[..., 0] ** 2 + d[..., 1] ** 2 <= r2)
+            return ri, si
+        a, b = cKDTree(recv_xy), cKDTree(send_xy)
+        sp = a.sparse_distance_matrix(b, self.radius * (1 + 1e-9) + 1e-12, output_type="ndarray")
+        ri, si = sp["i"].astype(np.int64), sp["j"].astype(np.int64)
+        d = recv_xy[ri] - send_xy[si]
+        ok = d[:, 0] ** 2 + d[:, 1] ** 2 <= r2
+        ri, si = ri[ok], si[ok]
+        order = np.lexsort((si, ri))
+        return ri[order], si[order]
+
     def route(
         self,
         positions: np.ndarray,
@@ -238,27 +252,20 @@ class RadioMedium:
             ``{receiver_id: [received, ...]}`` for receivers that got packets,
             in delivery order.
         """
-        senders, messages = self._transmit()
+        sent = self._transmit()
         # Beacons are merged into sender order as if each emitted once.
         if self._beacons:
-            pairs = list(zip(senders, messages, strict=True))
-            pairs.extend(self._beacons.items())
-            pairs.sort(key=lambda sm: sm[0])  # stable: keeps each sender's order
-            senders = [s for s, _ in pairs]
-            messages = [m for _, m in pairs]
-        if not senders or len(receivers) == 0:
+            sent.extend(self._beacons.items())
+            sent.sort(key=_first)  # stable: keeps each sender's order
+        if not sent or len(receivers) == 0:
             return {}
-        sender_arr = np.asarray(senders, dtype=np.int64)
+        messages = [m for _, m in sent]
+        sender_arr = np.fromiter((s for s, _ in sent), dtype=np.int64, count=len(sent))
         recv_arr = np.asarray(receivers, dtype=np.int64)
-        tree = cKDTree(positions[sender_arr])
-        hits = tree.query_ball_point(positions[recv_arr], self.radius, return_sorted=True)
-        lengths = np.fromiter((len(h) for h in hits), dtype=np.int64, count=len(hits))
-        if lengths.sum() == 0:
+        pair_recv_i, pair_idx = self._pairs(positions[recv_arr], positions[sender_arr])
+        if len(pair_idx) == 0:
             return {}
-        pair_idx = np.fromiter(
-            (i for h in hits for i in h), dtype=np.int64, count=int(lengths.sum())
-        )
-        pair_recv = np.repeat(recv_arr, lengths)
+        pair_recv = recv_arr[pair_recv_i]
         keep = sender_arr[pair_idx] != pair_recv
         loss = self.faults.packet_loss
         if loss > 0.0:
@@ -293,6 +300,10 @@ class RadioMedium:
                 box = inboxes[rid] = []
             box.append(mk(messages[i], (d[0], d[1], d[2]), r))
         return inboxes
+
+
+def _first(item: tuple) -> int:
+    return item[0]
 
 
 def brute_force_neighbours(

@@ -171,8 +171,7 @@ class Simulation:
         # 4. radio
         positions = body.positions()
         self.pieces.wake_named(named, positions, radio.radius)
-        listening = self.pieces.awake_pieces()
-        body.cache_forward(listening)
+        body.cache_forward()
         receivers = list(range(self.n_robots)) + self.pieces.awake_agent_ids()
         self.inboxes = radio.route(positions, receivers, directions=body.directions)
         if self.animator is not None:

@@ -96,7 +96,11 @@ def test_byte_budget_defers_overflow_to_next_steps():
     assert radio.dropped_budget == 1
 
 
-def test_kdtree_matches_brute_force():
+@pytest.mark.parametrize("dense", [0, 10**9])
+def test_neighbour_search_matches_brute_force(monkeypatch, dense):
+    import abm.radio
+
+    monkeypatch.setattr(abm.radio, "DENSE_PAIRS", dense)  # cKDTree path, dense path
     rng = np.random.default_rng(4)
     pos = rng.uniform(-3, 3, (600, 2))
     senders = sorted(rng.choice(600, 300, replace=False).tolist())

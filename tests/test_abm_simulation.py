@@ -124,3 +124,25 @@ def test_injected_second_piece_on_a_bar_is_caught():
             sim._handle_events(6, 224, SimpleNamespace(locks=[("bar", 0, 2)], unlocks=[]))
     finally:
         sim.close()
+
+
+def test_vectorised_directions_equal_the_worlds():
+    import numpy as np
+
+    sim = Simulation(Scenario(duration_s=8.0, seed=2))
+    try:
+        sim.run()
+        body, world = sim.body, sim.world
+        pos = body.positions()
+        body.cache_forward()
+        R, P = sim.n_robots, sim.n_pieces
+        pts = np.array([[0.1, 0.2], [-0.3, 0.05], [0.4, -0.4]])
+        for a in range(R + P):
+            got = body.directions(np.full(len(pts), a), pts)
+            ref = (
+                world.robot_direction_to(a, pts) if a < R else world.piece_direction_to(a - R, pts)
+            )
+            assert np.array_equal(got, ref)
+        assert np.array_equal(pos[:R], world.robot_poses()[:, :2])
+    finally:
+        sim.close()
