@@ -45,9 +45,10 @@ def require_stochastic() -> None:
     """
     import importlib.util
 
-    if importlib.util.find_spec("abm.stochastic") is None:
+    if all(importlib.util.find_spec(m) is None
+           for m in ("abm.stochastic_controller", "abm.stochastic")):
         raise ConfigError("strategy 'stochastic' is not available in this build of abm "
-                          "(abm/stochastic.py, issue 5, has not landed); valid: planned")
+                          "(abm/stochastic_controller.py, issue 5, has not landed); valid: planned")
 
 
 def run_abm_job(job: Mapping[str, Any], seed: int, base_dir: Path,

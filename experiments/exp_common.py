@@ -1,0 +1,152 @@
+"""Shared plumbing of the five experiments: configs, sweeps, tables, findings.
+
+Each experiment ``experiments/exp_<name>.py`` has a sweep config
+``experiments/configs/<name>.toml`` (its full setting) and a ``SMALL`` table
+of overrides for the setting the test suite runs. :func:`run_experiment_sweep`
+writes the effective config beside the results (so every result folder says
+exactly what produced it), runs it with :func:`experiments.sweep.run_sweep`
+and returns the consolidated tables.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from experiments.sweep import run_sweep
+from experiments.sweep_config import set_dotted
+
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+
+
+@dataclass
+class SweepTables:
+    """The consolidated tables of one sweep.
+
+    Attributes:
+        folder: The sweep's output folder.
+        replicates: ``replicates.parquet``.
+        species: ``species.parquet``.
+        events: ``events.parquet`` or ``None``.
+    """
+
+    folder: Path
+    replicates: pd.DataFrame
+    species: pd.DataFrame
+    events: pd.DataFrame | None
+
+
+def load_config(name: str) -> dict[str, Any]:
+    """The full-setting sweep config ``configs/<name>.toml`` as plain data."""
+    return tomllib.loads((CONFIG_DIR / f"{name}.toml").read_text(encoding="utf-8"))
+
+
+def with_overrides(config: Mapping[str, Any], overrides: Mapping[str, Any]) -> dict[str, Any]:
+    """A copy of a config with dotted-key overrides (``"base.duration_s"``, ``"grid"``)."""
+    out = copy.deepcopy(dict(config))
+    for key, value in overrides.items():
+        set_dotted(out, key, copy.deepcopy(value))
+    return out
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float | str):
+        return json.dumps(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} to TOML")
+
+
+def toml_dumps(data: Mapping[str, Any]) -> str:
+    """Write plain data (scalars, lists, nested tables) as TOML."""
+    lines: list[str] = []
+    tables: list[tuple[str, Mapping[str, Any]]] = []
+
+    def emit(prefix: str, table: Mapping[str, Any]) -> None:
+        for key, value in table.items():
+            if isinstance(value, Mapping):
+                tables.append((f"{prefix}{json.dumps(str(key))}", value))
+            else:
+                lines.append(f"{json.dumps(str(key))} = {_toml_value(value)}")
+
+    emit("", data)
+    while tables:
+        name, table = tables.pop(0)
+        lines.append(f"\n[{name}]")
+        nested = [(k, v) for k, v in table.items() if isinstance(v, Mapping)]
+        for key, value in table.items():
+            if not isinstance(value, Mapping):
+                lines.append(f"{json.dumps(str(key))} = {_toml_value(value)}")
+        tables[0:0] = [(f"{name}.{json.dumps(str(k))}", v) for k, v in nested]
+    return "\n".join(lines) + "\n"
+
+
+def run_experiment_sweep(config: Mapping[str, Any], out_dir: Path, name: str,
+                         workers: int | None = None, progress: bool = False) -> SweepTables:
+    """Write ``<out_dir>/<name>.toml``, run it into ``<out_dir>/<name>/``, load the tables."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / f"{name}.toml"
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(toml_dumps(config), encoding="utf-8")
+    os.replace(tmp, path)
+    folder = out_dir / name
+    run_sweep(path, folder, workers=workers, progress=progress)
+    events = folder / "events.parquet"
+    return SweepTables(folder, pd.read_parquet(folder / "replicates.parquet"),
+                       pd.read_parquet(folder / "species.parquet"),
+                       pd.read_parquet(events) if events.exists() else None)
+
+
+def first_crossing(times: np.ndarray, values: np.ndarray, level: float) -> float | None:
+    """First time a curve reaches ``level`` (linear interpolation), or ``None``."""
+    times, values = np.asarray(times, float), np.asarray(values, float)
+    above = np.flatnonzero(values >= level)
+    if above.size == 0:
+        return None
+    i = int(above[0])
+    if i == 0:
+        return float(times[0])
+    v0, v1 = values[i - 1], values[i]
+    frac = (level - v0) / (v1 - v0) if v1 != v0 else 0.0
+    return float(times[i - 1] + frac * (times[i] - times[i - 1]))
+
+
+def clean(value: Any) -> Any:
+    """JSON-safe scalars (NaN -> None, numpy -> Python)."""
+    if isinstance(value, dict):
+        return {str(k): clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [clean(v) for v in value]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def write_findings(out_dir: Path, title: str, settings: str, findings: list[str],
+                   metrics: Mapping[str, Any]) -> Path:
+    """Write ``findings.json`` (read by :func:`experiments.report.build_report`)."""
+    path = Path(out_dir) / "findings.json"
+    data = {"title": title, "settings": settings, "findings": findings,
+            "metrics": clean(dict(metrics))}
+    path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
+    return path
+
+
+def fmt_time(value: float | None) -> str:
+    """Seconds as ``'123 s'`` or ``'not reached'``."""
+    return "not reached" if value is None or not math.isfinite(value) else f"{value:.0f} s"

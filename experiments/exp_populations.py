@@ -1,0 +1,92 @@
+"""Experiment 2: yield and time to completion against robot and piece populations (planned).
+
+The grid of ``configs/populations.toml`` crosses robot counts with puzzles'
+worth of pieces. Outputs: ``yield_curves.csv`` (mean, sd, quantiles of the
+yield over time per population), ``final.csv`` (final yield and completion
+time per population), and the figures ``yield_curves_<K>_puzzles.png``,
+``final_yield_vs_robots.png``, ``final_yield_vs_puzzles.png``,
+``completion_time_vs_robots.png``.
+
+Run: ``python -m experiments.exp_populations OUT [--small] [--workers N]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pandas as pd
+
+from experiments import plots
+from experiments.exp_common import load_config, run_experiment_sweep, with_overrides, write_findings
+
+NAME = "populations"
+SMALL = {"replicates": 2, "base.duration_s": 30.0, "base.sample_interval_s": 5.0,
+         "grid": {"robots": [2, 4], "puzzles": [1]}}
+
+
+def run(out_dir: str | Path, small: bool = False, workers: int | None = None) -> dict:
+    """Run experiment 2 into ``out_dir`` and return its metrics."""
+    out = Path(out_dir)
+    config = load_config(NAME)
+    if small:
+        config = with_overrides(config, SMALL)
+    tables = run_experiment_sweep(config, out, "sweep", workers=workers)
+    rows = tables.replicates
+    ok = rows[rows["status"] == "ok"].copy()
+    curves = plots.yield_curves(tables.species, ok)
+    stats = plots.curve_stats(curves, by=["robots", "puzzles"])
+    stats.to_csv(out / "yield_curves.csv", index=False)
+    for puzzles, group in stats.groupby("puzzles"):
+        plots.plot_curves({f"{r} robots": g for r, g in group.groupby("robots")},
+                          out / f"yield_curves_{puzzles}_puzzles.png",
+                          title=f"Planned assembly, {puzzles} puzzles' worth of pieces")
+    ok["completion_time_s"] = ok["completion_time_s"].astype(float)
+    final = plots.metric_summary(ok, "robots", "yield", group="puzzles")
+    final.to_csv(out / "final_yield.csv", index=False)
+    plots.plot_metric(final, "robots", out / "final_yield_vs_robots.png", group="puzzles",
+                      xlabel="robots", ylabel="final yield (completed / possible)",
+                      title=f"Final yield after {config['base']['duration_s']:.0f} s")
+    by_pieces = plots.metric_summary(ok, "puzzles", "yield", group="robots")
+    plots.plot_metric(by_pieces, "puzzles", out / "final_yield_vs_puzzles.png", group="robots",
+                      xlabel="puzzles' worth of pieces (5 pieces each)",
+                      ylabel="final yield (completed / possible)",
+                      title=f"Final yield after {config['base']['duration_s']:.0f} s")
+    done = ok.dropna(subset=["completion_time_s"])
+    if not done.empty:
+        comp = plots.metric_summary(done, "robots", "completion_time_s", group="puzzles")
+        comp.to_csv(out / "completion_time.csv", index=False)
+        plots.plot_metric(comp, "robots", out / "completion_time_vs_robots.png", group="puzzles",
+                          xlabel="robots", ylabel="time of the last completion (s)",
+                          title="Completion time (replicates with at least one puzzle)")
+    best = final.sort_values("mean", ascending=False).iloc[0] if len(final) else None
+    metrics = {f"yield_r{int(r.robots)}_p{int(r.puzzles)}": f"{r['mean']:.3f} ± {r['sd']:.3f}"
+               for _, r in final.iterrows()}
+    metrics["failed"] = int((rows["status"] != "ok").sum())
+    findings = [f"{len(rows)} replicates over {len(final)} populations, "
+                f"{config['base']['duration_s']:.0f} simulated seconds each."]
+    if best is not None:
+        findings.append(f"Highest mean final yield {best['mean']:.2f} (sd {best['sd']:.2f}) with "
+                        f"{int(best['robots'])} robots and {int(best['puzzles'])} puzzles' worth.")
+    for puzzles, group in final.groupby("puzzles"):
+        trend = ", ".join(f"{int(r.robots)} robots: {r['mean']:.2f}" for _, r in group.iterrows())
+        findings.append(f"{puzzles} puzzles' worth — mean final yield by robots: {trend}.")
+    write_findings(out, "Experiment 2: yield against robot and piece populations (planned)",
+                   f"{'small' if small else 'full'}: grid {config['grid']}, "
+                   f"{config['replicates']} replicates", findings, metrics)
+    pd.DataFrame(rows).to_csv(out / "replicates.csv", index=False)
+    return metrics
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Command-line entry."""
+    parser = argparse.ArgumentParser(prog="python -m experiments.exp_populations")
+    parser.add_argument("out", type=Path)
+    parser.add_argument("--small", action="store_true")
+    parser.add_argument("--workers", type=int)
+    args = parser.parse_args(argv)
+    print(run(args.out, small=args.small, workers=args.workers))
+
+
+if __name__ == "__main__":
+    main()
