@@ -34,6 +34,7 @@ from abm.states import (
     SEPARATE_BACKUP_STEPS,
     SEPARATE_SPIN_SPEED,
     SEPARATE_SPIN_STEPS,
+    SERVO_REST_STEPS,
     SERVO_SETTLED_TOL,
     SPIN_SPEED_FAST,
     SPIN_SPEED_SLOW,
@@ -111,6 +112,7 @@ class RobotController:
         self._last_heard = 0
         self._direction: tuple[float, float, float] | None = None
         self._servo_hold: float | None = None
+        self._rested_since: int | None = None
         self._maneuver: deque[list] = deque()
         self._after: RobotState | None = None
         self._message: Message | None = None
@@ -201,8 +203,9 @@ class RobotController:
             if m.state == PieceState.CARRIED.value:
                 self._enter(self.strategy.state_after_pickup)
                 return command
-            if m.angle is not None and self._servo_settled(s):
+            if m.angle is not None and self._servo_rested(s):
                 self._servo_hold = s.servo_angle + m.angle
+                self._rested_since = None
                 command.servo_target = self._servo_hold
         if self.elapsed > STATE_TIMEOUT_STEPS:
             return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_PIECE, forget_piece=True, release=True)
@@ -428,6 +431,17 @@ class RobotController:
 
     def _held_servo(self, s: RobotSensors) -> float:
         return self._servo_hold if self._servo_hold is not None else s.servo_angle
+
+    def _servo_rested(self, s: RobotSensors) -> bool:
+        """Settled for SERVO_REST_STEPS: the held piece has caught up with the servo."""
+        if self._servo_hold is None:
+            return True
+        if not self._servo_settled(s):
+            self._rested_since = None
+            return False
+        if self._rested_since is None:
+            self._rested_since = self._now
+        return self._now - self._rested_since >= SERVO_REST_STEPS
 
     def _servo_settled(self, s: RobotSensors) -> bool:
         hold = self._servo_hold

@@ -101,6 +101,11 @@ SEPARATE_SPIN_SPEED = 4.0
 SERVO_SETTLED_TOL = 0.01
 """A servo within this many radians of its target is settled."""
 
+SERVO_REST_STEPS = 15
+"""ROTATE_PIECE takes a fresh angle from the piece only after the servo has been
+settled this long (0.48 s): the piece follows the servo with a lag, and an
+angle measured while it catches up would make the servo overshoot."""
+
 PI_TURN = math.pi
 """Turn of piece 2 on meeting a 7 (undone on meeting a 1), report 3.1.5."""
 

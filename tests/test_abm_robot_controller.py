@@ -21,6 +21,7 @@ from abm.states import (
     MESSAGE_SILENCE_STEPS,
     SEPARATE_BACKUP_STEPS,
     SEPARATE_SPIN_STEPS,
+    SERVO_REST_STEPS,
     STATE_TIMEOUT_STEPS,
     RobotState,
 )
@@ -279,7 +280,11 @@ def test_rotate_piece_turns_servo_by_the_piece_angle_then_searches_for_robot():
     # servo not settled yet: the target is held
     cmd = d(rec(piece_msg(PIECE_ID, "ROTATING", angle=0.3)), locked=True, servo=0.4)
     assert cmd.servo_target is None
-    # settled: a fresh angle sets a fresh target
+    # settled, but the piece has not caught up yet: the target is held
+    for _ in range(SERVO_REST_STEPS):
+        cmd = d(rec(piece_msg(PIECE_ID, "ROTATING", angle=-0.1)), locked=True, servo=0.7)
+        assert cmd.servo_target is None
+    # rested: a fresh angle sets a fresh target
     cmd = d(rec(piece_msg(PIECE_ID, "ROTATING", angle=-0.1)), locked=True, servo=0.7)
     assert cmd.servo_target == pytest.approx(0.6)
     d(rec(piece_msg(PIECE_ID, "CARRIED")), locked=True, servo=0.6)
