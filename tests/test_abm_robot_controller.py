@@ -7,6 +7,7 @@ servo angle, inbox) and reads the :class:`RobotCommand` and the state.
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
 import numpy as np
 import pytest
@@ -14,7 +15,7 @@ import pytest
 from abm.braitenberg import braitenberg_wheels
 from abm.messages import NO_ID, NO_TYPE, PIECE, ROBOT, Message
 from abm.robot_controller import RobotController, is_aligned
-from abm.seam import Received, RobotSensors
+from abm.seam import PieceSensors, Received, RobotSensors
 from abm.states import (
     APPROACH_ROBOT_BACKUP_STEPS,
     BACKUP_STEPS,
@@ -584,3 +585,184 @@ def test_transitions_are_drained():
     to_align_with_piece(d)
     assert d.c.drain_transitions() == [(1, RS.SEARCH_FOR_PIECE, RS.ALIGN_WITH_PIECE)]
     assert d.c.drain_transitions() == []
+
+
+# --- scripted choreography: two robots, two pieces, a fake radio and kinematics ----------
+class FakeWorld:
+    """Planar kinematics, bar and side magnets and a radio, just enough for 1 + 2 -> 5.
+
+    Geometry as physics/ (bar 0.11 m, square pieces of side 0.05 m, faces W/A at
+    -x, E/B at +x); radio delivers every packet at the next step to every other
+    agent, with the emitter direction in the receiver's report frame.
+    """
+
+    DT, WHEEL_R, TRACK, BAR, HALF = 0.032, 0.0212, 0.09156, 0.11, 0.025
+    FACE_ANGLE: ClassVar = {"E": 0.0, "B": 0.0, "W": math.pi, "A": math.pi}
+    DEFAULT_FACE: ClassVar = {"1": "E", "2": "A", "3": "E", "4": "W"}
+    BONDS = ({("1", "E"), ("2", "A")}, {("3", "E"), ("4", "W")})
+
+    def __init__(self, robots, pieces):
+        from abm.piece_controller import PieceController
+
+        self.rpose = [list(p) for p in robots]
+        self.ppose = [list(p[1:]) for p in pieces]
+        self.ptype = [p[0] for p in pieces]
+        n = len(robots)
+        self.robots = [RobotController(r, PLAN, PlannedStrategy(PLAN)) for r in range(n)]
+        self.pieces = [PieceController(n + q, t, PLAN) for q, t in enumerate(self.ptype)]
+        self.servo = [0.0] * n
+        self.servo_target = [0.0] * n
+        self.armed = [False] * n
+        self.held: list[tuple[int, float] | None] = [None] * n
+        self.outward: list[str | None] = [None] * len(pieces)
+        self.side: set[tuple[int, str]] = set()
+        self.packets: list[tuple[int, Message]] = []
+        self.log: list[tuple[int, str, str, str]] = []
+        self.t = 0
+
+    def position(self, agent):
+        n = len(self.rpose)
+        return self.rpose[agent][:2] if agent < n else self.ppose[agent - n][:2]
+
+    def forward(self, agent):
+        n = len(self.rpose)
+        if agent < n:
+            return self.rpose[agent][2]
+        q = agent - n
+        face = self.outward[q] or self.DEFAULT_FACE[self.ptype[q]]
+        return self.ppose[q][2] + self.FACE_ANGLE[face]
+
+    def direction(self, receiver, emitter):
+        (x0, y0), (x1, y1), f = (
+            self.position(receiver),
+            self.position(emitter),
+            self.forward(receiver),
+        )
+        dx, dy = x1 - x0, y1 - y0
+        ahead = dx * math.cos(f) + dy * math.sin(f)
+        left = -dx * math.sin(f) + dy * math.cos(f)
+        n = math.hypot(ahead, left)
+        return (-left / n, 0.0, -ahead / n), n
+
+    def inbox(self, me):
+        out = []
+        for sender, msg in self.packets:
+            if sender != me:
+                d, dist = self.direction(me, sender)
+                out.append(Received(msg, d, dist))
+        return tuple(out)
+
+    def step(self):
+        self.t += 1
+        n = len(self.robots)
+        emitted, wheels = [], []
+        for r, c in enumerate(self.robots):
+            before = c.state
+            s = RobotSensors(self.t, FAR_IR, self.held[r] is not None, self.servo[r], self.inbox(r))
+            cmd = c.step(s)
+            if c.state is not before:
+                self.log.append((self.t, f"robot{r}", before.value, c.state.value))
+            wheels.append((cmd.left, cmd.right))
+            if cmd.servo_target is not None:
+                self.servo_target[r] = cmd.servo_target
+            if cmd.magnet is not None:
+                self.armed[r] = cmd.magnet
+                if not cmd.magnet:
+                    self.held[r] = None
+            emitted.append((r, cmd.emit))
+        for q, c in enumerate(self.pieces):
+            before = c.state
+            top = any(h is not None and h[0] == q for h in self.held)
+            side = (q, self.outward[q]) in self.side
+            cmd = c.step(PieceSensors(self.t, top, side, self.inbox(n + q)))
+            if c.state is not before:
+                self.log.append((self.t, f"piece{n + q}", before.value, c.state.value))
+            if cmd.outward_face is not None:
+                self.outward[q] = cmd.outward_face
+            emitted.append((n + q, cmd.emit))
+        self._move(wheels)
+        self._magnets()
+        self.packets = [(a, m) for a, m in emitted if m is not None]
+
+    def _move(self, wheels):
+        for r, (left, right) in enumerate(wheels):
+            x, y, h = self.rpose[r]
+            v = self.WHEEL_R * (left + right) / 2
+            w = self.WHEEL_R * (right - left) / self.TRACK
+            self.rpose[r] = [x + v * math.cos(h) * self.DT, y + v * math.sin(h) * self.DT,
+                             h + w * self.DT]  # fmt: skip
+            step = max(-3.0 * self.DT, min(3.0 * self.DT, self.servo_target[r] - self.servo[r]))
+            self.servo[r] += step
+            if self.held[r] is not None:
+                q, offset = self.held[r]
+                if not any(key[0] == q for key in self.side):  # bonded groups stop here
+                    self.ppose[q] = [*self.tip(r), self.rpose[r][2] + self.servo[r] + offset]
+
+    def tip(self, r):
+        x, y, h = self.rpose[r]
+        return x + self.BAR * math.cos(h), y + self.BAR * math.sin(h)
+
+    def _magnets(self):
+        for r in range(len(self.robots)):
+            if self.armed[r] and self.held[r] is None:
+                for q, (px, py, yaw) in enumerate(self.ppose):
+                    tx, ty = self.tip(r)
+                    if math.hypot(px - tx, py - ty) < 0.02:
+                        self.held[r] = (q, yaw - self.rpose[r][2] - self.servo[r])
+        carried = [h[0] for h in self.held if h is not None]
+        for a in carried:
+            for b in carried:
+                fa, fb = self.outward[a], self.outward[b]
+                if a >= b or fa is None or fb is None:
+                    continue
+                if {(self.ptype[a], fa), (self.ptype[b], fb)} not in self.BONDS:
+                    continue
+                pa, pb = self.face_point(a), self.face_point(b)
+                turn = self.forward(len(self.robots) + a) - self.forward(len(self.robots) + b)
+                anti = abs((turn % (2 * math.pi)) - math.pi) < 0.2
+                if anti and math.dist(pa, pb) < 0.02:
+                    self.side |= {(a, fa), (b, fb)}
+
+    def face_point(self, q):
+        f = self.forward(len(self.robots) + q)
+        x, y, _ = self.ppose[q]
+        return x + self.HALF * math.cos(f), y + self.HALF * math.sin(f)
+
+
+def test_two_robots_build_a_5_in_the_reports_order():
+    world = FakeWorld(
+        robots=[(-0.15, 0.0, 0.0), (0.15, 0.0, math.pi)],  # symmetric about the origin
+        pieces=[("1", -0.15, 0.2, 1.0), ("2", 0.15, -0.2, 1.0 + math.pi)],
+    )
+    for _ in range(3000):
+        world.step()
+        if world.robots[0].state is RS.SEARCH_FOR_ROBOT and world.robots[0].carried_type == "5":
+            break
+    r0 = [b for _, who, _, b in world.log if who == "robot0"]
+    r1 = [b for _, who, _, b in world.log if who == "robot1"]
+    p1 = [b for _, who, _, b in world.log if who == "piece2"]
+    p2 = [b for _, who, _, b in world.log if who == "piece3"]
+    pickup = ["ALIGN_WITH_PIECE", "APPROACH_PIECE", "ROTATE_PIECE", "SEARCH_FOR_ROBOT"]
+    assert r0 == [*pickup, "ALIGN_WITH_ROBOT", "WAIT", "APPROACH_ROBOT", "SEPARATE_ROBOTS",
+                  "SEARCH_FOR_ROBOT"]  # fmt: skip
+    assert r1[:8] == [*pickup, "ALIGN_WITH_ROBOT", "WAIT", "ALIGN_WITH_ROBOT", "APPROACH_ROBOT"]
+    assert p1 == ["CLAIMED", "ROTATING", "CARRIED", "NULL_STATE"]
+    assert p2 == ["CLAIMED", "ROTATING", "CARRIED", "PIECE_5"]
+    for _ in range(60):
+        world.step()
+    r1 = [b for _, who, _, b in world.log if who == "robot1"]
+    assert r1[8:] == ["SEPARATE_ROBOTS", "SEARCH_FOR_PIECE"]
+
+    def when(who, to, nth=0):
+        return [t for t, w, _, b in world.log if w == who and b == to][nth]
+
+    # report 3.1.6 / 3.1.7: robot 1 (lower id) aligns first and waits; robot 2 waits,
+    # re-aligns once robot 1 waits; robot 1 approaches once robot 2 approaches
+    assert when("robot1", "WAIT") <= when("robot0", "WAIT") < when("robot1", "ALIGN_WITH_ROBOT", 1)
+    assert when("robot1", "APPROACH_ROBOT") < when("robot0", "APPROACH_ROBOT")
+    # 3.2.4 / 3.2.5 -> 3.1.8: the bond forms, piece 2 sends Lock 5, both robots separate
+    assert when("piece3", "PIECE_5") < min(when("robot0", "SEPARATE_ROBOTS"),
+                                           when("robot1", "SEPARATE_ROBOTS"))  # fmt: skip
+    # 3.1.9: the robot carrying 2 detaches; the one carrying 1 carries the 5 on
+    assert world.robots[0].carried_type == "5" and world.held[0] is not None
+    assert world.robots[1].carried_type == NO_TYPE and world.held[1] is None
