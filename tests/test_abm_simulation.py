@@ -146,3 +146,42 @@ def test_vectorised_directions_equal_the_worlds():
         assert np.array_equal(pos[:R], world.robot_poses()[:, :2])
     finally:
         sim.close()
+
+
+def _bond_order(events):
+    return [(r.reactants, r.product) for r in events[events.kind == "bond"].itertuples()]
+
+
+def test_report_scenario_completes_quick():
+    """CI version of the must-show: seed 3 completes the puzzle in under 100 simulated s."""
+    summary = run_scenario(Scenario(seed=3, duration_s=100.0), None)
+    assert summary["completed"] == 1 and summary["yield"] == 1.0
+    assert summary["sim_time_s"] == pytest.approx(summary["completion_time_s"])  # ends early
+    events = summary["events_table"]
+    order = _bond_order(events)
+    assert sorted(order[:2]) == [("1+2", "5"), ("3+4", "6")]
+    assert order[2:] == [("5+6", "7"), ("7+2", "8")]
+    final = summary["species_table"]
+    last = final[final.time_s == final.time_s.max()].set_index("species")["count"].to_dict()
+    assert last == {"1": 0, "2": 0, "3": 0, "4": 0, "5": 0, "6": 0, "7": 0, "8": 1}
+
+
+@pytest.mark.slow
+def test_report_scenario_completes_in_8_of_10_seeds():
+    """Must-show: the report's scenario completes in >= 8 of 10 seeds within 20 minutes."""
+    from abm.states import PIECE_STATE_NAMES, ROBOT_STATE_NAMES
+
+    done = 0
+    robot_states, piece_states = set(), set()
+    for seed in range(10):
+        summary = run_scenario(Scenario(seed=seed, duration_s=1200.0), None)
+        done += summary["completed"] == 1
+        ev = summary["events_table"]
+        robot_states |= set(ev[ev.kind == "robot_state"].to_state)
+        piece_states |= set(ev[ev.kind == "piece_state"].to_state)
+        if summary["completed"]:
+            order = _bond_order(ev)
+            assert order[-2:] == [("5+6", "7"), ("7+2", "8")]
+    assert done >= 8
+    assert robot_states == set(ROBOT_STATE_NAMES)  # every state visited
+    assert piece_states | {"FREE"} == set(PIECE_STATE_NAMES)
