@@ -83,6 +83,7 @@ def run_ensemble(
     seeds,
     hist_cap,
     log_events,
+    log_cap,
 ):
     """Simulate ``len(seeds)`` trajectories and accumulate streaming statistics.
 
@@ -95,28 +96,30 @@ def run_ensemble(
         times: Output grid, ascending, first >= 0.
         seeds: One uint64 seed word per trajectory.
         hist_cap: Per-species largest count kept in the histogram; empty array: no histogram.
+            Species i owns bins ``hist_off[i] .. hist_off[i] + cap_i + 1`` (the last: overflow).
         log_events: Whether to record (time, reaction) of every event up to the last grid time.
+        log_cap: Capacity of the event log; if more events fire, the returned
+            offsets exceed it and the caller reruns with a larger capacity.
 
     Returns:
         mean (K, n), m2 (K, n) Welford sums of squared deviations, hist
-        (K, n, cap+2) int64 counts (last bin: overflow), total events,
-        event times, event reactions, and per-trajectory offsets into the log.
+        (K, sum(cap_i + 2)) int64 counts, total events, the event-log
+        buffers (times, reactions) and per-trajectory offsets into them.
     """
     n = x0.shape[0]
     m = rates.shape[0]
     k_pts = times.shape[0]
     n_traj = seeds.shape[0]
-    t_end = times[k_pts - 1]
     use_hist = hist_cap.shape[0] == n
-    width = 1
+    hist_off = np.zeros(n + 1, dtype=np.int64)
     if use_hist:
-        width = int(hist_cap.max()) + 2
+        for i in range(n):
+            hist_off[i + 1] = hist_off[i] + hist_cap[i] + 2
     mean = np.zeros((k_pts, n))
     m2 = np.zeros((k_pts, n))
-    hist = np.zeros((k_pts if use_hist else 0, n, width), dtype=np.int64)
-    cap = 1024 if log_events else 0
-    ev_t = np.empty(cap)
-    ev_j = np.empty(cap, dtype=np.int32)
+    hist = np.zeros((k_pts if use_hist else 0, hist_off[n]), dtype=np.int64)
+    ev_t = np.empty(log_cap if log_events else 0)
+    ev_j = np.empty(log_cap if log_events else 0, dtype=np.int32)
     ev_off = np.zeros(n_traj + 1, dtype=np.int64)
     n_log = 0
     total_events = 0
@@ -137,6 +140,7 @@ def run_ensemble(
                 grid[gi, i] = x[i]
             gi += 1
         events = 0
+        t_next = times[gi] if gi < k_pts else np.inf
         while gi < k_pts:
             a0 = 0.0
             for j in range(m):
@@ -145,12 +149,14 @@ def run_ensemble(
                 break
             u = next_double(state)
             t += -np.log(1.0 - u) / a0
-            while gi < k_pts and times[gi] < t:
-                for i in range(n):
-                    grid[gi, i] = x[i]
-                gi += 1
-            if gi == k_pts:
-                break
+            if t > t_next:  # record the state before this event at the grid times < t
+                while gi < k_pts and times[gi] < t:
+                    for i in range(n):
+                        grid[gi, i] = x[i]
+                    gi += 1
+                if gi == k_pts:
+                    break
+                t_next = times[gi]
             r = next_double(state) * a0
             jj = m - 1
             acc = 0.0
@@ -167,16 +173,10 @@ def run_ensemble(
                 d = dep_idx[q]
                 a[d] = _propensity(d, x, rates, rct_idx, rct_coef, rct_len)
             events += 1
-            if log_events and t <= t_end:
-                if n_log == ev_t.shape[0]:
-                    nt = np.empty(2 * n_log)
-                    nj = np.empty(2 * n_log, dtype=np.int32)
-                    nt[:n_log] = ev_t
-                    nj[:n_log] = ev_j
-                    ev_t = nt
-                    ev_j = nj
-                ev_t[n_log] = t
-                ev_j[n_log] = jj
+            if log_events:
+                if n_log < log_cap:
+                    ev_t[n_log] = t
+                    ev_j[n_log] = jj
                 n_log += 1
         while gi < k_pts:
             for i in range(n):
@@ -184,16 +184,16 @@ def run_ensemble(
             gi += 1
         total_events += events
         ev_off[tr + 1] = n_log
-        cnt = tr + 1.0
+        inv = 1.0 / (tr + 1.0)
         for g in range(k_pts):
             for i in range(n):
                 v = float(grid[g, i])
                 delta = v - mean[g, i]
-                mean[g, i] += delta / cnt
+                mean[g, i] += delta * inv
                 m2[g, i] += delta * (v - mean[g, i])
-                if use_hist:
-                    b = grid[g, i]
-                    if b > hist_cap[i]:
-                        b = hist_cap[i] + 1
-                    hist[g, i, b] += 1
-    return mean, m2, hist, total_events, ev_t[:n_log], ev_j[:n_log], ev_off
+        if use_hist:
+            for g in range(k_pts):
+                for i in range(n):
+                    b = min(grid[g, i], hist_cap[i] + 1)
+                    hist[g, hist_off[i] + b] += 1
+    return mean, m2, hist, total_events, ev_t, ev_j, ev_off

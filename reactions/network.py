@@ -287,26 +287,35 @@ class ReactionNetwork:
     def count_bounds(self) -> np.ndarray | None:
         """Upper bound of each species' count over all reachable states, or None.
 
-        Solved as a linear programme over the stoichiometric compatibility
-        class (counts >= 0); None where some species is unbounded.
+        First from one strictly positive conservation law ``c`` (``S c = 0``,
+        ``c >= 1``, found by a linear programme): ``x_i <= c . x0 / c_i``.
+        Without one, per species by a linear programme over the
+        stoichiometric compatibility class (counts >= 0); None where some
+        species is unbounded. Computed once per network.
         """
+        if not hasattr(self, "_bounds"):
+            self._bounds = self._compute_bounds()
+        return None if self._bounds is None else self._bounds.copy()
+
+    def _compute_bounds(self) -> np.ndarray | None:
         from scipy.optimize import linprog
 
         m, n = self.n_reactions, self.n_species
         s = self.stoichiometry.astype(float)
+        x0 = self.initial.astype(float)
+        res = linprog(np.ones(n), A_eq=s, b_eq=np.zeros(m), bounds=[(1.0, None)] * n,
+                      method="highs")  # fmt: skip
+        if res.status == 0:
+            total = float(res.x @ x0)
+            return np.floor(total / res.x + 1e-6).astype(np.int64)
         bounds = np.empty(n, dtype=np.int64)
         # variables: reaction extents z (free); x = x0 + S^T z >= 0
         for i in range(n):
-            res = linprog(
-                -s[:, i],
-                A_ub=-s.T,
-                b_ub=self.initial.astype(float),
-                bounds=[(None, None)] * m,
-                method="highs",
-            )
+            res = linprog(-s[:, i], A_ub=-s.T, b_ub=x0, bounds=[(None, None)] * m,
+                          method="highs")  # fmt: skip
             if res.status != 0:
                 return None
-            bounds[i] = (math.floor(self.initial[i] - res.fun + 1e-6))
+            bounds[i] = math.floor(self.initial[i] - res.fun + 1e-6)
         return bounds
 
 

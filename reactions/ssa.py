@@ -184,16 +184,18 @@ def _hist_caps(net: ReactionNetwork, k_pts: int) -> np.ndarray:
 
 
 def _quantiles(hist: np.ndarray, caps: np.ndarray, levels: tuple[float, ...]) -> np.ndarray:
-    k_pts, n, _ = hist.shape
+    k_pts = hist.shape[0]
+    n = caps.size
     out = np.empty((len(levels), k_pts, n))
-    cum = np.cumsum(hist, axis=2)
-    total = cum[:, :, -1:]
-    for qi, q in enumerate(levels):
-        target = np.maximum(np.ceil(q * total - 1e-9), 1)
-        idx = np.argmax(cum >= target, axis=2).astype(float)
-        over = idx > caps[None, :]
-        idx[over] = np.nan
-        out[qi] = idx
+    offsets = np.concatenate([[0], np.cumsum(caps + 2)])
+    for i in range(n):
+        cum = np.cumsum(hist[:, offsets[i] : offsets[i + 1]], axis=1)
+        total = cum[:, -1:]
+        for qi, q in enumerate(levels):
+            target = np.maximum(np.ceil(q * total - 1e-9), 1)
+            idx = np.argmax(cum >= target, axis=1).astype(float)
+            idx[idx > caps[i]] = np.nan
+            out[qi, :, i] = idx
     return out
 
 
@@ -232,10 +234,15 @@ def simulate_ssa(
     c = compile_network(net)
     seeds = trajectory_seeds(seed, int(trajectories))
     caps = _hist_caps(net, times.size) if levels else np.zeros(0, dtype=np.int64)
-    mean, m2, hist, events, ev_t, ev_j, ev_off = run_ensemble(
-        c.x0, c.rates, c.rct_idx, c.rct_coef, c.rct_len, c.chg_ptr, c.chg_idx, c.chg_val,
-        c.dep_ptr, c.dep_idx, times, seeds, caps, bool(event_log),
-    )  # fmt: skip
+    log_cap = 4096 if event_log else 0
+    while True:
+        mean, m2, hist, events, ev_t, ev_j, ev_off = run_ensemble(
+            c.x0, c.rates, c.rct_idx, c.rct_coef, c.rct_len, c.chg_ptr, c.chg_idx, c.chg_val,
+            c.dep_ptr, c.dep_idx, times, seeds, caps, bool(event_log), log_cap,
+        )  # fmt: skip
+        if ev_off[-1] <= log_cap:
+            break
+        log_cap = int(ev_off[-1])  # rerun (same seeds, same paths) with room for every event
     var = m2 / (trajectories - 1) if trajectories > 1 else np.zeros_like(m2)
     logs = None
     if event_log:
