@@ -17,7 +17,7 @@ import argparse
 import multiprocessing
 import os
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
@@ -181,8 +181,7 @@ def run_sweep(config_path: str | Path, out_dir: str | Path, workers: int | None 
 
 
 def _drain(results: Iterator[ReplicateResult], store: SweepStore, *, total: int, initial: int,
-           desc: str, progress: bool,
-           on_result: Callable[[ReplicateResult], None] | None = None) -> int:
+           desc: str, progress: bool) -> int:
     failed = 0
     with tqdm(total=total, initial=initial, desc=desc, unit="rep", disable=not progress,
               file=sys.stderr, dynamic_ncols=True) as bar:
@@ -191,8 +190,6 @@ def _drain(results: Iterator[ReplicateResult], store: SweepStore, *, total: int,
             store.write_part(result)
             if result.row["status"] != "ok":
                 failed += 1
-            if on_result is not None:
-                on_result(result)
             bar.update(1)
             bar.set_postfix(failed=failed, refresh=False)
     return failed
