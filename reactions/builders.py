@@ -138,6 +138,7 @@ def robot_network(
     robots: int,
     pickup_rate: float,
     bond_rate: float | Mapping[str, float],
+    drop_rate: float = 0.0,
 ) -> ReactionNetwork:
     """Robot-level network of planned assembly (see ``docs/robot_level_network.md``).
 
@@ -149,7 +150,11 @@ def robot_network(
     * bond ``carrying_a + carrying_b -> carrying_p + idle`` for a
       non-final product ``p`` (one robot keeps ``p``, the other detaches);
     * bond ``carrying_a + carrying_b -> p + 2 idle`` for a final ``p``
-      (the product is released and both robots search for pieces again).
+      (the product is released and both robots search for pieces again);
+    * only with ``drop_rate > 0`` (not in the report's controllers, which
+      never give up in ``SEARCH_FOR_ROBOT``): ``carrying_b -> idle + b`` for
+      base pieces, a way out of the deadlock in which every robot carries a
+      piece that no other carried piece bonds with.
 
     Args:
         plan: The assembly plan.
@@ -158,6 +163,7 @@ def robot_network(
         pickup_rate: Robot-piece rate constant (per second per pair), e.g.
             encounter rate x probability that the pick-up succeeds.
         bond_rate: Rate constant per pair of carrying robots, one or per bond.
+        drop_rate: Rate (1/s) at which a robot puts a carried base piece back.
     """
     if isinstance(robots, bool) or not isinstance(robots, int) or robots < 0:
         raise NetworkError(f"robots must be an integer >= 0, got {robots!r}")
@@ -178,6 +184,11 @@ def robot_network(
         else:
             right = f"{carrying(bond.product)} + {IDLE}"
         reactions.append(make_reaction(f"{left} -> {right}", rates[bond.name], bond.name))
+    if drop_rate:
+        reactions += [
+            make_reaction(f"{carrying(b)} -> {IDLE} + {b}", drop_rate, f"drop_{b}")
+            for b in plan.base_species
+        ]
     pieces = list(plan.base_species) + list(plan.finals)
     initial = _base_counts(plan, counts)
     initial[IDLE] = robots
