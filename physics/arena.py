@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -77,7 +78,7 @@ class HexArena:
         """Floor area inside the walls (m^2)."""
         return 1.5 * math.sqrt(3.0) * self.circumradius**2
 
-    @property
+    @cached_property
     def wall_normals(self) -> np.ndarray:
         """Outward unit normals of the six walls, shape (6, 2)."""
         a = np.pi / 6 + np.arange(6) * np.pi / 3

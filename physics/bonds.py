@@ -68,6 +68,9 @@ class BondBook:
         self.bar: dict[int, BarLink] = {}
         self.top: dict[int, int] = {}
         self.side: dict[tuple[int, str], SideLink] = {}
+        self._adj: dict[int, set[int]] = {}
+        self.version = 0
+        """Counts link changes (cache key for users of the link structure)."""
         self._disabled: dict[tuple[int, int], tuple[str, int, str, int]] = {}
         self._ghosts: dict[tuple[int, int], tuple[str, int, str, int]] = {}
 
@@ -76,11 +79,10 @@ class BondBook:
         """All pieces joined to ``piece`` by side links (itself included)."""
         seen, todo = {piece}, [piece]
         while todo:
-            q = todo.pop()
-            for (a, _), link in self.side.items():
-                if a == q and link.other not in seen:
-                    seen.add(link.other)
-                    todo.append(link.other)
+            for other in self._adj.get(todo.pop(), ()):
+                if other not in seen:
+                    seen.add(other)
+                    todo.append(other)
         return seen
 
     def groups(self, n_pieces: int) -> list[frozenset[int]]:
@@ -116,6 +118,7 @@ class BondBook:
             physicsClientId=c,
         )  # fmt: skip
         p.changeConstraint(cid, maxForce=LINK_MAX_FORCE, physicsClientId=c)
+        self.version += 1
         self.bar[robot] = BarLink(piece, cid, offset)
         self.top[piece] = robot
 
@@ -134,6 +137,7 @@ class BondBook:
             return None
         p.removeConstraint(link.constraint, physicsClientId=self._client)
         del self.top[link.piece]
+        self.version += 1
         return link.piece
 
     def lock_side(self, a: int, fa: str, b: int, fb: str, rel: np.ndarray) -> None:
@@ -147,8 +151,11 @@ class BondBook:
             physicsClientId=c,
         )  # fmt: skip
         p.changeConstraint(cid, maxForce=LINK_MAX_FORCE, physicsClientId=c)
+        self.version += 1
         self.side[(a, fa)] = SideLink(b, fb, cid)
         self.side[(b, fb)] = SideLink(a, fa, cid)
+        self._adj.setdefault(a, set()).add(b)
+        self._adj.setdefault(b, set()).add(a)
 
     def unlock_side(self, piece: int) -> list[tuple[int, int]]:
         """Remove every side link of piece; returns the (piece, other) pairs released."""
@@ -156,14 +163,23 @@ class BondBook:
         for key in [k for k in self.side if k[0] == piece]:
             link = self.side.pop(key)
             self.side.pop((link.other, link.other_face), None)
+            self._adj[piece].discard(link.other)
+            self._adj[link.other].discard(piece)
             p.removeConstraint(link.constraint, physicsClientId=self._client)
             out.append((piece, link.other))
+            self.version += 1
         return out
 
     # ---- collision filters -------------------------------------------------
     def _wanted(self) -> dict[tuple[int, int], tuple[str, int, str, int]]:
         want = {}
-        for g in self.groups(len(self._pieces)):
+        linked = set(self.top) | {q for q, _ in self.side}
+        seen: set[int] = set()
+        for q0 in sorted(linked):
+            if q0 in seen:
+                continue
+            g = self.group(q0)
+            seen |= g
             members = sorted(g)
             for i, a in enumerate(members):
                 for b in members[i + 1 :]:

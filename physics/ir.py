@@ -13,6 +13,7 @@ import numpy as np
 import pybullet as p
 from scipy.spatial import cKDTree
 
+from physics._kernels import ray_distances
 from physics.arena import HexArena
 from physics.robot import BODY_RADIUS, IR_HEIGHT, IR_POSES, IR_RANGE
 
@@ -74,8 +75,8 @@ def _robot_distances(origins: np.ndarray, dirs: np.ndarray, centres: np.ndarray)
     return out
 
 
-def ir_distances(poses: np.ndarray, arena: HexArena) -> np.ndarray:
-    """Distance along each IR ray to the first wall or other robot.
+def ir_distances_numpy(poses: np.ndarray, arena: HexArena) -> np.ndarray:
+    """Distance along each IR ray to the first wall or other robot (NumPy, k-d tree culling).
 
     Args:
         poses: robot poses (x, y, heading), shape (R, 3).
@@ -90,6 +91,26 @@ def ir_distances(poses: np.ndarray, arena: HexArena) -> np.ndarray:
         _wall_distances(origins, dirs, arena), _robot_distances(origins, dirs, poses[:, :2])
     )
     return np.where(dist <= IR_RANGE, dist, np.inf)
+
+
+def ir_distances(poses: np.ndarray, arena: HexArena) -> np.ndarray:
+    """Distance along each IR ray to the first wall or other robot (compiled kernel).
+
+    Same result as :func:`ir_distances_numpy`, with grid culling in one numba call.
+
+    Args:
+        poses: robot poses (x, y, heading), shape (R, 3).
+        arena: the arena whose walls the rays see.
+
+    Returns:
+        Shape (R, 9), metres; ``inf`` where nothing lies within :data:`IR_RANGE`.
+    """
+    poses = np.ascontiguousarray(poses, dtype=float).reshape(-1, 3)
+    out = np.empty((len(poses), len(IR_POSES)))
+    ray_distances(
+        poses, IR_POSES, arena.wall_normals, arena.apothem, BODY_RADIUS, IR_RANGE, CULL_RADIUS, out
+    )
+    return out
 
 
 def bullet_ir_distances(client: int, robot_bodies: list[int], poses: np.ndarray) -> np.ndarray:

@@ -64,32 +64,27 @@ class PuzzleConnectorRule(ConnectorRule):
         )
 
 
-def bar_candidates(tips: np.ndarray, tops: np.ndarray, distance: float) -> list[tuple[int, int]]:
-    """Bar-magnet / top-magnet pairs within ``distance``, nearest first per bar.
+def bar_candidates(
+    tips: np.ndarray, tops: cKDTree | None, distance: float
+) -> list[tuple[int, int]]:
+    """For each bar magnet, the nearest top magnet if it lies within ``distance``.
 
     In the planar world both axes are vertical and opposed (the bar magnet faces
     down, the top magnet up), so only the distance decides.
 
     Args:
         tips: bar magnet positions, shape (A, 2).
-        tops: free top magnet positions, shape (B, 2).
+        tops: k-d tree of the free top magnet positions (None if there are none).
         distance: distance tolerance (m).
 
     Returns:
-        ``(i, j)`` index pairs into ``tips`` and ``tops``, ordered by i then distance.
+        ``(i, j)`` index pairs into ``tips`` and the tree's points, ordered by i.
     """
-    if len(tips) == 0 or len(tops) == 0:
+    if len(tips) == 0 or tops is None:
         return []
-    tree = cKDTree(tops)
-    dist, idx = tree.query(tips, k=min(4, len(tops)), distance_upper_bound=distance)
-    dist = np.atleast_2d(dist.reshape(len(tips), -1))
-    idx = np.atleast_2d(idx.reshape(len(tips), -1))
-    out = []
-    for i in range(len(tips)):
-        for d, j in zip(dist[i], idx[i], strict=True):
-            if np.isfinite(d) and d < distance:
-                out.append((i, int(j)))
-    return out
+    dist, idx = tops.query(tips, k=1, distance_upper_bound=distance)
+    hit = np.nonzero(dist < distance)[0]
+    return [(int(i), int(idx[i])) for i in hit]
 
 
 def side_candidates(

@@ -11,7 +11,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pybullet as p
+from scipy.spatial import cKDTree
 
+from physics._kernels import pose_check
 from physics.arena import WALL_THICKNESS
 from physics.errors import PhysicsError
 from physics.magnets import bar_candidates, side_candidates
@@ -98,58 +100,74 @@ class StepMixin:
         return events
 
     # ---- poses and guards ---------------------------------------------------
-    def _fetch(self, ids: list[int], z0: float, kind: str) -> np.ndarray:
+    def _fetch(self, ids: list[int], z0: float, kind: str, index: list[int]) -> np.ndarray:
+        """Poses of bodies ``ids`` (world indices ``index``), checked and put back on the plane."""
         c = self.client_id
         if not ids:
             return np.zeros((0, 3))
         gp = p.getBasePositionAndOrientation
-        states = [gp(b, physicsClientId=c) for b in ids]
-        pos = np.array([s[0] for s in states])
-        q = np.array([s[1] for s in states])
-        yaw = np.arctan2(
-            2 * (q[:, 3] * q[:, 2] + q[:, 0] * q[:, 1]), 1 - 2 * (q[:, 1] ** 2 + q[:, 2] ** 2)
-        )
-        pose = np.column_stack([pos[:, 0], pos[:, 1], yaw])
-        bad = ~(np.isfinite(pos).all(axis=1) & np.isfinite(q).all(axis=1))
-        if bad.any():
-            i = int(np.nonzero(bad)[0][0])
-            raise PhysicsError(
-                f"step {self._step}: {kind} {i} has a non-finite pose {pos[i].tolist()}"
-            )
-        out = self.arena.depth_outside(pose[:, :2]) > ESCAPE_DEPTH
-        if out.any():
-            i = int(np.nonzero(out)[0][0])
-            raise PhysicsError(
-                f"step {self._step}: {kind} {i} at ({pose[i, 0]:.3f}, {pose[i, 1]:.3f}) is outside "
-                f"the arena (circumradius {self.arena.circumradius:.3f} m)"
-            )
-        drift = (np.abs(pos[:, 2] - z0) > DRIFT_Z) | (2 * np.hypot(q[:, 0], q[:, 1]) > DRIFT_TILT)
-        for i in np.nonzero(drift)[0].tolist():
-            p.resetBasePositionAndOrientation(
-                ids[i], [pose[i, 0], pose[i, 1], z0], _yaw_quat(pose[i, 2]), physicsClientId=c
-            )
-            self.drift_corrections += 1
+        flat = np.array([sum(gp(b, physicsClientId=c), ()) for b in ids])
+        pose = np.empty((len(ids), 3))
+        status = np.empty(len(ids), dtype=np.int64)
+        arena = self.arena
+        pose_check(flat, z0, arena.wall_normals, arena.apothem, ESCAPE_DEPTH, DRIFT_Z, DRIFT_TILT,
+                   pose, status)  # fmt: skip
+        if status.any():
+            for i in np.nonzero(status)[0].tolist():
+                if status[i] == 1:
+                    raise PhysicsError(
+                        f"step {self._step}: {kind} {index[i]} has a non-finite pose "
+                        f"{flat[i, :3].tolist()}"
+                    )
+                if status[i] == 2:
+                    raise PhysicsError(
+                        f"step {self._step}: {kind} {index[i]} at ({pose[i, 0]:.3f}, "
+                        f"{pose[i, 1]:.3f}) is outside the arena "
+                        f"(circumradius {arena.circumradius:.3f} m)"
+                    )
+                p.resetBasePositionAndOrientation(
+                    ids[i], [pose[i, 0], pose[i, 1], z0], _yaw_quat(pose[i, 2]), physicsClientId=c
+                )
+                self.drift_corrections += 1
         return pose
 
     def _refresh_poses(self) -> None:
-        self._rprev, self._pprev = self._rpose, self._ppose
-        self._rpose = self._fetch(self.robot_body_ids, ROBOT_Z, "robot")
-        self._ppose = self._fetch(self.piece_body_ids, PIECE_Z, "piece")
-        if len(self._ppose):
-            moved = (np.abs(self._ppose - self._pprev) > 0.0).any(axis=1) & ~self._carried
-            c = self.client_id
-            for i in np.nonzero(moved)[0].tolist():  # floor friction: a pushed piece stops
-                p.resetBaseVelocity(self.piece_body_ids[i], (0, 0, 0), (0, 0, 0), physicsClientId=c)
+        """Fetch every robot's pose, and the poses of pieces that can have moved.
+
+        A free piece is at rest at the start of a step (see below), so it moves only
+        if Bullet had a contact on it: pieces in contact or carried are fetched, the
+        rest keep their cached pose. A free piece that moved is stopped again
+        (quasi-static floor friction).
+        """
+        c = self.client_id
+        self._rprev = self._rpose
+        self._rpose = self._fetch(self.robot_body_ids, ROBOT_Z, "robot", range(self.n_robots))
+        self._pprev = self._ppose.copy()
+        if not self.n_pieces:
+            return
+        pib = self._piece_of_body
+        touched = {
+            pib[b] for cp in p.getContactPoints(physicsClientId=c) for b in cp[1:3] if b in pib
+        }
+        touched.update(np.nonzero(self._carried)[0].tolist())
+        if not touched:
+            return
+        idx = sorted(touched)
+        ids = [self.piece_body_ids[i] for i in idx]
+        self._ppose[idx] = self._fetch(ids, PIECE_Z, "piece", idx)
+        moved = (self._ppose[idx] != self._pprev[idx]).any(axis=1) & ~self._carried[idx]
+        if moved.any():
+            self._pose_version += 1
+        for k in np.nonzero(moved)[0].tolist():  # floor friction: a pushed piece stops
+            p.resetBaseVelocity(ids[k], (0, 0, 0), (0, 0, 0), physicsClientId=c)
 
     # ---- magnets ------------------------------------------------------------
     def _magnet_checks(self, events: StepEvents) -> None:
         bonds = self.bonds
         cand = [r for r in np.nonzero(self._armed)[0].tolist() if r not in bonds.bar]
         if cand and self.n_pieces:
-            free_mask = np.ones(self.n_pieces, dtype=bool)
-            free_mask[list(bonds.top)] = False
-            free = np.nonzero(free_mask)[0]
-            pairs = bar_candidates(self.bar_tips()[cand], self._ppose[free, :2], self._dist_tol)
+            free, tree = self._free_tops()
+            pairs = bar_candidates(self.bar_tips()[cand], tree, self._dist_tol)
             for i, j in pairs:
                 r, q = cand[i], int(free[j])
                 if r in bonds.bar or q in bonds.top:
@@ -183,6 +201,19 @@ class StepMixin:
             self._lock_side(a, fa, b, fb)
             events.locks.append(("side", a, b))
 
+    def _free_tops(self) -> tuple[np.ndarray, cKDTree]:
+        """Pieces whose top magnet a bar may take, and a k-d tree of their centres.
+
+        Those are the pieces of groups no robot holds (a piece of a carried group
+        hangs from its carrier's bar and is out of other bars' reach). Rebuilt only
+        when such a piece moved or a link changed since the last call.
+        """
+        key = (self._pose_version, self.bonds.version, self.n_pieces)
+        if self._tops_cache is None or self._tops_cache[0] != key:
+            free = np.nonzero(~self._carried)[0]
+            self._tops_cache = (key, free, cKDTree(self._ppose[free, :2]) if len(free) else None)
+        return self._tops_cache[1], self._tops_cache[2]
+
     def _move_rigidly(self, pieces: set[int], robots: set[int], src: np.ndarray, dst: np.ndarray,
                       dyaw: float) -> None:  # fmt: skip
         """Turn bodies by ``dyaw`` about ``src`` and carry ``src`` to ``dst`` (the snap)."""
@@ -203,6 +234,7 @@ class StepMixin:
                     physicsClientId=c,
                 )
                 p.resetBaseVelocity(ids[k], (0, 0, 0), (0, 0, 0), physicsClientId=c)
+        self._pose_version += 1
 
     def _lock_bar(self, r: int, q: int) -> None:
         group = self.bonds.group(q)

@@ -95,7 +95,7 @@ class World(StepMixin):
         p.setGravity(0, 0, 0, physicsClientId=c)
         p.setPhysicsEngineParameter(
             fixedTimeStep=CONTROL_STEP, numSubSteps=physics_substeps,
-            deterministicOverlappingPairs=1, physicsClientId=c,
+            deterministicOverlappingPairs=1, numSolverIterations=10,
         )  # fmt: skip
         self._robot_shape = p.createCollisionShape(
             p.GEOM_CYLINDER, radius=BODY_RADIUS, height=BODY_HEIGHT, physicsClientId=c
@@ -116,6 +116,7 @@ class World(StepMixin):
             )  # fmt: skip
         self.robot_body_ids: list[int] = []
         self.piece_body_ids: list[int] = []
+        self._piece_of_body: dict[int, int] = {}
         self._types: list[str] = []
         self._rpose = np.zeros((0, 3))
         self._ppose = np.zeros((0, 3))
@@ -127,6 +128,9 @@ class World(StepMixin):
         self._servo_target = np.zeros(0)
         self._armed = np.zeros(0, dtype=bool)
         self._outward: list[str | None] = []
+        self._armed_faces: dict[int, str] = {}
+        self._pose_version = 0
+        self._tops_cache = None
         self.bonds = BondBook(c, self.robot_body_ids, self.piece_body_ids)
         self._carried = np.zeros(0, dtype=bool)
         self._pending_unlocks: list[tuple[str, int, int]] = []
@@ -199,6 +203,7 @@ class World(StepMixin):
         izz = PIECE_MASS * PIECE_SIZE**2 / 6
         body = self._new_body(PIECE_MASS, self._piece_shape, x, y, PIECE_Z, heading, izz)
         self.piece_body_ids.append(body)
+        self._piece_of_body[body] = self.n_pieces - 1
         self._types.append(piece_type)
         pose = np.array([[x, y, float(_wrap(heading))]])
         self._ppose = np.vstack([self._ppose, pose])
@@ -317,6 +322,10 @@ class World(StepMixin):
                 f"its faces are {', '.join(FACES[self._types[q]])}"
             )
         self._outward[q] = face
+        if face is None:
+            self._armed_faces.pop(q, None)
+        else:
+            self._armed_faces[q] = face
 
     def outward_face(self, q: int) -> str | None:
         """The armed side magnet of piece q, or None."""

@@ -1,0 +1,155 @@
+"""Numba kernels: the IR ray caster and the per-step pose checks.
+
+Private to :mod:`physics.ir` and :mod:`physics.stepping`. For the IR, robots
+are binned in a uniform grid of cells as wide as the cull radius, so each ray is
+tested only against robots in the 3 x 3 cells around its robot; the result
+equals :func:`physics.ir.ir_distances_numpy` to rounding (~1e-15 m).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def ray_distances(poses, sensors, normals, apothem, radius, ray_range, cull, out):
+    """Fill ``out`` (R, 9) with the distance to the first wall or other robot (inf: none).
+
+    Args:
+        poses: (R, 3) robot x, y, heading.
+        sensors: (9, 3) sensor x, y, heading in the robot frame.
+        normals: (6, 2) outward wall normals.
+        apothem: distance from the centre to each wall's inner face.
+        radius: robot disc radius.
+        ray_range: ray length; hits beyond it read inf.
+        cull: robots farther apart than this cannot see each other.
+        out: (R, 9) output.
+    """
+    n = poses.shape[0]
+    ns = sensors.shape[0]
+    # ---- grid of robots --------------------------------------------------
+    lo_x = np.inf
+    lo_y = np.inf
+    hi_x = -np.inf
+    hi_y = -np.inf
+    for i in range(n):
+        lo_x = min(lo_x, poses[i, 0])
+        lo_y = min(lo_y, poses[i, 1])
+        hi_x = max(hi_x, poses[i, 0])
+        hi_y = max(hi_y, poses[i, 1])
+    gx = int((hi_x - lo_x) / cull) + 1 if n else 1
+    gy = int((hi_y - lo_y) / cull) + 1 if n else 1
+    cell = np.empty(n, dtype=np.int64)
+    count = np.zeros(gx * gy + 1, dtype=np.int64)
+    for i in range(n):
+        cx = int((poses[i, 0] - lo_x) / cull)
+        cy = int((poses[i, 1] - lo_y) / cull)
+        cell[i] = cx * gy + cy
+        count[cell[i] + 1] += 1
+    for k in range(gx * gy):
+        count[k + 1] += count[k]
+    order = np.empty(n, dtype=np.int64)
+    fill = count[:-1].copy()
+    for i in range(n):
+        order[fill[cell[i]]] = i
+        fill[cell[i]] += 1
+    r2 = radius * radius
+    sc = np.empty(ns)
+    ss = np.empty(ns)
+    for k in range(ns):
+        sc[k] = math.cos(sensors[k, 2])
+        ss[k] = math.sin(sensors[k, 2])
+    for i in range(n):
+        c = math.cos(poses[i, 2])
+        s = math.sin(poses[i, 2])
+        cx = cell[i] // gy
+        cy = cell[i] % gy
+        depth = -np.inf
+        for w in range(normals.shape[0]):
+            depth = max(depth, poses[i, 0] * normals[w, 0] + poses[i, 1] * normals[w, 1])
+        near_wall = depth > apothem - cull
+        for k in range(ns):
+            ox = poses[i, 0] + c * sensors[k, 0] - s * sensors[k, 1]
+            oy = poses[i, 1] + s * sensors[k, 0] + c * sensors[k, 1]
+            dx = c * sc[k] - s * ss[k]
+            dy = s * sc[k] + c * ss[k]
+            # walls: exit through the first inner face the ray crosses
+            best = np.inf
+            if near_wall:
+                outside = False
+                for w in range(normals.shape[0]):
+                    on = ox * normals[w, 0] + oy * normals[w, 1]
+                    dn = dx * normals[w, 0] + dy * normals[w, 1]
+                    if on > apothem:
+                        outside = True
+                    if dn > 1e-12:
+                        t = (apothem - on) / dn
+                        if t < best:
+                            best = t
+                if outside:
+                    best = 0.0
+            # robots in the 3 x 3 cells around robot i
+            for ux in range(max(cx - 1, 0), min(cx + 2, gx)):
+                for uy in range(max(cy - 1, 0), min(cy + 2, gy)):
+                    u = ux * gy + uy
+                    for m in range(count[u], count[u + 1]):
+                        j = order[m]
+                        if j == i:
+                            continue
+                        fx = ox - poses[j, 0]
+                        fy = oy - poses[j, 1]
+                        b = fx * dx + fy * dy
+                        cc = fx * fx + fy * fy - r2
+                        if cc <= 0.0:
+                            t = 0.0
+                        else:
+                            disc = b * b - cc
+                            if disc < 0.0:
+                                continue
+                            t = -b - math.sqrt(disc)
+                            if t < 0.0:
+                                continue
+                        if t < best:
+                            best = t
+            out[i, k] = best if best <= ray_range else np.inf
+
+
+@njit(cache=True)
+def pose_check(flat, z0, normals, apothem, escape, drift_z, drift_tilt, pose, status):
+    """Turn (K, 7) position+quaternion rows into planar poses and flag bad bodies.
+
+    Args:
+        flat: (K, 7) x, y, z, qx, qy, qz, qw.
+        z0: the bodies' plane height.
+        normals: (6, 2) outward wall normals.
+        apothem: distance from the centre to a wall's inner face.
+        escape: depth beyond a wall face that counts as outside the arena.
+        drift_z: height error that needs a correction.
+        drift_tilt: tilt that needs a correction.
+        pose: (K, 3) output x, y, yaw.
+        status: (K,) output: 0 fine, 1 non-finite, 2 outside the arena, 3 drifted.
+    """
+    for i in range(flat.shape[0]):
+        finite = True
+        for j in range(7):
+            if not math.isfinite(flat[i, j]):
+                finite = False
+        qx, qy, qz, qw = flat[i, 3], flat[i, 4], flat[i, 5], flat[i, 6]
+        pose[i, 0] = flat[i, 0]
+        pose[i, 1] = flat[i, 1]
+        pose[i, 2] = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        if not finite:
+            status[i] = 1
+            continue
+        depth = -np.inf
+        for w in range(normals.shape[0]):
+            depth = max(depth, flat[i, 0] * normals[w, 0] + flat[i, 1] * normals[w, 1] - apothem)
+        if depth > escape:
+            status[i] = 2
+        elif abs(flat[i, 2] - z0) > drift_z or 2.0 * math.sqrt(qx * qx + qy * qy) > drift_tilt:
+            status[i] = 3
+        else:
+            status[i] = 0
