@@ -8,7 +8,9 @@ same world with the same bodies bare (``World.step`` only, wheels as last
 commanded) for the same number of steps, and prints both real-time factors,
 their ratio, the cost per robot-step and the peak resident memory of the
 process (``ru_maxrss``, which includes Bullet's C++ allocations) after each
-row. Run on one core; it is a benchmark, not a test.
+row. ``rtf_cpu`` / ``bare_rtf_cpu`` use process CPU time instead of wall
+time: the figure to compare on a shared, loaded machine. Run on one core;
+it is a benchmark, not a test.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import time
 
 from abm.scenario import Scenario
 from abm.scheduler import CONTROL_STEP_MS
-from abm.simulation import Simulation
+from abm.simulation import Simulation, gc_tuned
 
 DEFAULT_SIZES = (10, 100, 1000)
 PUZZLE_ORDER = ("1", "2", "3", "4", "2")
@@ -49,12 +51,16 @@ def _peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+WARMUP_STEPS = 10
+"""Untimed steps first (compiled kernels, first wake of every piece)."""
+
+
 def measure(scenario: Scenario, steps: int) -> dict:
     """Time ``steps`` full-simulation steps, then as many bare physics steps.
 
     Args:
         scenario: The scenario (its duration is ignored).
-        steps: Control steps to time.
+        steps: Control steps to time (after :data:`WARMUP_STEPS` untimed ones).
 
     Returns:
         One result row.
@@ -62,15 +68,18 @@ def measure(scenario: Scenario, steps: int) -> dict:
     sim = Simulation(scenario)
     try:
         sim.clock.every_step(sim.step)
-        t0 = time.perf_counter()
-        sim.clock.run(steps * CONTROL_STEP_MS)
-        full = time.perf_counter() - t0
-        done = sim.clock.steps_done
+        sim.clock.run(WARMUP_STEPS * CONTROL_STEP_MS)
+        t0, c0 = time.perf_counter(), time.process_time()
+        with gc_tuned():
+            sim.clock.run((WARMUP_STEPS + steps) * CONTROL_STEP_MS)
+        full, full_cpu = time.perf_counter() - t0, time.process_time() - c0
+        done = sim.clock.steps_done - WARMUP_STEPS
+        pieces_stepped = sim.pieces.steps_taken
         world = sim.world
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for _ in range(done):
             world.step()
-        bare = time.perf_counter() - t0
+        bare, bare_cpu = time.perf_counter() - t0, time.process_time() - c0
     finally:
         sim.close()
     sim_s = done * CONTROL_STEP_MS / 1000.0
@@ -84,8 +93,10 @@ def measure(scenario: Scenario, steps: int) -> dict:
         "bare_wall_s": bare,
         "bare_rtf": sim_s / bare,
         "ratio": full / bare,
+        "rtf_cpu": sim_s / full_cpu,
+        "bare_rtf_cpu": sim_s / bare_cpu,
         "us_per_robot_step": 1e6 * full / (done * scenario.robots),
-        "piece_steps": sim.pieces.steps_taken,
+        "piece_steps": pieces_stepped,
         "peak_rss_mb": _peak_mb(),
     }
 

@@ -27,6 +27,7 @@ as if the agent emitted it itself. Neighbour search uses
 from __future__ import annotations
 
 import dataclasses
+import itertools
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -187,6 +188,16 @@ class RadioMedium:
         """Packets leaving their emitters this step, within budget, by sender (stable)."""
         items = self._backlog + self._pending if self._backlog else self._pending
         self._pending, self._backlog = [], []
+        if not items:
+            return items
+        # Fast path (every step of the report's agents): one packet per sender,
+        # senders ascending, each within the budget.
+        ids = [sid for sid, _ in items]
+        if (
+            all(a < b for a, b in itertools.pairwise(ids))
+            and max(message_bytes(m) for _, m in items) <= self.budget
+        ):
+            return items
         items.sort(key=_first)  # stable: backlog, then this step's, per sender
         out: list[tuple[int, object]] = []
         budget = self.budget
@@ -291,15 +302,13 @@ class RadioMedium:
             dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
         dist = np.hypot(*(pts - positions[pair_recv]).T)
         mk = self.make_received
-        inboxes: dict[int, list] = {}
-        for rid, i, d, r in zip(
-            pair_recv.tolist(), pair_idx.tolist(), dirs.tolist(), dist.tolist(), strict=True
-        ):
-            box = inboxes.get(rid)
-            if box is None:
-                box = inboxes[rid] = []
-            box.append(mk(messages[i], (d[0], d[1], d[2]), r))
-        return inboxes
+        msgs = [messages[i] for i in pair_idx.tolist()]
+        received = list(map(mk, msgs, map(tuple, dirs.tolist()), dist.tolist()))
+        cuts = (np.flatnonzero(np.diff(pair_recv)) + 1).tolist()
+        starts = [0, *cuts]
+        ends = [*cuts, len(received)]
+        rids = pair_recv[starts].tolist()
+        return {rid: received[a:b] for rid, a, b in zip(rids, starts, ends, strict=True)}
 
 
 def _first(item: tuple) -> int:

@@ -114,6 +114,9 @@ class ControlClock:
         """
         if not isinstance(until_ms, int) or isinstance(until_ms, bool) or until_ms < 0:
             raise AbmError(f"until_ms={until_ms!r} is invalid; valid: an integer >= 0 of ms")
-        self._stop.callbacks.append(simpy.core.StopSimulation.callback)
+        if self._stop.triggered:
+            return self.steps_done * self.step_ms
+        if simpy.core.StopSimulation.callback not in self._stop.callbacks:
+            self._stop.callbacks.append(simpy.core.StopSimulation.callback)
         self.env.run(until=until_ms + 1)
         return self.steps_done * self.step_ms

@@ -60,3 +60,12 @@ def test_early_stop():
 def test_bad_step(bad):
     with pytest.raises(AbmError, match="step_ms"):
         ControlClock(bad)
+
+
+def test_run_can_continue():
+    clock = ControlClock()
+    ks = []
+    clock.every_step(lambda k: ks.append(k))
+    assert clock.run(320) == 320
+    assert clock.run(640) == 640
+    assert ks == list(range(20))
