@@ -70,15 +70,19 @@ def curve_stats(curves: pd.DataFrame, by: Sequence[str] = (), value: str = "yiel
 
 
 def band(ax: plt.Axes, stats: pd.DataFrame, label: str, color: str | None = None,
-         time: str = "time_s", scale: float = 1.0, quantiles: bool = True) -> None:
-    """Draw a mean line, an sd band and (dashed) the 5-95% quantiles."""
+         time: str = "time_s", scale: float = 1.0, quantiles: bool = True,
+         clip: tuple[float, float] | None = (0.0, 1.0)) -> None:
+    """Draw a mean line, an sd band (clipped to ``clip``) and dotted 5-95% quantiles."""
     t = stats[time].to_numpy() * scale
     mean, sd = stats["mean"].to_numpy(), stats["sd"].to_numpy()
+    low, high = mean - sd, mean + sd
+    if clip is not None:
+        low, high = np.clip(low, *clip), np.clip(high, *clip)
     (line,) = ax.plot(t, mean, color=color, label=f"{label} (mean)", lw=1.8)
-    ax.fill_between(t, mean - sd, mean + sd, color=line.get_color(), alpha=0.2,
+    ax.fill_between(t, low, high, color=line.get_color(), alpha=0.2,
                     label=f"{label} (± 1 sd)")
     if quantiles and "q05" in stats:
-        ax.plot(t, stats["q05"], color=line.get_color(), ls=":", lw=1)
+        ax.plot(t, stats["q05"], color=line.get_color(), ls=":", lw=1)  # 5%
         ax.plot(t, stats["q95"], color=line.get_color(), ls=":", lw=1,
                 label=f"{label} (5-95%)")
 
@@ -138,47 +142,51 @@ TIMELINE_KINDS = {"bond": ("tab:red", "*"), "unbond": ("tab:purple", "x"),
                   "piece_state": ("tab:orange", "|")}
 
 
+def _agent_rows(events: pd.DataFrame) -> dict[tuple[str, int], int]:
+    """Row of every robot and piece: robots at the top, by id, then pieces."""
+    def ids(column: str) -> list[int]:
+        vals = pd.to_numeric(events.get(column, pd.Series(dtype=float)), errors="coerce")
+        return sorted({int(v) for v in vals.dropna()})
+
+    agents = [("robot", i) for i in ids("robot")] + [("piece", i) for i in ids("piece")]
+    return {agent: len(agents) - 1 - k for k, agent in enumerate(agents)}
+
+
 def plot_event_timeline(events: pd.DataFrame, path: Path, *, title: str) -> Path:
-    """Event timeline: one row per robot and per piece, a marker per event kind."""
+    """Event timeline: one row per robot and per piece, a marker per event kind.
+
+    State changes are ticks on the agent's row (robots' for ``robot_state``,
+    pieces' for ``piece_state``); magnet and fault events sit on the robot's
+    row, or the piece's when no robot is named; each plan bond is a vertical
+    line labelled with its reaction above the axes.
+    """
     fig, ax = plt.subplots(figsize=(9, 4.8))
-    ev = events.copy()
-    labels: list[str] = []
-    rows: dict[str, int] = {}
-
-    def row_of(kind: str, idx) -> int | None:
-        if idx is None or (isinstance(idx, float) and np.isnan(idx)) or idx == "":
-            return None
-        name = f"{kind} {int(float(idx))}"
-        if name not in rows:
-            rows[name] = len(rows)
-            labels.append(name)
-        return rows[name]
-
+    rows = _agent_rows(events)
+    robot = pd.to_numeric(events.get("robot"), errors="coerce")
+    piece = pd.to_numeric(events.get("piece"), errors="coerce")
     for kind, (color, marker) in TIMELINE_KINDS.items():
-        sel = ev[ev["kind"] == kind]
-        if sel.empty:
-            continue
+        mask = (events["kind"] == kind).to_numpy()
         ys, ts = [], []
-        for _, e in sel.iterrows():
-            if kind == "piece_state":
-                y = row_of("piece", e.get("piece"))
-            else:
-                y = row_of("robot", e.get("robot"))
-            if y is None:
-                y = row_of("piece", e.get("piece"))
-            if y is not None:
-                ys.append(y)
-                ts.append(float(e["time_s"]))
-        ax.scatter(ts, ys, c=color, marker=marker, s=40 if marker != "|" else 25, label=kind)
-    for _, e in ev[ev["kind"] == "bond"].iterrows():
-        ax.axvline(float(e["time_s"]), color="tab:red", alpha=0.25, lw=0.8)
-        product = e.get("product", "")
-        ax.annotate(f"{e.get('reactants', '')}→{product}", (float(e["time_s"]), len(rows) - 0.5),
-                    fontsize=7, rotation=90, va="top", ha="right", color="tab:red")
-    ax.set_yticks(range(len(labels)), labels, fontsize=7)
+        for i in np.flatnonzero(mask):
+            use_piece = kind == "piece_state" or np.isnan(robot.iloc[i])
+            agent = ("piece", piece.iloc[i]) if use_piece else ("robot", robot.iloc[i])
+            if np.isnan(agent[1]):
+                continue
+            ys.append(rows[(agent[0], int(agent[1]))])
+            ts.append(float(events["time_s"].iloc[i]))
+        if ts:
+            ax.scatter(ts, ys, c=color, marker=marker, s=40 if marker != "|" else 25, label=kind)
+    for _, e in events[events["kind"] == "bond"].iterrows():
+        t = float(e["time_s"])
+        ax.axvline(t, color="tab:red", alpha=0.3, lw=0.8)
+        ax.text(t, 1.01, f"{e.get('reactants', '')}→{e.get('product', '')}", fontsize=7,
+                rotation=90, va="bottom", ha="center", color="tab:red",
+                transform=ax.get_xaxis_transform())
+    order = sorted(rows, key=rows.get)
+    ax.set_yticks([rows[a] for a in order], [f"{k} {i}" for k, i in order], fontsize=7)
     ax.set_xlabel("simulated time (s)")
     ax.set_ylabel("agent")
-    ax.set_title(title)
+    ax.set_title(title, pad=36)
     ax.grid(alpha=0.2, axis="x")
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
     fig.tight_layout()
