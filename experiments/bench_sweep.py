@@ -6,11 +6,12 @@ seconds each, and prints ``efficiency = T1 / (2 T2)`` (target >= 0.90).
 
 Workloads: ``crn`` (default): exact SSA trajectories of the report's plan as a
 reversible stochastic network with many pieces, the horizon calibrated so one
-replicate takes ``seconds`` on this machine; ``toy``: a CPU-bound
-stand-in (``experiments.toy_jobs.birth_curve`` with ``busy_s``).
+replicate takes ``seconds`` on this machine; ``abm``: the report's scenario in
+the robot simulation, ``50 x seconds`` simulated seconds each; ``toy``: a
+CPU-bound stand-in (``experiments.toy_jobs.birth_curve`` with ``busy_s``).
 
 Run: ``swarm-assembly bench sweep`` or ``python -m experiments.bench_sweep
-[--json] [--replicates N] [--seconds S] [--workload crn|toy]``.
+[--json] [--replicates N] [--seconds S] [--workload crn|abm|toy]``.
 """
 
 from __future__ import annotations
@@ -22,6 +23,9 @@ import time
 from pathlib import Path
 
 from experiments.sweep import run_sweep
+
+ABM_SIM_S_PER_WALL_S = 50.0
+"""Rough real-time factor of the report's scenario, to size ``abm`` replicates."""
 
 
 def _calibrated_crn_job(seconds: float) -> dict:
@@ -46,6 +50,9 @@ def _write_config(path: Path, workload: str, replicates: int, seconds: float) ->
         job = _calibrated_crn_job(seconds)
         base = "\n".join(f"{k} = {json.dumps(v)}" for k, v in job.items())
         kind = "crn"
+    elif workload == "abm":
+        base = f"robots = 4\npuzzles = 1\nduration_s = {ABM_SIM_S_PER_WALL_S * seconds:.1f}"
+        kind = "abm"
     else:
         base = f'target = "experiments.toy_jobs:birth_curve"\nbusy_s = {seconds}'
         kind = "python"
@@ -57,7 +64,7 @@ def measure(workload: str = "crn", replicates: int = 12, seconds: float = 2.5) -
     """Time the same sweep with 1 and 2 workers.
 
     Args:
-        workload: ``"crn"`` or ``"toy"``.
+        workload: ``"crn"``, ``"abm"`` or ``"toy"``.
         replicates: Replicates in the sweep (an even number keeps 2 workers busy).
         seconds: Target wall time of one replicate.
 
@@ -84,7 +91,7 @@ def main(as_json: bool = False, workload: str = "crn", replicates: int = 12,
 
     Args:
         as_json: Print one JSON object instead of a table.
-        workload: ``"crn"`` or ``"toy"``.
+        workload: ``"crn"``, ``"abm"`` or ``"toy"``.
         replicates: Replicates per run.
         seconds: Target seconds per replicate.
     """
@@ -102,7 +109,7 @@ def main(as_json: bool = False, workload: str = "crn", replicates: int = 12,
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(prog="python -m experiments.bench_sweep")
     parser.add_argument("--json", action="store_true")
-    parser.add_argument("--workload", choices=("crn", "toy"), default="crn")
+    parser.add_argument("--workload", choices=("crn", "abm", "toy"), default="crn")
     parser.add_argument("--replicates", type=int, default=12)
     parser.add_argument("--seconds", type=float, default=2.5)
     args = parser.parse_args()
