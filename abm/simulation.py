@@ -44,16 +44,23 @@ except metadata.PackageNotFoundError:  # pragma: no cover - not installed
     VERSION = "0+unknown"
 
 
+RUNNABLE_STRATEGIES = ("planned",)
+"""Strategies whose simulation side is wired (issue 5 adds "stochastic")."""
+
+
 def _controller_factories(scenario: Scenario):
     """Robot and piece controller constructors for the scenario's strategy."""
     from abm.piece_controller import PieceController
     from abm.robot_controller import RobotController
     from abm.strategy import make_strategy
 
-    params = {}
-    if scenario.strategy == "stochastic" and scenario.bond_prob is not None:
-        params["bond_prob"] = scenario.bond_prob
-    strategy = make_strategy(scenario.strategy, scenario.plan, **params)
+    if scenario.strategy not in RUNNABLE_STRATEGIES:
+        raise ScenarioError(
+            f"strategy={scenario.strategy!r} cannot run yet: its collision bonding and "
+            f"detachment are not wired into the simulation (issue 5); valid: "
+            f"{', '.join(RUNNABLE_STRATEGIES)}"
+        )
+    strategy = make_strategy(scenario.strategy, scenario.plan)
 
     def robot(r: int):
         return RobotController(r, scenario.plan, strategy)
@@ -82,6 +89,7 @@ class Simulation:
         from physics.errors import PhysicsConfigError
 
         self.scenario = scenario
+        make_robot, make_piece = _controller_factories(scenario)
         seeds = np.random.SeedSequence(scenario.seed).spawn(4)
         world_rng, place_rng, radio_rng, self.agent_rng = (np.random.default_rng(s) for s in seeds)
         R, P = scenario.robots, scenario.n_pieces
@@ -117,7 +125,6 @@ class Simulation:
                 f"{arena.circumradius:.3f} m; valid: fewer bodies or a larger arena_radius"
             ) from err
         self.body = BodyInterface(self.world, R, P)
-        make_robot, make_piece = _controller_factories(scenario)
         self.robots = [make_robot(r) for r in range(R)]
         self.pieces = PieceAgents(
             [make_piece(R + p, t) for p, t in enumerate(self.piece_types)], R, event_driven

@@ -69,8 +69,15 @@ def test_same_seed_byte_identical(tmp_path):
     assert (a / "events.csv").read_bytes() != (c / "events.csv").read_bytes()
 
 
-def test_sleeping_pieces_match_stepping_every_piece():
-    sc = Scenario(duration_s=15.0, seed=1)
+@pytest.mark.parametrize(
+    "sc",
+    [
+        Scenario(duration_s=15.0, seed=1),
+        Scenario(robots=12, pieces={"1": 3, "2": 6, "3": 3, "4": 3}, duration_s=8.0, seed=5),
+    ],
+    ids=["report", "12-robots"],
+)
+def test_sleeping_pieces_match_stepping_every_piece(sc):
     out = []
     for event_driven in (True, False):
         sim = Simulation(sc, event_driven=event_driven)
@@ -185,3 +192,8 @@ def test_report_scenario_completes_in_8_of_10_seeds():
     assert done >= 8
     assert robot_states == set(ROBOT_STATE_NAMES)  # every state visited
     assert piece_states | {"FREE"} == set(PIECE_STATE_NAMES)
+
+
+def test_stochastic_not_wired_yet_is_a_clear_error():
+    with pytest.raises(ScenarioError, match="strategy='stochastic' cannot run yet"):
+        Simulation(Scenario(strategy="stochastic"))
