@@ -18,8 +18,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import multiprocessing
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 from experiments.sweep import run_sweep
@@ -35,7 +37,7 @@ def _calibrated_crn_job(seconds: float) -> dict:
            "encounter_rate": 0.01, "detachment_rate": 0.05, "t_end": 20.0, "points": 51,
            "completion_time": "grid"}
     run_crn_job(job, 0, Path("."))  # numba compile / cache load outside the timing
-    for _ in range(3):
+    for _ in range(6):
         start = time.perf_counter()
         run_crn_job(job, 0, Path("."))
         wall = max(time.perf_counter() - start, 1e-3)
@@ -47,7 +49,10 @@ def _calibrated_crn_job(seconds: float) -> dict:
 
 def _write_config(path: Path, workload: str, replicates: int, seconds: float) -> None:
     if workload == "crn":
-        job = _calibrated_crn_job(seconds)
+        # Calibrate in a separate process: both timed runs then start cold (JIT included).
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(1, mp_context=context) as pool:
+            job = pool.submit(_calibrated_crn_job, seconds).result()
         base = "\n".join(f"{k} = {json.dumps(v)}" for k, v in job.items())
         kind = "crn"
     elif workload == "abm":
