@@ -146,7 +146,8 @@ def run_sweep(config_path: str | Path, out_dir: str | Path, workers: int | None 
         retry_errors: Run again the replicates stored with ``status = "error"``.
 
     Returns:
-        ``{"out_dir", "runs", "ran", "skipped", "failed", "files"}``.
+        ``{"out_dir", "runs", "ran", "skipped", "failed", "files"}``: ``ran`` this
+        time, ``skipped`` as already finished, ``failed`` in all (stored errors).
 
     Raises:
         ConfigError: Invalid config, workers < 1, an unreachable scheduler or an
@@ -170,8 +171,9 @@ def run_sweep(config_path: str | Path, out_dir: str | Path, workers: int | None 
             results = _run_serial(todo)
         else:
             results = _run_pool(todo, min(n_workers, len(todo)))
+        failed_before = sum(store.read_row(run).get("status") != "ok" for run in done)
         failed = _drain(results, store, total=len(tasks), initial=len(done),
-                        desc=config.name, progress=progress)
+                        failed=failed_before, desc=config.name, progress=progress)
     finally:
         if client is not None:
             client.close()
@@ -181,8 +183,7 @@ def run_sweep(config_path: str | Path, out_dir: str | Path, workers: int | None 
 
 
 def _drain(results: Iterator[ReplicateResult], store: SweepStore, *, total: int, initial: int,
-           desc: str, progress: bool) -> int:
-    failed = 0
+           failed: int, desc: str, progress: bool) -> int:
     with tqdm(total=total, initial=initial, desc=desc, unit="rep", disable=not progress,
               file=sys.stderr, dynamic_ncols=True) as bar:
         bar.set_postfix(failed=failed, refresh=False)
