@@ -32,6 +32,8 @@ DRIFT_Z = 1e-3
 """Height drift (m) beyond which a body is put back on its plane."""
 DRIFT_TILT = 1e-2
 """Tilt (rad) beyond which a body is put back upright."""
+RESYNC_STEPS = 64
+"""Every this many steps every robot's pose is fetched from Bullet."""
 
 _FACE_POS = {f: np.array(a) * (PIECE_SIZE / 2) for f, a in FACE_AXES.items()}
 _FACE_AXIS = {f: np.array(a) for f, a in FACE_AXES.items()}
@@ -87,11 +89,16 @@ class StepMixin:
                     self.bonds.turn_bar(r, float(self._servo[r]))
         v, w = wheel_twist(self._left, self._right)
         h = self._rpose[:, 2] + w * (CONTROL_STEP / 2)  # midpoint heading: arcs, not chords
-        vx = (v * np.cos(h)).tolist()
-        vy = (v * np.sin(h)).tolist()
+        vel = np.column_stack([v * np.cos(h), v * np.sin(h), w])
+        # Bullet keeps a body's velocity unless a contact or a link changed it, so only
+        # robots whose velocity changed or that were disturbed get a call.
+        send = np.nonzero(self._vel_dirty | (vel != self._sent_vel).any(axis=1))[0]
         rv = p.resetBaseVelocity
-        for body, a, b, om in zip(self.robot_body_ids, vx, vy, w.tolist(), strict=True):
-            rv(body, (a, b, 0.0), (0.0, 0.0, om), physicsClientId=c)
+        ids = self.robot_body_ids
+        for r, (a, b, om) in zip(send.tolist(), vel[send].tolist(), strict=True):
+            rv(ids[r], (a, b, 0.0), (0.0, 0.0, om), physicsClientId=c)
+        self._sent_vel[send] = vel[send]
+        self._vel_dirty[:] = False
         p.stepSimulation(physicsClientId=c)
         self._step += 1
         self._refresh_poses()
@@ -132,23 +139,43 @@ class StepMixin:
         return pose
 
     def _refresh_poses(self) -> None:
-        """Fetch every robot's pose, and the poses of pieces that can have moved.
+        """Update the pose cache with one Bullet call per body that can have been disturbed.
 
-        A free piece is at rest at the start of a step (see below), so it moves only
-        if Bullet had a contact on it: pieces in contact or carried are fetched, the
-        rest keep their cached pose. A free piece that moved is stopped again
-        (quasi-static floor friction).
+        With no gravity and no damping, a body that no contact and no link touched
+        moved exactly as its velocity says: a robot by its commanded twist (Bullet's
+        exponential-map integration, replicated here), a free piece not at all (it
+        is at rest; see below). So only bodies in Bullet's contact list, carriers and
+        carried pieces are fetched, and every robot every :data:`RESYNC_STEPS` steps.
+        A free piece that moved is stopped again (quasi-static floor friction).
         """
         c = self.client_id
         self._rprev = self._rpose
-        self._rpose = self._fetch(self.robot_body_ids, ROBOT_Z, "robot", range(self.n_robots))
         self._pprev = self._ppose.copy()
+        touched = {b for cp in p.getContactPoints(physicsClientId=c) for b in cp[1:3]}
+        if self.n_robots:
+            rob = self._robot_of_body
+            if self._step % RESYNC_STEPS == 0:
+                ridx = list(range(self.n_robots))
+            else:
+                ridx = sorted({rob[b] for b in touched if b in rob} | set(self.bonds.bar))
+            pose = self._rpose.copy()
+            n_sub = self.physics_substeps
+            dt = CONTROL_STEP / n_sub
+            for _ in range(n_sub):
+                pose[:, 0] += self._sent_vel[:, 0] * dt
+                pose[:, 1] += self._sent_vel[:, 1] * dt
+                pose[:, 2] += self._sent_vel[:, 2] * dt
+            pose[:, 2] = (pose[:, 2] + np.pi) % (2 * np.pi) - np.pi
+            if ridx:
+                pose[ridx] = self._fetch(
+                    [self.robot_body_ids[r] for r in ridx], ROBOT_Z, "robot", ridx
+                )
+                self._vel_dirty[ridx] = True
+            self._rpose = pose
         if not self.n_pieces:
             return
         pib = self._piece_of_body
-        touched = {
-            pib[b] for cp in p.getContactPoints(physicsClientId=c) for b in cp[1:3] if b in pib
-        }
+        touched = {pib[b] for b in touched if b in pib}
         touched.update(np.nonzero(self._carried)[0].tolist())
         if not touched:
             return
@@ -160,6 +187,17 @@ class StepMixin:
             self._pose_version += 1
         for k in np.nonzero(moved)[0].tolist():  # floor friction: a pushed piece stops
             p.resetBaseVelocity(ids[k], (0, 0, 0), (0, 0, 0), physicsClientId=c)
+
+    def resync(self) -> None:
+        """Re-read every body's pose from Bullet, with the guards.
+
+        Needed only after moving bodies through the PyBullet client directly;
+        the world's own steps keep the cache equal to Bullet's state.
+        """
+        self._rpose = self._fetch(self.robot_body_ids, ROBOT_Z, "robot", range(self.n_robots))
+        self._ppose = self._fetch(self.piece_body_ids, PIECE_Z, "piece", range(self.n_pieces))
+        self._vel_dirty[:] = True
+        self._pose_version += 1
 
     # ---- magnets ------------------------------------------------------------
     def _magnet_checks(self, events: StepEvents) -> None:
@@ -234,6 +272,8 @@ class StepMixin:
                     physicsClientId=c,
                 )
                 p.resetBaseVelocity(ids[k], (0, 0, 0), (0, 0, 0), physicsClientId=c)
+                if kind == "robot":
+                    self._vel_dirty[k] = True
         self._pose_version += 1
 
     def _lock_bar(self, r: int, q: int) -> None:

@@ -117,6 +117,9 @@ class World(StepMixin):
         self.robot_body_ids: list[int] = []
         self.piece_body_ids: list[int] = []
         self._piece_of_body: dict[int, int] = {}
+        self._robot_of_body: dict[int, int] = {}
+        self._sent_vel = np.zeros((0, 3))
+        self._vel_dirty = np.zeros(0, dtype=bool)
         self._types: list[str] = []
         self._rpose = np.zeros((0, 3))
         self._ppose = np.zeros((0, 3))
@@ -190,6 +193,9 @@ class World(StepMixin):
         self._servo = np.append(self._servo, 0.0)
         self._servo_target = np.append(self._servo_target, 0.0)
         self._armed = np.append(self._armed, False)
+        self._sent_vel = np.vstack([self._sent_vel, np.zeros((1, 3))])
+        self._vel_dirty = np.append(self._vel_dirty, True)
+        self._robot_of_body[body] = self.n_robots - 1
         self._ir_cache = None
         return self.n_robots - 1
 
