@@ -37,18 +37,31 @@ def validate_abm_job(job: Mapping[str, Any], base_dir: Path) -> None:
         require_stochastic()
 
 
-def require_stochastic() -> None:
-    """Raise a clear error if the stochastic strategy is not in ``abm`` yet.
+def stochastic_available() -> bool:
+    """Whether this build of ``abm`` can run the stochastic strategy (issue 5).
 
-    Raises:
-        ConfigError: If ``abm.stochastic`` (issue 5) cannot be imported.
+    True when ``abm.stochastic_controller`` exists and ``abm.simulation``
+    lists ``"stochastic"`` among its runnable strategies (where it says).
     """
+    import importlib
     import importlib.util
 
-    if all(importlib.util.find_spec(m) is None
-           for m in ("abm.stochastic_controller", "abm.stochastic")):
-        raise ConfigError("strategy 'stochastic' is not available in this build of abm "
-                          "(abm/stochastic_controller.py, issue 5, has not landed); valid: planned")
+    if importlib.util.find_spec("abm.stochastic_controller") is None:
+        return False
+    simulation = importlib.import_module("abm.simulation")
+    runnable = getattr(simulation, "RUNNABLE_STRATEGIES", None)
+    return runnable is None or "stochastic" in runnable
+
+
+def require_stochastic() -> None:
+    """Raise a clear error if the stochastic strategy cannot run yet.
+
+    Raises:
+        ConfigError: If :func:`stochastic_available` is False.
+    """
+    if not stochastic_available():
+        raise ConfigError("strategy 'stochastic' cannot run in this build of abm (issue 5's "
+                          "collision bonding has not landed); valid: planned")
 
 
 def run_abm_job(job: Mapping[str, Any], seed: int, base_dir: Path,

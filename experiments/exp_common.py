@@ -10,12 +10,14 @@ and returns the consolidated tables.
 
 from __future__ import annotations
 
+import argparse
 import copy
 import json
 import math
 import os
+import sys
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -150,3 +152,24 @@ def write_findings(out_dir: Path, title: str, settings: str, findings: list[str]
 def fmt_time(value: float | None) -> str:
     """Seconds as ``'123 s'`` or ``'not reached'``."""
     return "not reached" if value is None or not math.isfinite(value) else f"{value:.0f} s"
+
+
+def experiment_main(run: Callable[..., dict], prog: str, argv: list[str] | None = None) -> int:
+    """Command line of an experiment module: ``OUT [--small] [--workers N]``.
+
+    User errors (the project's ``ValueError`` families) end as one line on
+    stderr and exit status 2.
+    """
+    parser = argparse.ArgumentParser(prog=prog)
+    parser.add_argument("out", type=Path, help="results folder")
+    parser.add_argument("--small", action="store_true", help="the test suite's quick setting")
+    parser.add_argument("--workers", type=int, help="sweep worker processes (default: all cores)")
+    args = parser.parse_args(argv)
+    try:
+        metrics = run(args.out, small=args.small, workers=args.workers)
+    except ValueError as err:
+        print(f"error: {str(err).splitlines()[0] if str(err) else type(err).__name__}",
+              file=sys.stderr)
+        return 2
+    print(json.dumps(clean(metrics), indent=2))
+    return 0

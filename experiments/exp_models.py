@@ -15,7 +15,7 @@ Run: ``python -m experiments.exp_models OUT [--small] [--workers N]``.
 
 from __future__ import annotations
 
-import argparse
+import sys
 from pathlib import Path
 
 import matplotlib.pyplot as plt
@@ -23,7 +23,13 @@ import pandas as pd
 
 from experiments import model_compare as mc
 from experiments import plots
-from experiments.exp_common import load_config, run_experiment_sweep, with_overrides, write_findings
+from experiments.exp_common import (
+    experiment_main,
+    load_config,
+    run_experiment_sweep,
+    with_overrides,
+    write_findings,
+)
 
 NAME = "models"
 SMALL = {"replicates": 2, "base.duration_s": 40.0, "base.sample_interval_s": 4.0,
@@ -157,16 +163,10 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
     return metrics
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Command-line entry."""
-    parser = argparse.ArgumentParser(prog="python -m experiments.exp_models")
-    parser.add_argument("out", type=Path)
-    parser.add_argument("--small", action="store_true")
-    parser.add_argument("--workers", type=int)
-    args = parser.parse_args(argv)
-    print(run(args.out, small=args.small, workers=args.workers))
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry: ``python -m experiments.exp_models OUT [--small] [--workers N]``."""
+    return experiment_main(run, "python -m experiments.exp_models", argv)
 
 
 if __name__ == "__main__":
-    main()
-
+    sys.exit(main())

@@ -22,8 +22,8 @@ Run: ``python -m experiments.exp_optimise OUT [--small] [--workers N]``.
 
 from __future__ import annotations
 
-import argparse
 import json
+import sys
 from pathlib import Path
 
 import pandas as pd
@@ -32,6 +32,7 @@ from experiments import plots
 from experiments.abm_job import require_stochastic
 from experiments.exp_common import (
     clean,
+    experiment_main,
     load_config,
     run_experiment_sweep,
     with_overrides,
@@ -147,15 +148,10 @@ def _overlay_prediction(path: Path, prediction: pd.DataFrame, stats: pd.DataFram
     plots.save(fig, path)
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Command-line entry."""
-    parser = argparse.ArgumentParser(prog="python -m experiments.exp_optimise")
-    parser.add_argument("out", type=Path)
-    parser.add_argument("--small", action="store_true")
-    parser.add_argument("--workers", type=int)
-    args = parser.parse_args(argv)
-    print(run(args.out, small=args.small, workers=args.workers))
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry: ``python -m experiments.exp_optimise OUT [--small] [--workers N]``."""
+    return experiment_main(run, "python -m experiments.exp_optimise", argv)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -12,13 +12,19 @@ Run: ``python -m experiments.exp_populations OUT [--small] [--workers N]``.
 
 from __future__ import annotations
 
-import argparse
+import sys
 from pathlib import Path
 
 import pandas as pd
 
 from experiments import plots
-from experiments.exp_common import load_config, run_experiment_sweep, with_overrides, write_findings
+from experiments.exp_common import (
+    experiment_main,
+    load_config,
+    run_experiment_sweep,
+    with_overrides,
+    write_findings,
+)
 
 NAME = "populations"
 SMALL = {"replicates": 2, "base.duration_s": 30.0, "base.sample_interval_s": 5.0,
@@ -78,15 +84,10 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
     return metrics
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Command-line entry."""
-    parser = argparse.ArgumentParser(prog="python -m experiments.exp_populations")
-    parser.add_argument("out", type=Path)
-    parser.add_argument("--small", action="store_true")
-    parser.add_argument("--workers", type=int)
-    args = parser.parse_args(argv)
-    print(run(args.out, small=args.small, workers=args.workers))
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry: ``python -m experiments.exp_populations OUT [--small] [--workers N]``."""
+    return experiment_main(run, "python -m experiments.exp_populations", argv)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -15,13 +15,19 @@ Run: ``python -m experiments.exp_strategies OUT [--small] [--workers N]``.
 
 from __future__ import annotations
 
-import argparse
+import sys
 from pathlib import Path
 
 import pandas as pd
 
 from experiments import plots
-from experiments.exp_common import load_config, run_experiment_sweep, with_overrides, write_findings
+from experiments.exp_common import (
+    experiment_main,
+    load_config,
+    run_experiment_sweep,
+    with_overrides,
+    write_findings,
+)
 
 NAME = "strategies"
 NOISE_GRID = {"strategy": ["planned", "stochastic"],
@@ -115,15 +121,10 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
     return metrics
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Command-line entry."""
-    parser = argparse.ArgumentParser(prog="python -m experiments.exp_strategies")
-    parser.add_argument("out", type=Path)
-    parser.add_argument("--small", action="store_true")
-    parser.add_argument("--workers", type=int)
-    args = parser.parse_args(argv)
-    print(run(args.out, small=args.small, workers=args.workers))
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry: ``python -m experiments.exp_strategies OUT [--small] [--workers N]``."""
+    return experiment_main(run, "python -m experiments.exp_strategies", argv)
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import importlib.util
+import importlib
 import json
 
 import pandas as pd
@@ -13,8 +13,9 @@ from experiments.report import build_report
 
 pytest.importorskip("abm.simulation")
 
-HAS_STOCHASTIC = any(importlib.util.find_spec(m) is not None
-                     for m in ("abm.stochastic_controller", "abm.stochastic"))
+from experiments.abm_job import stochastic_available
+
+HAS_STOCHASTIC = stochastic_available()
 
 
 def _findings(folder):
