@@ -43,6 +43,8 @@ WEIGHTS = np.array(
 WEIGHTS.flags.writeable = False
 
 _SCALED = WEIGHTS * SPEED_UNIT
+_LEFT = tuple(_SCALED[:, 0].tolist())
+_RIGHT = tuple(_SCALED[:, 1].tolist())
 
 
 def braitenberg_speeds(ir: np.ndarray) -> np.ndarray:
@@ -61,7 +63,8 @@ def braitenberg_speeds(ir: np.ndarray) -> np.ndarray:
 
 
 def braitenberg_wheels(ir: np.ndarray) -> tuple[float, float]:
-    """Wheel speeds of equation (1) for one robot.
+    """Wheel speeds of equation (1) for one robot (plain Python: 9 values are
+    cheaper without numpy).
 
     Args:
         ir: The robot's nine raw IR values.
@@ -69,5 +72,12 @@ def braitenberg_wheels(ir: np.ndarray) -> tuple[float, float]:
     Returns:
         ``(left, right)`` in rad/s, clamped.
     """
-    left, right = braitenberg_speeds(np.asarray(ir, dtype=float).reshape(9))
-    return float(left), float(right)
+    values = ir.tolist() if isinstance(ir, np.ndarray) else list(ir)
+    left = right = 0.0
+    for d, wl, wr in zip(values, _LEFT, _RIGHT, strict=True):
+        f = 1.0 - d / BRAITENBERG_RANGE
+        left += wl * f
+        right += wr * f
+    left, right = left + BIAS[0], right + BIAS[1]
+    clamp = MAX_WHEEL_SPEED
+    return max(-clamp, min(clamp, left)), max(-clamp, min(clamp, right))
