@@ -164,7 +164,7 @@ def run_bench(trajectories: int = TRAJECTORIES) -> dict:
 
 def main(as_json: bool = False) -> None:
     """Print the benchmark (a table, or JSON with ``as_json``)."""
-    out = run_bench()
+    out = run_bench(TRAJECTORIES)
     if as_json:
         print(json.dumps(out, indent=2))
         return

@@ -51,8 +51,8 @@ def solve_lna(
     net: ReactionNetwork,
     times: np.ndarray,
     method: str = "LSODA",
-    rtol: float = 1e-8,
-    atol: float = 1e-8,
+    rtol: float = 1e-7,
+    atol: float = 1e-6,
 ) -> LnaResult:
     """Means and covariances of the counts by the linear noise approximation.
 
@@ -60,7 +60,7 @@ def solve_lna(
         net: The network (deterministic start at ``net.initial``).
         times: Output grid (s), ascending, >= 0.
         method: ``solve_ivp`` method for both stages.
-        rtol: Relative tolerance.
+        rtol: Relative tolerance (the default keeps sds to about 1e-5 relative).
         atol: Absolute tolerance (molecules for the mean, molecules^2 for C).
 
     Raises:

@@ -45,16 +45,40 @@ class RateEquations:
     """Right-hand side, rates and Jacobian of a network's rate equations (counts)."""
 
     def __init__(self, net: ReactionNetwork) -> None:
-        """Precompute the arrays of ``net``."""
+        """Precompute padded index arrays of ``net`` for vectorised rates and Jacobians."""
         self.net = net
-        self.r = net.reactant_matrix.astype(float)
+        r = net.reactant_matrix
+        n = net.n_species
         self.st = net.stoichiometry.T.astype(float)  # (n, m)
         self.c = net.rates / _fact(net)
-        self.pairs = [np.flatnonzero(net.reactant_matrix[j]) for j in range(net.n_reactions)]
+        width = max(1, int((r > 0).sum(axis=1).max()))
+        # reactant slots per reaction; padding points at x[n] = 1 with power 0
+        self.idx = np.full((net.n_reactions, width), n, dtype=np.int64)
+        self.pow = np.zeros((net.n_reactions, width))
+        ent_j, ent_i, ent_r, others, opow = [], [], [], [], []
+        for j in range(net.n_reactions):
+            nz = np.flatnonzero(r[j])
+            self.idx[j, : nz.size] = nz
+            self.pow[j, : nz.size] = r[j, nz]
+            for i in nz:
+                rest = [q for q in nz if q != i]
+                ent_j.append(j)
+                ent_i.append(i)
+                ent_r.append(float(r[j, i]))
+                others.append(rest + [n] * (width - 1 - len(rest)))
+                opow.append([float(r[j, q]) for q in rest] + [0.0] * (width - 1 - len(rest)))
+        self.ent_j = np.array(ent_j, dtype=np.int64)
+        self.ent_i = np.array(ent_i, dtype=np.int64)
+        self.ent_r = np.array(ent_r)
+        self.ent_c = self.c[self.ent_j] * self.ent_r
+        self.others = np.array(others, dtype=np.int64).reshape(len(ent_j), max(0, width - 1))
+        self.opow = np.array(opow).reshape(len(ent_j), max(0, width - 1))
+        self._shape = (net.n_reactions, n)
 
     def rates(self, x: np.ndarray) -> np.ndarray:
         """Reaction rates ``r_j(x)`` (molecules/s)."""
-        return self.c * np.prod(x[None, :] ** self.r, axis=1)
+        xe = np.append(x, 1.0)
+        return self.c * np.prod(xe[self.idx] ** self.pow, axis=1)
 
     def rhs(self, _t: float, x: np.ndarray) -> np.ndarray:
         """``dx/dt``."""
@@ -62,15 +86,12 @@ class RateEquations:
 
     def rate_jacobian(self, x: np.ndarray) -> np.ndarray:
         """``d r_j / d x_i``, shape (m, n)."""
-        m, n = self.r.shape
-        out = np.zeros((m, n))
-        for j, idx in enumerate(self.pairs):
-            for i in idx:
-                f = self.c[j] * self.r[j, i] * x[i] ** (self.r[j, i] - 1.0)
-                for q in idx:
-                    if q != i:
-                        f *= x[q] ** self.r[j, q]
-                out[j, i] = f
+        xe = np.append(x, 1.0)
+        val = self.ent_c * xe[self.ent_i] ** (self.ent_r - 1.0)
+        if self.others.shape[1]:
+            val = val * np.prod(xe[self.others] ** self.opow, axis=1)
+        out = np.zeros(self._shape)
+        out[self.ent_j, self.ent_i] = val
         return out
 
     def jacobian(self, _t: float, x: np.ndarray) -> np.ndarray:

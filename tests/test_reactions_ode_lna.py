@@ -93,7 +93,7 @@ def test_analytic_jacobian_matches_finite_differences():
 def test_lna_exact_for_linear_network():
     """For first-order reactions the LNA moments are exact: A -> B, X_A ~ Binomial(N, e^-kt)."""
     net = ReactionNetwork(["A", "B"], [("A -> B", 0.2)], {"A": 50})
-    lna = solve_lna(net, TIMES[:11])
+    lna = solve_lna(net, TIMES[:11], rtol=1e-9, atol=1e-10)
     p = np.exp(-0.2 * TIMES[:11])
     np.testing.assert_allclose(lna.mean[:, 0], 50 * p, rtol=1e-6)
     np.testing.assert_allclose(lna.sd[:, 0] ** 2, 50 * p * (1 - p), rtol=1e-5, atol=1e-7)
