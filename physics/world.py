@@ -46,6 +46,23 @@ _FLAT_INERTIA = 1e3
 """Inertia about the horizontal axes (kg m^2): contacts cannot tip bodies over."""
 
 
+def wall_shape(client: int, length: float) -> int:
+    """A wall segment as a static triangle-mesh box.
+
+    A mesh, not a Bullet box: Bullet's ray test on a triangle mesh is exact, while
+    its convex cast on a box rounds the edges by the collision margin (4 cm), which
+    would put the segment seams out of reach of an exact IR model.
+    """
+    hx, hy, hz = WALL_THICKNESS / 2, length / 2, WALL_HEIGHT / 2
+    verts = [[sx * hx, sy * hy, sz * hz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
+    faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    tris = [i for a, b, cc, d in faces for i in (a, b, cc, a, cc, d)]
+    return p.createCollisionShape(
+        p.GEOM_MESH, vertices=verts, indices=tris, flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
+        physicsClientId=client,
+    )  # fmt: skip
+
+
 def _yaw_quat(yaw: float) -> list[float]:
     return [0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0)]
 
@@ -106,10 +123,7 @@ class World(StepMixin):
         )
         self.wall_body_ids: list[int] = []
         for centre, yaw, length in self.arena.wall_segments():
-            shape = p.createCollisionShape(
-                p.GEOM_BOX, halfExtents=[WALL_THICKNESS / 2, length / 2, WALL_HEIGHT / 2],
-                physicsClientId=c,
-            )  # fmt: skip
+            shape = wall_shape(c, length)
             self.wall_body_ids.append(
                 p.createMultiBody(0, shape, -1, [centre[0], centre[1], 0.05], _yaw_quat(yaw),
                                   physicsClientId=c)
@@ -338,8 +352,15 @@ class World(StepMixin):
         return self._outward[self._piece(q)]
 
     def unlock_side(self, q: int) -> None:
-        """Release every side link of piece q (safe to repeat)."""
-        released = self.bonds.unlock_side(self._piece(q))
+        """Release every side link of piece q and disarm its side magnet (safe to repeat).
+
+        As Webots' ``unlock()``: the magnet stays off until ``set_outward_face`` arms
+        it again, so the pair does not lock again at once.
+        """
+        q = self._piece(q)
+        if self._outward[q] is not None:
+            self.set_outward_face(q, None)
+        released = self.bonds.unlock_side(q)
         for a, b in released:
             self._pending_unlocks.append(("side", a, b))
         if released:

@@ -1,0 +1,166 @@
+"""Bar, top and side magnets as Webots connectors: lock, snap, move as one, unlock."""
+
+import math
+
+import numpy as np
+import pytest
+
+from physics import ConnectorRule, HexArena, World
+from physics.robot import BAR_LENGTH
+
+
+def _drive_at_piece(world, robot=0, speed=5.0, steps=60):
+    """Drive robot 0 forward until its bar tip passes 5 mm beyond piece 0; return lock events."""
+    world.set_bar_magnet(robot, True)
+    world.set_wheel_speeds(np.array([speed]), np.array([speed]))
+    locks = []
+    for _ in range(steps):
+        locks += world.step().locks
+        if locks or world.bar_tips()[robot, 0] > world.piece_poses()[0, 0] + 0.005:
+            break
+    return locks
+
+
+def test_bar_locks_when_aligned_and_snaps_piece_under_the_magnet():
+    with World(HexArena(1.0)) as world:
+        world.add_robot(-0.3, 0.0, 0.0)
+        world.add_piece("1", 0.0, 0.0, 0.4)
+        assert _drive_at_piece(world) == [("bar", 0, 0)]
+        assert world.bar_magnet_locked(0) and world.bar_piece(0) == 0
+        assert world.top_locked(0) and world.carrier(0) == 0
+        assert np.allclose(world.piece_poses()[0, :2], world.bar_tips()[0], atol=1e-9)
+
+
+def test_bar_does_not_lock_3cm_off():
+    with World(HexArena(1.0)) as world:
+        world.add_robot(-0.3, 0.0, 0.0)
+        world.add_piece("1", 0.0, 0.03, 0.0)
+        assert _drive_at_piece(world) == []
+        assert not world.bar_magnet_locked(0)
+
+
+def test_bar_does_not_lock_when_heading_is_0_3_rad_off():
+    with World(HexArena(1.0)) as world:
+        world.add_robot(-0.25, 0.0, 0.3)
+        world.add_piece("1", 0.0, 0.0, 0.0)
+        assert _drive_at_piece(world) == []
+        assert not world.bar_magnet_locked(0)
+
+
+def _carry(world, robot, piece):
+    """Put piece under robot's bar tip and lock it."""
+    world.set_bar_magnet(robot, True)
+    events = world.step()
+    assert ("bar", robot, piece) in events.locks
+    world.set_wheel_speeds(np.zeros(world.n_robots), np.zeros(world.n_robots))
+
+
+def _pair(world, gap=0.1, yaw_a=0.0, yaw_b=math.pi):
+    """Robot 0 carrying piece 0 (type 1, E forward) facing robot 1 carrying piece 1 (type 2).
+
+    Piece 1's face A points at piece 0 when yaw_b = pi... (A is its -x face).
+    """
+    half = gap / 2 + 0.025
+    world.add_robot(-half - BAR_LENGTH, 0.0, 0.0)
+    world.add_robot(half + BAR_LENGTH, 0.0, math.pi)
+    world.add_piece("1", -half, 0.0, yaw_a)
+    world.add_piece("2", half, 0.0, yaw_b + math.pi)
+    _carry(world, 0, 0)
+    _carry(world, 1, 1)
+    world.set_outward_face(0, "E")
+    world.set_outward_face(1, "A")
+
+
+def test_side_magnets_lock_head_on_then_move_as_one_and_unlock_frees_both():
+    with World(HexArena(1.2)) as world:
+        _pair(world)
+        world.set_wheel_speeds(np.array([4.0, 4.0]), np.array([4.0, 4.0]))
+        events = []
+        for _ in range(60):
+            events += world.step().locks
+            if events:
+                break
+        assert events == [("side", 0, 1)]
+        assert world.side_locked(0) and world.side_locked(1)
+        assert world.groups()[0] == frozenset({0, 1})
+        assert world.side_links(0) == {"E": (1, "A")}
+        pp = world.piece_poses()
+        assert math.dist(pp[0, :2], pp[1, :2]) == pytest.approx(0.05, abs=1e-9)  # snapped
+        world.set_bar_magnet(1, False)  # robot 1 detaches, robot 0 carries the product
+        world.set_bar_magnet(1, False)  # safe twice
+        world.set_wheel_speeds(np.array([-5.0, 0.0]), np.array([5.0, 0.0]))  # spin robot 0
+        unlocks = []
+        for _ in range(40):
+            unlocks += world.step().unlocks
+        assert unlocks == [("bar", 1, 1)]
+        pp = world.piece_poses()
+        assert math.dist(pp[0, :2], pp[1, :2]) == pytest.approx(0.05, abs=2e-3)
+        dyaw = (pp[1, 2] - pp[0, 2]) % (2 * math.pi)
+        assert min(dyaw, 2 * math.pi - dyaw) < 0.03
+        assert world.robot_poses()[0, 2] != pytest.approx(0.0, abs=0.5)  # it did turn
+        world.unlock_side(0)
+        world.unlock_side(0)  # safe twice
+        assert world.step().unlocks == [("side", 0, 1)]
+        assert not world.side_locked(0) and not world.side_locked(1)
+        assert world.groups() == [frozenset({0}), frozenset({1})]
+        before = world.piece_poses()[1].copy()
+        world.set_wheel_speeds(np.array([-5.0, 0.0]), np.array([-5.0, 0.0]))  # robot 0 backs off
+        for _ in range(20):
+            world.step()
+        pp = world.piece_poses()
+        assert np.allclose(pp[1], before, atol=1e-6)  # the released piece stays
+        assert math.dist(pp[0, :2], world.bar_tips()[0]) < 2e-3  # piece 0 still carried
+
+
+def test_side_magnets_need_opposed_axes_within_0_2_rad_and_compatibility():
+    for yaw, expect in ((0.1, True), (0.3, False)):
+        with World(HexArena(1.2)) as world:
+            _pair(world, gap=0.01, yaw_b=math.pi + yaw)
+            assert bool(world.step().locks) is expect
+
+    class Never(ConnectorRule):
+        def compatible(self, piece_a, face_a, piece_b, face_b):
+            return False
+
+    with World(HexArena(1.2), connector_rule=Never()) as world:
+        _pair(world, gap=0.01)
+        assert world.step().locks == []
+
+
+def test_unarmed_faces_do_not_lock():
+    with World(HexArena(1.2)) as world:
+        _pair(world, gap=0.01)
+        world.set_outward_face(1, None)
+        assert world.step().locks == []
+
+
+def test_servo_turns_carried_piece_to_commanded_angle():
+    with World(HexArena(1.0)) as world:
+        world.add_robot(0.0, 0.0, 0.5)
+        tip = world.bar_tips()[0]
+        world.add_piece("3", float(tip[0]), float(tip[1]), 0.2)
+        _carry(world, 0, 0)
+        start = world.piece_poses()[0, 2] - world.robot_poses()[0, 2]
+        world.set_servo_target(0, 1.2)
+        for _ in range(40):
+            world.step()
+        rel = world.piece_poses()[0, 2] - world.robot_poses()[0, 2] - start
+        assert abs((rel - 1.2 + math.pi) % (2 * math.pi) - math.pi) < 0.03
+        assert math.dist(world.piece_poses()[0, :2], world.bar_tips()[0]) < 1e-3
+
+
+def test_carried_group_does_not_collide_with_its_carrier():
+    with World(HexArena(1.0)) as world:
+        world.add_robot(0.0, 0.0, 0.0)
+        world.add_piece("4", BAR_LENGTH, 0.0, 0.0)
+        _carry(world, 0, 0)
+        r, q = world.robot_body_ids[0], world.piece_body_ids[0]
+        assert world.bonds.collision_disabled(r, q)
+        world.set_servo_target(0, math.pi)
+        for _ in range(40):
+            world.step()
+        world.set_bar_magnet(0, False)
+        world.set_wheel_speeds(np.array([-8.0]), np.array([-8.0]))
+        for _ in range(40):
+            world.step()
+        assert not world.bonds.collision_disabled(r, q)  # re-enabled once clear
