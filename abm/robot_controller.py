@@ -53,8 +53,8 @@ _PAIRING_STATES = frozenset(
     s.value for s in (RS.ALIGN_WITH_ROBOT, RS.WAIT, RS.APPROACH_ROBOT, RS.SEPARATE_ROBOTS)
 )
 PAIRING_GRACE_STEPS = 5
-"""Steps a partner may still report SEARCH_FOR_ROBOT (radio delay) before it
-counts as having left the pairing."""
+"""Steps a partner may still report no partner (radio delay) before it counts
+as having left the pairing (it gave up, backs up or searches again)."""
 
 
 def is_aligned(direction: tuple[float, float, float]) -> bool:
@@ -380,11 +380,13 @@ class RobotController:
         return min(found, key=lambda r: (r.distance, r.message.sender)) if found else None
 
     def _partner_left(self, rec: Received) -> bool:
-        """The partner pairs with another robot, or is searching again."""
+        """The partner pairs with another robot, or (after the grace) with none."""
         m = rec.message
         if m.partner_id not in (NO_ID, self.robot_id):
             return True
-        return m.state not in _PAIRING_STATES and self._now - self._paired_at > PAIRING_GRACE_STEPS
+        if self._now - self._paired_at <= PAIRING_GRACE_STEPS:
+            return False
+        return m.partner_id != self.robot_id or m.state not in _PAIRING_STATES
 
     def _leave_pairing(self) -> RobotCommand:
         self._clear_partner()

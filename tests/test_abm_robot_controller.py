@@ -14,7 +14,7 @@ import pytest
 
 from abm.braitenberg import braitenberg_wheels
 from abm.messages import NO_ID, NO_TYPE, PIECE, ROBOT, Message
-from abm.robot_controller import RobotController, is_aligned
+from abm.robot_controller import PAIRING_GRACE_STEPS, RobotController, is_aligned
 from abm.seam import PieceSensors, Received, RobotSensors
 from abm.states import (
     APPROACH_ROBOT_BACKUP_STEPS,
@@ -487,6 +487,18 @@ def test_partner_pairing_with_another_robot_breaks_the_pair():
     to_align_with_robot(d, 4, "1", "2")
     d(rec(partner(4, "ALIGN_WITH_ROBOT", "2", 9)), locked=True)
     assert d.state is RS.SEARCH_FOR_ROBOT and d.c.partner_id == NO_ID
+
+
+@pytest.mark.parametrize("state", ["SEARCH_FOR_ROBOT", "WAIT"])
+def test_partner_without_partner_after_the_grace_breaks_the_pair(state):
+    d = Drive(0)
+    to_align_with_robot(d, 4, "1", "2")
+    gone = rec(robot_msg(4, state, "2", 20), RIGHT)  # no partner: searching, or backing up
+    for _ in range(PAIRING_GRACE_STEPS):
+        d(gone, locked=True)
+    assert d.state is not RS.SEARCH_FOR_ROBOT
+    d(gone, locked=True)
+    assert d.state is RS.SEARCH_FOR_ROBOT
 
 
 # --- 3.1.8 APPROACH_ROBOT ----------------------------------------------------------------
