@@ -1,0 +1,55 @@
+"""Whole-world behaviour: determinism, placement, contacts, pictures."""
+
+import numpy as np
+
+from physics import HexArena, World
+from physics.bench import braitenberg
+
+
+def _run(seed, steps=1000):
+    with World(HexArena(0.9), rng=np.random.default_rng(seed), ir_noise=True) as world:
+        world.place_random(4, ["1", "2", "2", "3", "4"], np.random.default_rng(seed))
+        for r in range(4):
+            world.set_bar_magnet(r, True)
+        events = []
+        for k in range(steps):
+            world.set_wheel_speeds(*braitenberg(world.read_ir()))
+            if k == 300:
+                world.set_servo_target(0, 1.0)
+            ev = world.step()
+            events += ev.locks + ev.unlocks
+        return world.robot_poses(), world.piece_poses(), events
+
+
+def test_same_commands_give_identical_poses_after_1000_steps():
+    a_r, a_p, a_ev = _run(7)
+    b_r, b_p, b_ev = _run(7)
+    assert np.array_equal(a_r, b_r) and np.array_equal(a_p, b_p) and a_ev == b_ev
+    c_r, _, _ = _run(8, steps=50)
+    assert not np.array_equal(a_r, c_r)
+
+
+def test_place_random_is_reproducible_and_non_overlapping():
+    def placed(seed):
+        with World(rng=np.random.default_rng(seed)) as world:
+            world.place_random(4, ["1", "2", "2", "3", "4"], np.random.default_rng(seed))
+            return world.robot_poses(), world.piece_poses()
+
+    (r1, p1), (r2, p2) = placed(3), placed(3)
+    assert np.array_equal(r1, r2) and np.array_equal(p1, p2)
+    xy = np.vstack([r1[:, :2], p1[:, :2]])
+    gap = np.linalg.norm(xy[:, None] - xy[None], axis=-1) + np.eye(len(xy))
+    assert gap.min() > 2 * 0.0354
+
+
+def test_contacts_and_render():
+    with World(HexArena(0.9)) as world:
+        world.add_robot(0.0, 0.0, 0.0)
+        world.add_robot(0.129, 0.0, np.pi)
+        world.add_piece("1", 0.0, 0.3, 0.0)
+        world.set_wheel_speeds(np.full(2, 5.0), np.full(2, 5.0))
+        world.step()
+        assert ("robot", 0, "robot", 1) in world.contacts()
+        img = world.render_top_down()
+        assert img.shape == (600, 600, 3) and img.dtype == np.uint8
+        assert len(world.groups()) == 1
