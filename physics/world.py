@@ -112,7 +112,7 @@ class World(StepMixin):
         p.setGravity(0, 0, 0, physicsClientId=c)
         p.setPhysicsEngineParameter(
             fixedTimeStep=CONTROL_STEP, numSubSteps=physics_substeps,
-            deterministicOverlappingPairs=1, numSolverIterations=10,
+            deterministicOverlappingPairs=1, numSolverIterations=50,
         )  # fmt: skip
         self._robot_shape = p.createCollisionShape(
             p.GEOM_CYLINDER, radius=BODY_RADIUS, height=BODY_HEIGHT, physicsClientId=c
