@@ -153,3 +153,47 @@ def pose_check(flat, z0, normals, apothem, escape, drift_z, drift_tilt, pose, st
             status[i] = 3
         else:
             status[i] = 0
+
+
+@njit(cache=True)
+def drive(v, w, heading, sent, dirty, half_dt, send):
+    """Base velocities of the kinematic drive; marks which robots need a Bullet call.
+
+    Args:
+        v: (R,) forward speeds.
+        w: (R,) turn rates.
+        heading: (R,) headings at the start of the step.
+        sent: (R, 3) velocities Bullet has (updated in place for the robots sent).
+        dirty: (R,) robots whose Bullet velocity may differ from ``sent``.
+        half_dt: half the control step (midpoint heading).
+        send: (R,) output, True where a call is needed.
+
+    Returns:
+        Number of robots to send.
+    """
+    n = 0
+    for i in range(v.shape[0]):
+        h = heading[i] + w[i] * half_dt
+        vx = v[i] * math.cos(h)
+        vy = v[i] * math.sin(h)
+        if dirty[i] or vx != sent[i, 0] or vy != sent[i, 1] or w[i] != sent[i, 2]:
+            sent[i, 0] = vx
+            sent[i, 1] = vy
+            sent[i, 2] = w[i]
+            send[i] = True
+            n += 1
+        else:
+            send[i] = False
+        dirty[i] = False
+    return n
+
+
+@njit(cache=True)
+def predict(pose, sent, dt, n_sub):
+    """Advance undisturbed robots by their velocities, ``n_sub`` Bullet substeps of ``dt``."""
+    for i in range(pose.shape[0]):
+        for _ in range(n_sub):
+            pose[i, 0] += sent[i, 0] * dt
+            pose[i, 1] += sent[i, 1] * dt
+            pose[i, 2] += sent[i, 2] * dt
+        pose[i, 2] = (pose[i, 2] + math.pi) % (2.0 * math.pi) - math.pi

@@ -8,8 +8,10 @@ outward side magnet armed (as the report's CARRIED pieces do). *Bare* stepping
 is a second world with the same bodies and settings that replays the same wheel
 commands with one ``resetBaseVelocity`` per body per step and
 ``stepSimulation``: no pose cache, no sensing, no magnets. Both are timed in
-alternating blocks in the same run; the ratio is backend / bare, the real-time
-factor is 32 ms / backend ms.
+alternating blocks in the same run, in CPU time of this (single-threaded)
+process, so that other jobs on a shared machine do not count; each figure is
+the fastest block's mean. The ratio is backend / bare, the real-time factor is
+32 ms / backend ms on one core.
 """
 
 from __future__ import annotations
@@ -111,10 +113,11 @@ class _Bare:
 
 
 def _block(runner: _Backend | _Bare, steps: int) -> float:
-    t0 = time.perf_counter()
+    """CPU milliseconds of this process per step (other load on the machine does not count)."""
+    t0 = time.process_time()
     for _ in range(steps):
         runner.step()
-    return 1e3 * (time.perf_counter() - t0) / steps
+    return 1e3 * (time.process_time() - t0) / steps
 
 
 def time_pair(n: int, steps: int, seed: int = 1, blocks: int = 10) -> tuple[float, float]:

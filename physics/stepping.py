@@ -13,12 +13,12 @@ import numpy as np
 import pybullet as p
 from scipy.spatial import cKDTree
 
-from physics._kernels import pose_check
+from physics._kernels import drive, pose_check, predict
 from physics.arena import WALL_THICKNESS
 from physics.errors import PhysicsError
 from physics.magnets import bar_candidates, side_candidates
 from physics.puzzle import FACE_AXES, PIECE_SIZE, PIECE_THICKNESS, snap_pose
-from physics.robot import BODY_HEIGHT, SERVO_MAX_SPEED, wheel_twist
+from physics.robot import BAR_LENGTH, BODY_HEIGHT, SERVO_MAX_SPEED, wheel_twist
 
 CONTROL_STEP = 0.032
 """The report's control step (s)."""
@@ -88,17 +88,16 @@ class StepMixin:
                 if r in self.bonds.bar:
                     self.bonds.turn_bar(r, float(self._servo[r]))
         v, w = wheel_twist(self._left, self._right)
-        h = self._rpose[:, 2] + w * (CONTROL_STEP / 2)  # midpoint heading: arcs, not chords
-        vel = np.column_stack([v * np.cos(h), v * np.sin(h), w])
-        # Bullet keeps a body's velocity unless a contact or a link changed it, so only
-        # robots whose velocity changed or that were disturbed get a call.
-        send = np.nonzero(self._vel_dirty | (vel != self._sent_vel).any(axis=1))[0]
+        # Midpoint heading (arcs, not chords). Bullet keeps a body's velocity unless a
+        # contact or a link changed it, so only robots whose velocity changed or that
+        # were disturbed get a call.
+        send_mask = np.empty(self.n_robots, dtype=np.bool_)
+        drive(v, w, self._rpose[:, 2], self._sent_vel, self._vel_dirty, CONTROL_STEP / 2, send_mask)
+        send = np.nonzero(send_mask)[0]
         rv = p.resetBaseVelocity
         ids = self.robot_body_ids
-        for r, (a, b, om) in zip(send.tolist(), vel[send].tolist(), strict=True):
+        for r, (a, b, om) in zip(send.tolist(), self._sent_vel[send].tolist(), strict=True):
             rv(ids[r], (a, b, 0.0), (0.0, 0.0, om), physicsClientId=c)
-        self._sent_vel[send] = vel[send]
-        self._vel_dirty[:] = False
         p.stepSimulation(physicsClientId=c)
         self._step += 1
         self._refresh_poses()
@@ -160,12 +159,7 @@ class StepMixin:
                 ridx = sorted({rob[b] for b in touched if b in rob} | set(self.bonds.bar))
             pose = self._rpose.copy()
             n_sub = self.physics_substeps
-            dt = CONTROL_STEP / n_sub
-            for _ in range(n_sub):
-                pose[:, 0] += self._sent_vel[:, 0] * dt
-                pose[:, 1] += self._sent_vel[:, 1] * dt
-                pose[:, 2] += self._sent_vel[:, 2] * dt
-            pose[:, 2] = (pose[:, 2] + np.pi) % (2 * np.pi) - np.pi
+            predict(pose, self._sent_vel, CONTROL_STEP / n_sub, n_sub)
             if ridx:
                 pose[ridx] = self._fetch(
                     [self.robot_body_ids[r] for r in ridx], ROBOT_Z, "robot", ridx
@@ -202,10 +196,23 @@ class StepMixin:
     # ---- magnets ------------------------------------------------------------
     def _magnet_checks(self, events: StepEvents) -> None:
         bonds = self.bonds
-        cand = [r for r in np.nonzero(self._armed)[0].tolist() if r not in bonds.bar]
-        if cand and self.n_pieces:
-            free, tree = self._free_tops()
-            pairs = bar_candidates(self.bar_tips()[cand], tree, self._dist_tol)
+        cand = np.nonzero(self._armed & ~self._holding)[0]
+        if len(cand) and self.n_pieces:
+            h = self._rpose[cand, 2]
+            tips = self._rpose[cand, :2] + BAR_LENGTH * np.stack([np.cos(h), np.sin(h)], axis=1)
+            free = np.nonzero(~self._carried)[0]
+            if len(free) == 0:
+                pairs = []
+            elif len(cand) * len(free) <= 20000:  # small: brute force beats building a tree
+                diff = tips[:, None, :] - self._ppose[free, :2][None, :, :]
+                d2 = (diff**2).sum(axis=-1)
+                j = d2.argmin(axis=1)
+                ok = np.nonzero(d2[np.arange(len(cand)), j] < self._dist_tol**2)[0]
+                pairs = [(int(i), int(j[i])) for i in ok]
+            else:
+                free, tree = self._free_tops()
+                pairs = bar_candidates(tips, tree, self._dist_tol)
+            cand = cand.tolist()
             for i, j in pairs:
                 r, q = cand[i], int(free[j])
                 if r in bonds.bar or q in bonds.top:
@@ -302,6 +309,9 @@ class StepMixin:
 
     def _links_changed(self) -> None:
         self.bonds.refresh_filters()
+        holding = np.zeros(self.n_robots, dtype=bool)
+        holding[list(self.bonds.bar)] = True
+        self._holding = holding
         carried = np.zeros(self.n_pieces, dtype=bool)
         carried[list(self.bonds.carried_pieces())] = True
         self._carried = carried

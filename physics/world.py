@@ -144,6 +144,7 @@ class World(StepMixin):
         self._servo = np.zeros(0)
         self._servo_target = np.zeros(0)
         self._armed = np.zeros(0, dtype=bool)
+        self._holding = np.zeros(0, dtype=bool)
         self._outward: list[str | None] = []
         self._armed_faces: dict[int, str] = {}
         self._pose_version = 0
@@ -207,6 +208,7 @@ class World(StepMixin):
         self._servo = np.append(self._servo, 0.0)
         self._servo_target = np.append(self._servo_target, 0.0)
         self._armed = np.append(self._armed, False)
+        self._holding = np.append(self._holding, False)
         self._sent_vel = np.vstack([self._sent_vel, np.zeros((1, 3))])
         self._vel_dirty = np.append(self._vel_dirty, True)
         self._robot_of_body[body] = self.n_robots - 1
