@@ -5,7 +5,9 @@ of pieces (100 x 1, 200 x 2, 100 x 3, 100 x 4), every bond at the
 geometric robot-robot rate constant of the report's arena, run to
 completion (every trajectory ends with 100 finals; 400 events each).
 
-Measured in one run on one core: events/s and trajectories/s of this
+Measured in one run on one core (wall clock, best of repeats; CPU time
+too, which includes GillesPy2's C++ child process and is steadier on a
+shared machine): events/s and trajectories/s of this
 project's SSA and of GillesPy2's C++ SSA (solver instance built once and
 reused, so its compilation is excluded and reported apart) and NumPy SSA,
 same model, end time, output grid and trajectory count; ratios ours/theirs.
@@ -16,6 +18,7 @@ swarm-assembly[bench]``); without it those rows say so.
 from __future__ import annotations
 
 import json
+import resource
 import time
 
 import numpy as np
@@ -41,13 +44,21 @@ def end_time(net: ReactionNetwork) -> float:
     return float(round(300.0 / float(net.rates.min())))
 
 
-def _best(fn, repeats: int) -> float:
-    best = np.inf
+def _cpu() -> float:
+    """CPU seconds of this process and its finished children (GillesPy2's C++ runs as one)."""
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + kids.ru_utime + kids.ru_stime
+
+
+def _best(fn, repeats: int) -> tuple[float, float]:
+    """Best wall-clock and best CPU seconds of ``repeats`` calls."""
+    wall = cpu = np.inf
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        c0, t0 = _cpu(), time.perf_counter()
         fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, _cpu() - c0)
+    return wall, cpu
 
 
 def bench_ours(net: ReactionNetwork, t_end: float, n: int) -> dict:
@@ -63,11 +74,12 @@ def bench_ours(net: ReactionNetwork, t_end: float, n: int) -> dict:
     def run():
         out["res"] = simulate_ssa(net, times, n, seed=1)
 
-    secs = _best(run, REPEATS)
+    secs, cpu = _best(run, REPEATS)
     res = out["res"]
     done = bool(np.all(res.mean[-1, net.index["8"]] == PUZZLES) and res.var[-1].max() == 0)
-    return {"name": "swarm-assembly SSA (numba direct)", "seconds": secs, "trajectories": n,
-            "events": res.events, "completed": done, "first_call_s": warm}  # fmt: skip
+    return {"name": "swarm-assembly SSA (numba direct)", "seconds": secs, "cpu_s": cpu,
+            "trajectories": n, "events": res.events, "completed": done,
+            "first_call_s": warm}  # fmt: skip
 
 
 def _gillespy_model(net: ReactionNetwork, t_end: float):
@@ -111,14 +123,14 @@ def bench_gillespy(net: ReactionNetwork, t_end: float, n: int, solver: str) -> d
     def run():
         out["res"] = inst.run(number_of_trajectories=n, seed=1)
 
-    secs = _best(run, 1 if solver == "numpy" else 3)
+    secs, cpu = _best(run, 1 if solver == "numpy" else 3)
     res = out["res"]
     final = np.array([[traj[f"S{s}"][-1] for s in net.species] for traj in res], dtype=np.int64)
     done = bool(np.all(final[:, net.index["8"]] == PUZZLES))
     name = ("GillesPy2 SSACSolver (C++, reused)" if solver == "cpp"
             else "GillesPy2 NumPySSASolver")  # fmt: skip
-    return {"name": name, "seconds": secs, "trajectories": n, "events": _events_from(net, final),
-            "completed": done, "build_s": build}  # fmt: skip
+    return {"name": name, "seconds": secs, "cpu_s": cpu, "trajectories": n,
+            "events": _events_from(net, final), "completed": done, "build_s": build}  # fmt: skip
 
 
 def bench_deterministic(net: ReactionNetwork, t_end: float) -> dict:
@@ -130,7 +142,8 @@ def bench_deterministic(net: ReactionNetwork, t_end: float) -> dict:
     solve_ode(net, times)
     ode = _best(lambda: solve_ode(net, times), 10)
     lna = _best(lambda: solve_lna(net, times), 10)
-    return {"ode_ms": ode * 1e3, "lna_ms": lna * 1e3}
+    return {"ode_ms": ode[0] * 1e3, "lna_ms": lna[0] * 1e3,
+            "ode_cpu_ms": ode[1] * 1e3, "lna_cpu_ms": lna[1] * 1e3}  # fmt: skip
 
 
 def run_bench(trajectories: int = TRAJECTORIES) -> dict:
@@ -149,11 +162,13 @@ def run_bench(trajectories: int = TRAJECTORIES) -> dict:
     for r in rows:
         r["events_per_s"] = r["events"] / r["seconds"]
         r["trajectories_per_s"] = r["trajectories"] / r["seconds"]
+        r["events_per_cpu_s"] = r["events"] / r["cpu_s"]
     ours = rows[0]
     ratios = {
         r["name"]: {
             "trajectories_per_s": ours["trajectories_per_s"] / r["trajectories_per_s"],
             "events_per_s": ours["events_per_s"] / r["events_per_s"],
+            "cpu_time": r["cpu_s"] / r["trajectories"] / (ours["cpu_s"] / ours["trajectories"]),
         }
         for r in rows[1:]
     }
@@ -169,14 +184,17 @@ def main(as_json: bool = False) -> None:
         print(json.dumps(out, indent=2))
         return
     print(f"bench crn: {out['model']}, to t = {out['t_end_s']:g} s, {out['points']} points")
-    print(f"{'solver':40s} {'traj':>6s} {'s':>8s} {'events/s':>12s} {'traj/s':>10s} done")
+    print(f"{'solver':36s} {'traj':>5s} {'wall s':>7s} {'cpu s':>7s} {'events/s':>10s} "
+          f"{'ev/cpu-s':>10s} {'traj/s':>9s} done")  # fmt: skip
     for r in out["rows"]:
-        print(f"{r['name']:40s} {r['trajectories']:6d} {r['seconds']:8.3f} "
-              f"{r['events_per_s']:12.4g} {r['trajectories_per_s']:10.4g} {r['completed']}")
+        print(f"{r['name']:36s} {r['trajectories']:5d} {r['seconds']:7.3f} {r['cpu_s']:7.3f} "
+              f"{r['events_per_s']:10.4g} {r['events_per_cpu_s']:10.4g} "
+              f"{r['trajectories_per_s']:9.4g} {r['completed']}")
     for name, q in out["ratios_ours_over"].items():
-        print(f"ours / {name}: {q['trajectories_per_s']:.1f}x trajectories/s, "
-              f"{q['events_per_s']:.1f}x events/s")
+        print(f"ours / {name}: {q['trajectories_per_s']:.1f}x trajectories/s "
+              f"(wall), {q['cpu_time']:.1f}x by CPU time per trajectory")
     if out["note"]:
         print(out["note"])
     d = out["deterministic"]
-    print(f"ODE {d['ode_ms']:.1f} ms per solve, LNA {d['lna_ms']:.1f} ms per solve (LSODA)")
+    print(f"ODE {d['ode_ms']:.1f} ms per solve ({d['ode_cpu_ms']:.1f} ms CPU), "
+          f"LNA {d['lna_ms']:.1f} ms per solve ({d['lna_cpu_ms']:.1f} ms CPU), LSODA")

@@ -5,10 +5,13 @@ the covariance ``C`` (molecule counts squared) follows the Lyapunov equation
 
     dC/dt = J C + C J^T + S^T diag(r(phi)) S,      C(0) = 0,
 
-with ``J = S^T dr/dx`` at ``phi``. The mean is solved first (dense output),
-then ``C`` as a linear ODE whose Jacobian (the Kronecker sum ``I x J + J x I``)
-is given to the stiff solver exactly. Conservation laws ``L`` satisfy
-``L C = 0`` to round-off.
+with ``J = S^T dr/dx`` at ``phi``. With ``LSODA`` and the explicit methods
+the mean and ``C`` are one ODE system (fastest: LSODA stays in its
+non-stiff mode for the plan's networks and forms a finite-difference
+Jacobian only if it switches). With ``BDF`` and ``Radau`` the mean is
+solved first (dense output, analytic Jacobian), then ``C`` as a linear ODE
+whose Jacobian (the Kronecker sum ``I x J + J x I``) is given exactly.
+Conservation laws ``L`` satisfy ``L C = 0`` to round-off either way.
 """
 
 from __future__ import annotations
@@ -20,7 +23,9 @@ from scipy.integrate import solve_ivp
 
 from reactions.errors import SolverError
 from reactions.network import ReactionNetwork
-from reactions.ode import STIFF_METHODS, RateEquations, check_method
+from reactions.ode import RateEquations, check_method
+
+TWO_STAGE = ("BDF", "Radau")
 
 
 @dataclass
@@ -76,7 +81,9 @@ def solve_lna(
     if t_end <= 0:
         return LnaResult(times, net.species, np.tile(y0, (times.size, 1)),
                          np.zeros((times.size, n, n)), method)  # fmt: skip
-    kw = {"jac": eq.jacobian} if method in STIFF_METHODS else {}
+    if method not in TWO_STAGE:
+        return _joint(net, eq, times, method, rtol, atol)
+    kw = {"jac": eq.jacobian}
     mean_sol = solve_ivp(eq.rhs, (0.0, t_end), y0, method=method, t_eval=times,
                          dense_output=True, rtol=rtol, atol=atol, **kw)  # fmt: skip
     if not mean_sol.success:
@@ -100,11 +107,31 @@ def solve_lna(
         jac, _ = coefficients(t)
         return np.kron(jac, eye) + np.kron(eye, jac)
 
-    kw2 = {"jac": jacobian} if method in STIFF_METHODS else {}
     cov_sol = solve_ivp(rhs, (0.0, t_end), np.zeros(n * n), method=method, t_eval=times,
-                        rtol=rtol, atol=atol, **kw2)  # fmt: skip
+                        rtol=rtol, atol=atol, jac=jacobian)  # fmt: skip
     if not cov_sol.success:
         raise SolverError(f"LNA covariance solve ({method}) failed: {cov_sol.message}")
     cov = cov_sol.y.T.reshape(times.size, n, n)
     cov = 0.5 * (cov + cov.transpose(0, 2, 1))
     return LnaResult(times, net.species, mean_sol.y.T.copy(), cov, method)
+
+
+def _joint(net, eq, times, method, rtol, atol) -> LnaResult:
+    """Mean and covariance as one ODE system (LSODA, RK45, DOP853)."""
+    n = net.n_species
+    st = eq.st
+
+    def rhs(_t: float, y: np.ndarray) -> np.ndarray:
+        x = y[:n]
+        rates = eq.rates(x)
+        jc = (st @ eq.rate_jacobian(x)) @ y[n:].reshape(n, n)
+        return np.concatenate([st @ rates, (jc + jc.T + (st * rates) @ st.T).ravel()])
+
+    y0 = np.concatenate([net.initial.astype(float), np.zeros(n * n)])
+    sol = solve_ivp(rhs, (0.0, float(times[-1])), y0, method=method, t_eval=times,
+                    rtol=rtol, atol=atol)  # fmt: skip
+    if not sol.success:
+        raise SolverError(f"LNA solve ({method}) failed: {sol.message}")
+    cov = sol.y[n:].T.reshape(times.size, n, n)
+    cov = 0.5 * (cov + cov.transpose(0, 2, 1))
+    return LnaResult(times, net.species, sol.y[:n].T.copy(), cov, method)
