@@ -34,6 +34,8 @@ DRIFT_TILT = 1e-2
 """Tilt (rad) beyond which a body is put back upright."""
 RESYNC_STEPS = 64
 """Every this many steps every robot's pose is fetched from Bullet."""
+UNDISTURBED = 1e-9
+"""A fetched robot pose this close to the predicted one (m, rad) means its velocity held."""
 
 _FACE_POS = {f: np.array(a) * (PIECE_SIZE / 2) for f, a in FACE_AXES.items()}
 _FACE_AXIS = {f: np.array(a) for f, a in FACE_AXES.items()}
@@ -161,10 +163,15 @@ class StepMixin:
             n_sub = self.physics_substeps
             predict(pose, self._sent_vel, CONTROL_STEP / n_sub, n_sub)
             if ridx:
-                pose[ridx] = self._fetch(
+                fetched = self._fetch(
                     [self.robot_body_ids[r] for r in ridx], ROBOT_Z, "robot", ridx
                 )
-                self._vel_dirty[ridx] = True
+                # a robot whose pose is the predicted one kept the velocity it was sent
+                off = np.abs(fetched - pose[ridx])
+                off[:, 2] = np.minimum(off[:, 2], 2 * np.pi - off[:, 2])
+                moved_off = off.max(axis=1) > UNDISTURBED
+                self._vel_dirty[np.asarray(ridx)[moved_off]] = True
+                pose[ridx] = fetched
             self._rpose = pose
         if not self.n_pieces:
             return
@@ -200,18 +207,8 @@ class StepMixin:
         if len(cand) and self.n_pieces:
             h = self._rpose[cand, 2]
             tips = self._rpose[cand, :2] + BAR_LENGTH * np.stack([np.cos(h), np.sin(h)], axis=1)
-            free = np.nonzero(~self._carried)[0]
-            if len(free) == 0:
-                pairs = []
-            elif len(cand) * len(free) <= 20000:  # small: brute force beats building a tree
-                diff = tips[:, None, :] - self._ppose[free, :2][None, :, :]
-                d2 = (diff**2).sum(axis=-1)
-                j = d2.argmin(axis=1)
-                ok = np.nonzero(d2[np.arange(len(cand)), j] < self._dist_tol**2)[0]
-                pairs = [(int(i), int(j[i])) for i in ok]
-            else:
-                free, tree = self._free_tops()
-                pairs = bar_candidates(tips, tree, self._dist_tol)
+            free, tree = self._free_tops()
+            pairs = bar_candidates(tips, tree, self._dist_tol)
             cand = cand.tolist()
             for i, j in pairs:
                 r, q = cand[i], int(free[j])
