@@ -336,8 +336,9 @@ def _fact(net: ReactionNetwork) -> np.ndarray:
 def network_from_dict(data: Mapping, source: str = "network") -> ReactionNetwork:
     """Build a network from the parsed TOML structure (``[initial]``, ``[[reactions]]``).
 
-    Species are those named in ``[initial]`` and in the equations, in order of
-    first appearance.
+    Species are those of the equations, ordered as in ``[initial]`` first,
+    then by first appearance; a species in ``[initial]`` that no reaction
+    names is an error (most likely a typo).
 
     Raises:
         NetworkError: on unknown keys, missing fields or bad values.
@@ -369,12 +370,19 @@ def network_from_dict(data: Mapping, source: str = "network") -> ReactionNetwork
                 f"{source}: reaction {entry['equation']!r}: rate {rate!r} is not a number"
             )
         reactions.append(make_reaction(entry["equation"], rate, entry.get("name")))
-    names: list[str] = list(initial)
+    names: list[str] = []
     for r in reactions:
         for s, _ in (*r.reactants, *r.products):
             if s not in names:
                 names.append(s)
-    return ReactionNetwork(names, reactions, dict(initial))
+    unknown = [s for s in initial if s not in names]
+    if unknown:
+        raise NetworkError(
+            f"{source}: [initial] names unknown species {unknown[0]!r} (in no reaction); "
+            f"valid: {', '.join(names)}"
+        )
+    order = [s for s in initial if s in names] + [s for s in names if s not in initial]
+    return ReactionNetwork(order, reactions, dict(initial))
 
 
 def load_network(path: str | Path) -> ReactionNetwork:

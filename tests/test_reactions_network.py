@@ -122,7 +122,8 @@ def test_issue_format(tmp_path):
         ('[[reactions]]\nequation = "A -> B"\nrate = -2.0\n', "-2.0"),
         ('[[reactions]]\nequation = "A + -> B"\nrate = 1.0\n', "malformed"),
         ('[initial]\nA = -1\n[[reactions]]\nequation = "A -> B"\nrate = 1.0\n', "-1"),
-        ('[initial]\nQ = 1\n[[reactions]]\nequation = "A -> B"\nrate = 1.0\n', None),
+        ('[initial]\nQ = 1\n[[reactions]]\nequation = "A -> B"\nrate = 1.0\n',
+         "unknown species 'Q'"),
         ('colour = 1\n[[reactions]]\nequation = "A -> B"\nrate = 1.0\n', "unknown keys"),
         ('[[reactions]]\nequation = "A -> B"\nrate = 1.0\nspeed = 2\n', "unknown keys"),
     ],
@@ -130,9 +131,6 @@ def test_issue_format(tmp_path):
 def test_bad_files(tmp_path, text, match):
     path = tmp_path / "bad.toml"
     path.write_text(text)
-    if match is None:  # a species only in [initial] is allowed (it takes no part)
-        assert "Q" in load_network(path).species
-        return
     with pytest.raises(NetworkError, match=match) as err:
         load_network(path)
     assert "\n" not in str(err.value)
