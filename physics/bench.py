@@ -172,7 +172,8 @@ def main(as_json: bool = False, sizes: tuple[int, ...] | list[int] | None = None
             f"{r['ratio']:>6.2f} {r['rtf']:>8.1f}"
         )
     if len(rows) >= 2:
-        first, last = rows[0], rows[-1]
+        first = next((r for r in rows if r["n"] == 10), rows[0])
+        last = rows[-1]
         growth = last["ms_per_step"] / first["ms_per_step"]
         print(
             f"cost grows {growth:.1f}x from N={first['n']} to N={last['n']} "
