@@ -2,15 +2,23 @@
 
 For the report's scenario (4 robots, pieces 1, 2, 3, 4, 2) and for N robots
 with 1.25 N pieces (in the puzzle's proportions, 1 2 3 4 2 repeated) at
-N = 10, 100, 1000, it times a fixed number of control steps of the full
-simulation (physics, sensing, radio, controllers, metrics), then steps the
-same world with the same bodies bare (``World.step`` only, wheels as last
-commanded) for the same number of steps, and prints both real-time factors,
-their ratio, the cost per robot-step and the peak resident memory of the
-process (``ru_maxrss``, which includes Bullet's C++ allocations) after each
-row. ``rtf_cpu`` / ``bare_rtf_cpu`` use process CPU time instead of wall
-time: the figure to compare on a shared, loaded machine. Run on one core;
-it is a benchmark, not a test.
+N = 10, 100, 1000 it times control steps of the full simulation (physics,
+sensing, radio, controllers, metrics) and, in the same run, of a twin world
+with the same bodies (same scenario and seed, so the same placement):
+
+- ``world_ms_per_step``: ``World.step`` alone (the physics backend; every
+  robot driving a fixed arc, so bodies move and meet walls);
+- ``bare_ms_per_step``: bare Bullet, the same bodies driven by
+  ``resetBaseVelocity`` and ``stepSimulation`` only (as ``bench physics``).
+
+Timings are process CPU time (``time.process_time``: the wall time on an idle
+core, and blind to other processes on a shared machine); they alternate
+blocks of full, world and bare steps and keep the fastest block's mean (as
+``bench physics`` does). ``rtf_wall`` is the full simulation's wall-clock
+real-time factor over all blocks, for reference.
+``ratio`` is full over bare; ``us_per_robot_step`` the full cost per robot
+and step; ``peak_rss_mb`` the process's peak resident memory after the row
+(``ru_maxrss``: Bullet's C++ allocations included). A benchmark, not a test.
 """
 
 from __future__ import annotations
@@ -19,12 +27,18 @@ import json
 import resource
 import time
 
+import numpy as np
+import pybullet as p
+
 from abm.scenario import Scenario
 from abm.scheduler import CONTROL_STEP_MS
 from abm.simulation import Simulation, gc_tuned
 
 DEFAULT_SIZES = (10, 100, 1000)
 PUZZLE_ORDER = ("1", "2", "3", "4", "2")
+WARMUP_STEPS = 10
+"""Untimed steps first (compiled kernels, first wake of every piece)."""
+BLOCKS = 5
 
 
 def pieces_for(n_robots: int) -> dict[str, int]:
@@ -37,107 +51,142 @@ def pieces_for(n_robots: int) -> dict[str, int]:
 
 
 def steps_for(n_robots: int) -> int:
-    """Control steps timed for a population (about 1-3 s of wall time each)."""
+    """Control steps timed for a population (a second or two of wall time each)."""
     if n_robots <= 4:
-        return 3000
+        return 2500
     if n_robots <= 10:
-        return 1500
+        return 1000
     if n_robots <= 100:
-        return 400
-    return 60
+        return 250
+    return 50
 
 
 def _peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-WARMUP_STEPS = 10
-"""Untimed steps first (compiled kernels, first wake of every piece)."""
+class _BareBullet:
+    """The same bodies stepped by Bullet alone: velocities reset, one stepSimulation."""
+
+    def __init__(self, world, rng: np.random.Generator) -> None:
+        self.world = world
+        self.c = world.client_id
+        n = world.n_robots
+        self.v = rng.uniform(0.0, 0.2, n)
+        self.w = rng.uniform(-1.0, 1.0, n)
+
+    def step(self) -> None:
+        w, c = self.world, self.c
+        h = w.robot_poses()[:, 2]
+        vx, vy = (self.v * np.cos(h)).tolist(), (self.v * np.sin(h)).tolist()
+        for body, a, b, wz in zip(w.robot_body_ids, vx, vy, self.w.tolist(), strict=True):
+            p.resetBaseVelocity(body, (a, b, 0.0), (0.0, 0.0, wz), physicsClientId=c)
+        for body in w.piece_body_ids:
+            p.resetBaseVelocity(body, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), physicsClientId=c)
+        p.stepSimulation(physicsClientId=c)
 
 
-def measure(scenario: Scenario, steps: int) -> dict:
-    """Time ``steps`` full-simulation steps, then as many bare physics steps.
+def _block(fn, steps: int) -> float:
+    t0 = time.process_time()
+    for _ in range(steps):
+        fn()
+    return 1e3 * (time.process_time() - t0) / steps
+
+
+def measure(scenario: Scenario, steps: int, blocks: int = BLOCKS) -> dict:
+    """Time the full simulation beside the physics alone and bare Bullet.
 
     Args:
         scenario: The scenario (its duration is ignored).
-        steps: Control steps to time (after :data:`WARMUP_STEPS` untimed ones).
+        steps: Control steps of the full simulation to time, in ``blocks``.
+        blocks: Alternating timing blocks (the fastest block's mean counts).
 
     Returns:
         One result row.
     """
     sim = Simulation(scenario)
+    twin = Simulation(scenario)
+    per = max(1, steps // blocks)
     try:
         sim.clock.every_step(sim.step)
         sim.clock.run(WARMUP_STEPS * CONTROL_STEP_MS)
-        t0, c0 = time.perf_counter(), time.process_time()
+        bare = _BareBullet(twin.world, np.random.default_rng(scenario.seed))
+        n = twin.n_robots
+        twin.world.set_wheel_speeds(np.full(n, 6.0), np.full(n, 5.0))  # moving, turning
+        world_step = twin.world.step
+        for _ in range(WARMUP_STEPS):
+            world_step()
+        full_ms = world_ms = bare_ms = np.inf
+        target = WARMUP_STEPS
+        wall_full = 0.0
         with gc_tuned():
-            sim.clock.run((WARMUP_STEPS + steps) * CONTROL_STEP_MS)
-        full, full_cpu = time.perf_counter() - t0, time.process_time() - c0
+            for _ in range(blocks):
+                target += per
+                t0, c0 = time.perf_counter(), time.process_time()
+                sim.clock.run(target * CONTROL_STEP_MS)
+                full_ms = min(full_ms, 1e3 * (time.process_time() - c0) / per)
+                wall_full += time.perf_counter() - t0
+                world_ms = min(world_ms, _block(world_step, per))
+                bare_ms = min(bare_ms, _block(bare.step, per))
         done = sim.clock.steps_done - WARMUP_STEPS
         pieces_stepped = sim.pieces.steps_taken
-        world = sim.world
-        t0, c0 = time.perf_counter(), time.process_time()
-        for _ in range(done):
-            world.step()
-        bare, bare_cpu = time.perf_counter() - t0, time.process_time() - c0
     finally:
         sim.close()
-    sim_s = done * CONTROL_STEP_MS / 1000.0
+        twin.close()
+    step_ms = float(CONTROL_STEP_MS)
     return {
-        "robots": scenario.robots,
+        "n": scenario.robots,
         "pieces": scenario.n_pieces,
         "steps": done,
-        "sim_s": sim_s,
-        "wall_s": full,
-        "rtf": sim_s / full,
-        "bare_wall_s": bare,
-        "bare_rtf": sim_s / bare,
-        "ratio": full / bare,
-        "rtf_cpu": sim_s / full_cpu,
-        "bare_rtf_cpu": sim_s / bare_cpu,
-        "us_per_robot_step": 1e6 * full / (done * scenario.robots),
-        "piece_steps": pieces_stepped,
-        "peak_rss_mb": _peak_mb(),
+        "ms_per_step": round(full_ms, 4),
+        "world_ms_per_step": round(world_ms, 4),
+        "bare_ms_per_step": round(bare_ms, 4),
+        "ratio": round(full_ms / bare_ms, 3),
+        "rtf": round(step_ms / full_ms, 2),
+        "world_rtf": round(step_ms / world_ms, 2),
+        "bare_rtf": round(step_ms / bare_ms, 2),
+        "rtf_wall": round(done * step_ms / 1e3 / wall_full, 2),
+        "us_per_robot_step": round(1e3 * full_ms / scenario.robots, 2),
+        "piece_steps_per_step": round(pieces_stepped / (done + WARMUP_STEPS), 1),
+        "peak_rss_mb": round(_peak_mb(), 1),
     }
 
 
+def run(sizes: list[int] | tuple[int, ...] | None = None) -> list[dict]:
+    """Benchmark rows: the report's scenario first, then N robots with 1.25 N pieces."""
+    report = measure(Scenario(), steps_for(4))
+    rows = [{"scenario": "report", **report}]
+    for n in sizes or DEFAULT_SIZES:
+        row = measure(Scenario(robots=n, pieces=pieces_for(n), seed=0), steps_for(n))
+        rows.append({"scenario": f"N={n}", **row})
+    return rows
+
+
 def main(as_json: bool = False, sizes: list[int] | None = None) -> list[dict]:
-    """Run the benchmark and print a table (or JSON lines).
+    """Print the benchmark table (or, with ``as_json``, exactly ``{"rows": [...]}``).
 
     Args:
-        as_json: Print one JSON object per row instead of a table.
+        as_json: Machine-readable output.
         sizes: Robot counts (default 10, 100, 1000); the report's scenario
             always comes first.
 
     Returns:
         The rows.
     """
-    rows = []
-    report = measure(Scenario(), steps_for(4))
-    report["scenario"] = "report"
-    rows.append(report)
-    _print(report, as_json, header=True)
-    for n in sizes or DEFAULT_SIZES:
-        sc = Scenario(robots=n, pieces=pieces_for(n), seed=0)
-        row = measure(sc, steps_for(n))
-        row["scenario"] = f"N={n}"
-        rows.append(row)
-        _print(row, as_json)
-    return rows
-
-
-def _print(row: dict, as_json: bool, header: bool = False) -> None:
+    rows = run(sizes)
     if as_json:
-        print(json.dumps({"bench": "abm", **row}, sort_keys=True), flush=True)
-        return
-    if header:
-        print(
-            f"{'scenario':>8} {'robots':>6} {'pieces':>6} {'steps':>6} {'RTF full':>9} "
-            f"{'RTF bare':>9} {'full/bare':>9} {'us/robot-step':>13} {'peak MB':>8}"
-        )
+        print(json.dumps({"rows": rows}))
+        return rows
     print(
-        f"{row['scenario']:>8} {row['robots']:>6} {row['pieces']:>6} {row['steps']:>6} "
-        f"{row['rtf']:>8.1f}x {row['bare_rtf']:>8.1f}x {row['ratio']:>9.2f} "
-        f"{row['us_per_robot_step']:>13.1f} {row['peak_rss_mb']:>8.0f}",
-        flush=True,
+        f"{'scenario':>8} {'robots':>6} {'pieces':>6} {'ms/step':>8} {'world ms':>8} "
+        f"{'bare ms':>8} {'ratio':>6} {'RTF':>7} {'bare RTF':>8} {'us/robot-step':>13} "
+        f"{'peak MB':>8}"
     )
+    for r in rows:
+        print(
+            f"{r['scenario']:>8} {r['n']:>6} {r['pieces']:>6} {r['ms_per_step']:>8.3f} "
+            f"{r['world_ms_per_step']:>8.3f} {r['bare_ms_per_step']:>8.3f} {r['ratio']:>6.2f} "
+            f"{r['rtf']:>6.1f}x {r['bare_rtf']:>7.1f}x {r['us_per_robot_step']:>13.1f} "
+            f"{r['peak_rss_mb']:>8.0f}"
+        )
+    return rows

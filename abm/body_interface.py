@@ -223,6 +223,11 @@ class BodyInterface:
         """
         self._forward[self.n_robots :] = self._pposes[:, 2] + self._face_angle
 
+    def frame(self, agent: int) -> tuple[float, float]:
+        """``(cos, sin)`` of an agent's report-frame forward angle (cached this step)."""
+        f = float(self._forward[agent])
+        return math.cos(f), math.sin(f)
+
     def directions(self, receivers: np.ndarray, points: np.ndarray) -> np.ndarray:
         """Unit directions from each receiver to its point, in the receiver's report frame.
 

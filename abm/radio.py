@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -41,6 +42,8 @@ BAUD_BIT_S = 57600
 STEP_S = 0.032
 BYTES_PER_STEP = int(BAUD_BIT_S * STEP_S / 8)  # 230
 QUEUE_LIMIT_BYTES = 4096
+SMALL_PAIRS = 256
+"""Up to this many (receiver, sender) candidates, routing runs in plain Python."""
 DENSE_PAIRS = 4096
 """Up to this many (receiver, sender) candidates the pairs come from a dense matrix."""
 HEADER_BYTES = 8
@@ -117,6 +120,7 @@ class Delivery:
 
 DirectionFn = Callable[[int, np.ndarray], np.ndarray]
 BatchDirectionFn = Callable[[np.ndarray, np.ndarray], np.ndarray]
+FrameFn = Callable[[int], tuple[float, float]]
 
 
 class RadioMedium:
@@ -241,6 +245,49 @@ class RadioMedium:
         order = np.lexsort((si, ri))
         return ri[order], si[order]
 
+    def _route_small(self, positions, receivers, sent, frames) -> dict[int, list]:
+        """:meth:`route` in plain Python for a few agents (same pairs, order and draws)."""
+        xy = positions.tolist()
+        r2 = self.radius * self.radius
+        cand = []
+        for rid in receivers:
+            rx, ry = xy[rid]
+            for j, (sid, _) in enumerate(sent):
+                if sid == rid:
+                    continue
+                sx, sy = xy[sid]
+                dx, dy = sx - rx, sy - ry
+                if dx * dx + dy * dy <= r2:
+                    cand.append((rid, j, dx, dy))
+        if not cand:
+            return {}
+        loss = self.faults.packet_loss
+        if loss > 0.0:
+            alive = (self.rng.random(len(cand)) >= loss).tolist()
+            self.lost += len(cand) - sum(alive)
+            cand = [c for c, a in zip(cand, alive, strict=True) if a]
+            if not cand:
+                return {}
+        dirs = []
+        last, cs = None, (1.0, 0.0)
+        for rid, _, dx, dy in cand:
+            if rid != last:
+                last, cs = rid, frames(rid)
+            dirs.append(_direction(cs[0], cs[1], dx, dy))
+        noise = self.faults.direction_noise
+        if noise > 0.0:
+            arr = np.asarray(dirs) + self.rng.normal(0.0, noise, (len(dirs), 3))
+            arr /= np.linalg.norm(arr, axis=1, keepdims=True)
+            dirs = [tuple(d) for d in arr.tolist()]
+        mk = self.make_received
+        inboxes: dict[int, list] = {}
+        for (rid, j, dx, dy), d in zip(cand, dirs, strict=True):
+            box = inboxes.get(rid)
+            if box is None:
+                box = inboxes[rid] = []
+            box.append(mk(sent[j][1], d, math.hypot(dx, dy)))
+        return inboxes
+
     def route(
         self,
         positions: np.ndarray,
@@ -248,6 +295,7 @@ class RadioMedium:
         direction: DirectionFn | None = None,
         *,
         directions: BatchDirectionFn | None = None,
+        frames: FrameFn | None = None,
     ) -> dict[int, list]:
         """Deliver this step's packets; returns the next step's inboxes.
 
@@ -258,6 +306,11 @@ class RadioMedium:
                 vectors in the receiver's frame (one call per receiver).
             directions: Vectorised alternative, ``directions(receiver_ids (M,),
                 points (M, 2)) -> (M, 3)`` for all deliveries at once.
+            frames: ``frames(receiver_id) -> (cos, sin)`` of the receiver's
+                forward angle; with it, small problems (at most
+                :data:`SMALL_PAIRS` candidate pairs) are routed in plain
+                Python with the same formula (``report_directions``), which
+                is cheaper than NumPy on a handful of agents.
 
         Returns:
             ``{receiver_id: [received, ...]}`` for receivers that got packets,
@@ -270,6 +323,8 @@ class RadioMedium:
             sent.sort(key=_first)  # stable: keeps each sender's order
         if not sent or len(receivers) == 0:
             return {}
+        if frames is not None and len(sent) * len(receivers) <= SMALL_PAIRS:
+            return self._route_small(positions, receivers, sent, frames)
         messages = [m for _, m in sent]
         sender_arr = np.fromiter((s for s, _ in sent), dtype=np.int64, count=len(sent))
         recv_arr = np.asarray(receivers, dtype=np.int64)
@@ -309,6 +364,16 @@ class RadioMedium:
         ends = [*cuts, len(received)]
         rids = pair_recv[starts].tolist()
         return {rid: received[a:b] for rid, a, b in zip(rids, starts, ends, strict=True)}
+
+
+def _direction(c: float, s: float, dx: float, dy: float) -> tuple[float, float, float]:
+    """``physics.radio_geometry.report_directions`` for one receiver and point."""
+    ahead = dx * c + dy * s
+    left = -dx * s + dy * c
+    norm = math.hypot(ahead, left)
+    if norm > 0:
+        return (-left / norm, 0.0, -ahead / norm)
+    return (0.0, 0.0, 0.0)
 
 
 def _first(item: tuple) -> int:

@@ -44,6 +44,9 @@ except metadata.PackageNotFoundError:  # pragma: no cover - not installed
     VERSION = "0+unknown"
 
 
+RELEASE_GRACE_MS = 10_000
+"""Longest wait after the last completion for the robots to release it (ms)."""
+
 RUNNABLE_STRATEGIES = ("planned",)
 """Strategies whose simulation side is wired (issue 5 adds "stochastic")."""
 
@@ -182,12 +185,30 @@ class Simulation:
         self.pieces.wake_named(named, positions, radio.radius)
         body.cache_forward()
         receivers = list(range(self.n_robots)) + self.pieces.awake_agent_ids()
-        self.inboxes = radio.route(positions, receivers, directions=body.directions)
+        self.inboxes = radio.route(
+            positions, receivers, directions=body.directions, frames=body.frame
+        )
         if self.animator is not None:
             self.animator.maybe_capture(
                 k, now, self.world, self._robot_state, self._groups_for_frames()
             )
-        return self.possible > 0 and book.completed() >= self.possible
+        return self._finished(now)
+
+    def _finished(self, now: int) -> bool:
+        """Every possible final is complete and released (or the grace time is over).
+
+        The run goes on after the last bond until no robot holds a final
+        assembly any more, so the log shows the robots detaching (report
+        3.1.9) and the pieces' last transitions; at most
+        :data:`RELEASE_GRACE_MS` after the last completion.
+        """
+        book = self.book
+        if self.possible == 0 or book.completed() < self.possible:
+            return False
+        if self.completion_ms is not None and now - self.completion_ms >= RELEASE_GRACE_MS:
+            return True
+        finals = self.plan.finals
+        return not any(book.species_of[p] in finals for p in book.held.values())
 
     def _log_transitions(self, now: int) -> None:
         rec = self.recorder

@@ -172,3 +172,38 @@ def test_batch_directions_equal_per_receiver():
         return {k: [(m.message.sender, m.direction, m.distance) for m in v] for k, v in box.items()}
 
     assert run(direction=per) == run(directions=batch)
+
+
+@pytest.mark.parametrize(
+    "faults", [RadioFaults(), RadioFaults(packet_loss=0.3, direction_noise=0.05)]
+)
+def test_small_python_path_equals_numpy_path(faults):
+    from physics.radio_geometry import report_directions
+
+    rng = np.random.default_rng(9)
+    pos = rng.uniform(-0.4, 0.4, (12, 2))
+    fwd = rng.uniform(-3, 3, 12)
+
+    def batch(rids, pts):
+        return report_directions(pos[rids], fwd[rids], pts)
+
+    def frame(rid):
+        return float(np.cos(fwd[rid])), float(np.sin(fwd[rid]))
+
+    def run(**kw):
+        radio = RadioMedium(np.random.default_rng(3), faults)
+        for s in (0, 2, 3, 7, 11):
+            radio.send(s, Msg(s))
+        radio.set_beacon(5, Msg(5))
+        box = radio.route(pos, list(range(12)), **kw)
+        return radio.lost, {
+            k: [(m.message.sender, m.direction, m.distance) for m in v] for k, v in box.items()
+        }
+
+    lost_a, a = run(directions=batch)
+    lost_b, b = run(directions=batch, frames=frame)
+    assert lost_a == lost_b and a.keys() == b.keys()
+    for k in a:
+        assert [x[0] for x in a[k]] == [x[0] for x in b[k]]
+        np.testing.assert_allclose([x[1] for x in a[k]], [x[1] for x in b[k]], atol=1e-12)
+        np.testing.assert_allclose([x[2] for x in a[k]], [x[2] for x in b[k]], atol=1e-15)

@@ -163,11 +163,16 @@ def test_report_scenario_completes_quick():
     """CI version of the must-show: seed 3 completes the puzzle in under 100 simulated s."""
     summary = run_scenario(Scenario(seed=3, duration_s=100.0), None)
     assert summary["completed"] == 1 and summary["yield"] == 1.0
-    assert summary["sim_time_s"] == pytest.approx(summary["completion_time_s"])  # ends early
+    # ends early, once the robots have released the final assembly
+    assert summary["completion_time_s"] < summary["sim_time_s"] < summary["completion_time_s"] + 10
     events = summary["events_table"]
     order = _bond_order(events)
     assert sorted(order[:2]) == [("1+2", "5"), ("3+4", "6")]
     assert order[2:] == [("5+6", "7"), ("7+2", "8")]
+    after = events[events.time_s >= summary["completion_time_s"]]
+    released = after[(after.kind == "unlock") & (after.reactants == "bar")]
+    assert len(released) == 2  # both robots detach after 7 + 2 -> 8 (report 3.1.9)
+    assert "PIECE_8" in set(after[after.kind == "piece_state"].to_state)
     final = summary["species_table"]
     last = final[final.time_s == final.time_s.max()].set_index("species")["count"].to_dict()
     assert last == {"1": 0, "2": 0, "3": 0, "4": 0, "5": 0, "6": 0, "7": 0, "8": 1}
