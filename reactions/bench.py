@@ -31,7 +31,7 @@ PUZZLES = 100
 POINTS = 101
 TRAJECTORIES = 2000
 NUMPY_TRAJECTORIES = 2000
-REPEATS = 5
+REPEATS = 10
 
 
 def bench_network() -> ReactionNetwork:
