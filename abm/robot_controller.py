@@ -16,6 +16,7 @@ transition is made.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from typing import TYPE_CHECKING, ClassVar
 
@@ -38,6 +39,8 @@ from abm.states import (
     SERVO_SETTLED_TOL,
     SPIN_SPEED_FAST,
     SPIN_SPEED_SLOW,
+    SPIN_STALL_ANGLE,
+    SPIN_STALL_STEPS,
     STATE_TIMEOUT_STEPS,
     PieceState,
     RobotState,
@@ -62,11 +65,21 @@ def is_aligned(direction: tuple[float, float, float]) -> bool:
     return abs(direction[0]) < ALIGN_X_TOL and abs(direction[2] + 1.0) < ALIGN_Z_TOL
 
 
-def spin_command(direction: tuple[float, float, float] | None) -> RobotCommand:
-    """Spin on the spot (``phi_1 = -phi_2``), counter-clockwise, slower near alignment."""
+def spin_command(direction: tuple[float, float, float] | None, sign: int = 1) -> RobotCommand:
+    """Spin on the spot (``phi_1 = -phi_2``), slower near alignment.
+
+    Args:
+        direction: Last known emitter direction (report frame), or None.
+        sign: +1 counter-clockwise (seen from above), -1 clockwise.
+    """
     near = direction is not None and direction[2] < ALIGN_SLOW_Z
-    w = SPIN_SPEED_SLOW if near else SPIN_SPEED_FAST
+    w = (SPIN_SPEED_SLOW if near else SPIN_SPEED_FAST) * sign
     return RobotCommand(-w, w)
+
+
+def turn_sign(direction: tuple[float, float, float] | None) -> int:
+    """The shorter way round to an emitter: clockwise (-1) when it is to the right (x > 0)."""
+    return -1 if direction is not None and direction[0] > 0 else 1
 
 
 def _stop() -> RobotCommand:
@@ -113,6 +126,8 @@ class RobotController:
         self._direction: tuple[float, float, float] | None = None
         self._servo_hold: float | None = None
         self._rested_since: int | None = None
+        self._spin_flip = 1  # -1: the turn towards the target was blocked, go the other way
+        self._stall_ref: tuple[float, int] | None = None
         self._maneuver: deque[list] = deque()
         self._after: RobotState | None = None
         self._message: Message | None = None
@@ -182,7 +197,7 @@ class RobotController:
             return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_PIECE, forget_piece=True)
         if self._silent():
             return self._give_up_piece()
-        return spin_command(self._direction)
+        return self._spin()
 
     # --- 3.1.3 ----------------------------------------------------------------
     def _approach_piece(self, s: RobotSensors) -> RobotCommand:
@@ -243,7 +258,7 @@ class RobotController:
             if rec is not None and is_aligned(rec.direction):
                 self._enter(RS.WAIT)
                 return _stop()
-            command = spin_command(self._direction)
+            command = self._spin()
         elif not self._reentered:
             if rec is not None and rec.message.state in (RS.ALIGN_WITH_ROBOT.value, RS.WAIT.value):
                 self._enter(RS.WAIT)
@@ -253,7 +268,7 @@ class RobotController:
             if rec is not None and rec.message.state == RS.WAIT.value and is_aligned(rec.direction):
                 self._enter(RS.APPROACH_ROBOT)
                 return _stop()
-            command = spin_command(self._direction)
+            command = self._spin()
         return self._robot_checks() or command
 
     # --- 3.1.7 ----------------------------------------------------------------
@@ -345,6 +360,25 @@ class RobotController:
         self.state = new
         self._entered = self._last_heard = self._now
         self._begun = False
+        self._spin_flip, self._stall_ref = 1, None
+
+    def _spin(self) -> RobotCommand:
+        """Turn towards the target's emitter; reverse if the turn is blocked.
+
+        A spin that has not changed the emitter's bearing by SPIN_STALL_ANGLE in
+        SPIN_STALL_STEPS steps (the carried piece against a wall or a body) is
+        reversed for the rest of the state.
+        """
+        d = self._direction
+        if d is not None:
+            bearing = math.atan2(d[0], -d[2])
+            ref = self._stall_ref
+            if ref is None or abs(math.remainder(bearing - ref[0], math.tau)) > SPIN_STALL_ANGLE:
+                self._stall_ref = (bearing, self._now)
+            elif self._now - ref[1] > SPIN_STALL_STEPS:
+                self._spin_flip = -self._spin_flip
+                self._stall_ref = (bearing, self._now)
+        return spin_command(d, turn_sign(d) * self._spin_flip)
 
     def _heard(self, s: RobotSensors, sender: int) -> Received | None:
         """The last message of ``sender`` in this step's inbox (updates silence)."""

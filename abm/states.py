@@ -82,6 +82,13 @@ PIECE_ALIGN_Z_TOL = 0.03
 SPIN_SPEED_FAST = 4.0
 """Spin while the emitter is not in front (z > ALIGN_SLOW_Z): 0.059 rad per step."""
 
+SPIN_STALL_STEPS = 40
+"""A spin that has not turned the emitter's bearing by SPIN_STALL_ANGLE in this
+many steps is blocked (the carried piece against a wall): it is reversed."""
+
+SPIN_STALL_ANGLE = 0.02
+"""Bearing change (rad) that shows a spin is turning the robot."""
+
 SPIN_SPEED_SLOW = 1.5
 """Spin near alignment: 0.022 rad per step, several samples inside the |x| < 0.04 window."""
 

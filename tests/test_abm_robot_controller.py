@@ -23,6 +23,9 @@ from abm.states import (
     SEPARATE_BACKUP_STEPS,
     SEPARATE_SPIN_STEPS,
     SERVO_REST_STEPS,
+    SPIN_SPEED_FAST,
+    SPIN_SPEED_SLOW,
+    SPIN_STALL_STEPS,
     STATE_TIMEOUT_STEPS,
     RobotState,
 )
@@ -204,10 +207,28 @@ def test_align_with_piece_spins_until_aligned_then_approaches():
     d = Drive()
     to_align_with_piece(d)
     cmd = d(rec(piece_msg(PIECE_ID, "CLAIMED", claimed_by=0), RIGHT))
-    assert cmd.left == -cmd.right and cmd.right > 0
+    assert cmd.left == -cmd.right and cmd.left > 0  # emitter to the right: clockwise
     assert d.state is RS.ALIGN_WITH_PIECE
+    cmd = d(rec(piece_msg(PIECE_ID, "CLAIMED", claimed_by=0), (-0.6, 0.0, 0.8)))
+    assert cmd.left == -cmd.right and cmd.right > 0  # to the left, behind: counter-clockwise
     cmd = d(rec(piece_msg(PIECE_ID, "CLAIMED", claimed_by=0), AHEAD))
     assert d.state is RS.APPROACH_PIECE and cmd.magnet is True
+
+
+def test_spin_slows_near_alignment_and_reverses_when_blocked():
+    d = Drive()
+    to_align_with_piece(d)
+    near = rec(piece_msg(PIECE_ID, "CLAIMED", claimed_by=0), (0.3, 0.0, -0.95))
+    fast = d(rec(piece_msg(PIECE_ID, "CLAIMED", claimed_by=0), (0.8, 0.0, 0.6))).left
+    slow = d(near).left
+    assert fast == SPIN_SPEED_FAST and slow == SPIN_SPEED_SLOW
+    # the bearing does not change: the turn is blocked, the spin is reversed
+    cmds = [d(near) for _ in range(SPIN_STALL_STEPS + 1)]
+    assert cmds[-2].left > 0 and cmds[-1].left < 0
+    # the bearing changes: it keeps going the new way
+    turning = [(0.3 - 0.05 * k, 0.0, -math.sqrt(1 - (0.3 - 0.05 * k) ** 2)) for k in range(5)]
+    for direction in turning:
+        assert d(rec(piece_msg(PIECE_ID, "CLAIMED", claimed_by=0), direction)).left < 0
 
 
 def test_alignment_tolerances_are_the_reports():
