@@ -69,6 +69,8 @@ class BondBook:
         self.top: dict[int, int] = {}
         self.side: dict[tuple[int, str], SideLink] = {}
         self._adj: dict[int, set[int]] = {}
+        self.refractory: set[frozenset[tuple[int, str]]] = set()
+        """Released side-magnet pairs that must leave position before locking again."""
         self.version = 0
         """Counts link changes (cache key for users of the link structure)."""
         self._disabled: dict[tuple[int, int], tuple[str, int, str, int]] = {}
@@ -167,6 +169,7 @@ class BondBook:
             self._adj[link.other].discard(piece)
             p.removeConstraint(link.constraint, physicsClientId=self._client)
             out.append((piece, link.other))
+            self.refractory.add(frozenset({key, (link.other, link.other_face)}))
             self.version += 1
         return out
 

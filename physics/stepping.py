@@ -17,7 +17,7 @@ from physics._kernels import drive, pose_check, predict
 from physics.arena import WALL_THICKNESS
 from physics.errors import PhysicsError
 from physics.magnets import bar_candidates, side_candidates
-from physics.puzzle import FACE_AXES, PIECE_SIZE, PIECE_THICKNESS, snap_pose
+from physics.puzzle import FACE_AXES, PIECE_SIZE, PIECE_THICKNESS, face_world, snap_pose
 from physics.robot import BAR_LENGTH, BODY_HEIGHT, SERVO_MAX_SPEED, wheel_twist
 
 CONTROL_STEP = 0.032
@@ -216,11 +216,9 @@ class StepMixin:
                     continue
                 self._lock_bar(r, q)
                 events.locks.append(("bar", r, q))
-        armed = [
-            (q, f)
-            for q, f in enumerate(self._outward)
-            if f is not None and (q, f) not in bonds.side
-        ]
+        if bonds.refractory:
+            self._clear_refractory()
+        armed = [(q, f) for q, f in sorted(self._armed_faces.items()) if (q, f) not in bonds.side]
         if len(armed) < 2:
             return
         idx = np.array([q for q, _ in armed])
@@ -238,10 +236,22 @@ class StepMixin:
             (a, fa), (b, fb) = armed[i], armed[j]
             if (a, fa) in bonds.side or (b, fb) in bonds.side or b in bonds.group(a):
                 continue
+            if frozenset({(a, fa), (b, fb)}) in bonds.refractory:
+                continue
             if not self.rule.compatible(a, fa, b, fb):
                 continue
             self._lock_side(a, fa, b, fb)
             events.locks.append(("side", a, b))
+
+    def _clear_refractory(self) -> None:
+        """Forget released magnet pairs that have been out of position."""
+        cos_tol = math.cos(self._axis_tol)
+        for pair in list(self.bonds.refractory):
+            (a, fa), (b, fb) = sorted(pair)
+            pa, xa = face_world(self._ppose[a], fa)
+            pb, xb = face_world(self._ppose[b], fb)
+            if math.dist(pa, pb) >= self._dist_tol or -(xa @ xb) < cos_tol:
+                self.bonds.refractory.discard(pair)
 
     def _free_tops(self) -> tuple[np.ndarray, cKDTree]:
         """Pieces whose top magnet a bar may take, and a k-d tree of their centres.

@@ -354,14 +354,14 @@ class World(StepMixin):
         return self._outward[self._piece(q)]
 
     def unlock_side(self, q: int) -> None:
-        """Release every side link of piece q and disarm its side magnet (safe to repeat).
+        """Release every side link of piece q (safe to repeat).
 
-        As Webots' ``unlock()``: the magnet stays off until ``set_outward_face`` arms
-        it again, so the pair does not lock again at once.
+        The armed faces stay armed, but a released pair of magnets cannot lock
+        again until it has been out of position once (moved apart beyond the
+        distance tolerance or turned beyond the axis tolerance), so an unlock is
+        not undone by the next step's check.
         """
         q = self._piece(q)
-        if self._outward[q] is not None:
-            self.set_outward_face(q, None)
         released = self.bonds.unlock_side(q)
         for a, b in released:
             self._pending_unlocks.append(("side", a, b))

@@ -164,3 +164,20 @@ def test_carried_group_does_not_collide_with_its_carrier():
         for _ in range(40):
             world.step()
         assert not world.bonds.collision_disabled(r, q)  # re-enabled once clear
+
+
+def test_released_pair_locks_again_only_after_leaving_position():
+    with World(HexArena(1.2)) as world:
+        _pair(world, gap=0.01)
+        assert world.step().locks == [("side", 0, 1)]
+        world.unlock_side(1)
+        for _ in range(5):
+            assert world.step().locks == []  # still in position, but just released
+        world.set_wheel_speeds(np.array([0.0, -5.0]), np.array([0.0, -5.0]))
+        for _ in range(10):
+            world.step()  # robot 1 backs off
+        world.set_wheel_speeds(np.array([0.0, 5.0]), np.array([0.0, 5.0]))
+        locks = []
+        for _ in range(30):
+            locks += world.step().locks
+        assert locks == [("side", 0, 1)]
