@@ -187,14 +187,20 @@ def main(as_json: bool = False) -> None:
     print(f"{'solver':36s} {'traj':>5s} {'wall s':>7s} {'cpu s':>7s} {'events/s':>10s} "
           f"{'ev/cpu-s':>10s} {'traj/s':>9s} done")  # fmt: skip
     for r in out["rows"]:
-        print(f"{r['name']:36s} {r['trajectories']:5d} {r['seconds']:7.3f} {r['cpu_s']:7.3f} "
-              f"{r['events_per_s']:10.4g} {r['events_per_cpu_s']:10.4g} "
-              f"{r['trajectories_per_s']:9.4g} {r['completed']}")
+        print(
+            f"{r['name']:36s} {r['trajectories']:5d} {r['seconds']:7.3f} {r['cpu_s']:7.3f} "
+            f"{r['events_per_s']:10.4g} {r['events_per_cpu_s']:10.4g} "
+            f"{r['trajectories_per_s']:9.4g} {r['completed']}"
+        )
     for name, q in out["ratios_ours_over"].items():
-        print(f"ours / {name}: {q['trajectories_per_s']:.1f}x trajectories/s "
-              f"(wall), {q['cpu_time']:.1f}x by CPU time per trajectory")
+        print(
+            f"ours / {name}: {q['trajectories_per_s']:.1f}x trajectories/s "
+            f"(wall), {q['cpu_time']:.1f}x by CPU time per trajectory"
+        )
     if out["note"]:
         print(out["note"])
     d = out["deterministic"]
-    print(f"ODE {d['ode_ms']:.1f} ms per solve ({d['ode_cpu_ms']:.1f} ms CPU), "
-          f"LNA {d['lna_ms']:.1f} ms per solve ({d['lna_cpu_ms']:.1f} ms CPU), LSODA")
+    print(
+        f"ODE {d['ode_ms']:.1f} ms per solve ({d['ode_cpu_ms']:.1f} ms CPU), "
+        f"LNA {d['lna_ms']:.1f} ms per solve ({d['lna_cpu_ms']:.1f} ms CPU), LSODA"
+    )

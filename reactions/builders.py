@@ -42,9 +42,7 @@ def _base_counts(plan: AssemblyPlan, counts: int | Mapping[str, int]) -> dict[st
         return plan.puzzles_worth(counts)
     unknown = set(counts) - set(plan.base_species)
     if unknown:
-        raise PlanError(
-            f"unknown base species {sorted(unknown)}; valid: {list(plan.base_species)}"
-        )
+        raise PlanError(f"unknown base species {sorted(unknown)}; valid: {list(plan.base_species)}")
     return {b: int(counts.get(b, 0)) for b in plan.base_species}
 
 

@@ -44,8 +44,11 @@ def test_planned_network():
     assert net.initial_counts()["2"] == 6
     # every reaction conserves every base piece type
     np.testing.assert_array_equal(net.stoichiometry @ _base_matrix(plan, net).T, 0)
-    per_bond = planned_network(plan, {"1": 1, "2": 2, "3": 1, "4": 1},
-                               {"1+2->5": 1.0, "3+4->6": 2.0, "5+6->7": 3.0, "7 + 2 -> 8": 4.0})
+    per_bond = planned_network(
+        plan,
+        {"1": 1, "2": 2, "3": 1, "4": 1},
+        {"1+2->5": 1.0, "3+4->6": 2.0, "5+6->7": 3.0, "7 + 2 -> 8": 4.0},
+    )
     np.testing.assert_array_equal(per_bond.rates, [1, 2, 3, 4])
     with pytest.raises(PlanError, match="no value"):
         planned_network(plan, 1, {"1+2->5": 1.0})
@@ -130,13 +133,18 @@ def test_geometry_rates():
     assert k_rr == pytest.approx(2 * 0.4 * (4 * 0.23 / math.pi) / area)
     assert robot_part_rate(0.4, 0.23, area) == pytest.approx(2 * 0.4 * 0.23 / area)
     assert total_robot_encounters(10, 0.4, 0.23, area) == pytest.approx(
-        (4 / math.pi) * 0.4 * 0.23 * 10 * 9 / area)
+        (4 / math.pi) * 0.4 * 0.23 * 10 * 9 / area
+    )
     assert step_probability(0.5, 0.032) == pytest.approx(0.5 * 0.032, rel=0.01)
     assert reaction_rate(0.5, k_rr) == pytest.approx(0.5 * k_rr)
     assert detachment_rate(0.01, 0.032) == pytest.approx(0.3125)
     geo = geometric_rates(0.9)
     assert geo["bond"] == pytest.approx(k_rr)
-    for bad in (lambda: hexagon_area(-1), lambda: robot_robot_rate(0.4, 0, 1.0),
-                lambda: reaction_rate(1.2, 1.0), lambda: detachment_rate(0.5, 0)):
+    for bad in (
+        lambda: hexagon_area(-1),
+        lambda: robot_robot_rate(0.4, 0, 1.0),
+        lambda: reaction_rate(1.2, 1.0),
+        lambda: detachment_rate(0.5, 0),
+    ):
         with pytest.raises(ReactionsError):
             bad()

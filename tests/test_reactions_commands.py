@@ -86,8 +86,10 @@ def test_validation(args, match, net_file, tmp_path):
         ('[initial]\nA = -4\n[[reactions]]\nequation = "A -> B"\nrate = 1.0\n', "-4"),
         ('[[reactions]]\nequation = "A + Q ->"\nrate = 1.0\n', "empty side"),
         ('[[reactions]]\nequation = "A -> B"\nrate = -1.0\n', "rate"),
-        ('[initial]\nZ = 1\n[[reactions]]\nequation = "A -> B"\nrate = 1.0\n',
-         "unknown species 'Z'"),
+        (
+            '[initial]\nZ = 1\n[[reactions]]\nequation = "A -> B"\nrate = 1.0\n',
+            "unknown species 'Z'",
+        ),
     ],
 )
 def test_bad_network_files(text, match, tmp_path):

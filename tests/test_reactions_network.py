@@ -26,8 +26,17 @@ def test_parse_equations():
 
 @pytest.mark.parametrize(
     "equation",
-    ["1 + 2 5", "1 + 2 -> -> 5", "A + -> B", " -> B", "A ->", "A <-> B", "2 3 A -> B", "A* -> B",
-     "0 A -> B"],
+    [
+        "1 + 2 5",
+        "1 + 2 -> -> 5",
+        "A + -> B",
+        " -> B",
+        "A ->",
+        "A <-> B",
+        "2 3 A -> B",
+        "A* -> B",
+        "0 A -> B",
+    ],
 )
 def test_malformed_equations(equation):
     with pytest.raises(NetworkError) as err:
@@ -122,8 +131,10 @@ def test_issue_format(tmp_path):
         ('[[reactions]]\nequation = "A -> B"\nrate = -2.0\n', "-2.0"),
         ('[[reactions]]\nequation = "A + -> B"\nrate = 1.0\n', "malformed"),
         ('[initial]\nA = -1\n[[reactions]]\nequation = "A -> B"\nrate = 1.0\n', "-1"),
-        ('[initial]\nQ = 1\n[[reactions]]\nequation = "A -> B"\nrate = 1.0\n',
-         "unknown species 'Q'"),
+        (
+            '[initial]\nQ = 1\n[[reactions]]\nequation = "A -> B"\nrate = 1.0\n',
+            "unknown species 'Q'",
+        ),
         ('colour = 1\n[[reactions]]\nequation = "A -> B"\nrate = 1.0\n', "unknown keys"),
         ('[[reactions]]\nequation = "A -> B"\nrate = 1.0\nspeed = 2\n', "unknown keys"),
     ],

@@ -58,8 +58,12 @@ def test_time_to_target():
 
 @pytest.mark.parametrize(
     ("kwargs", "match"),
-    [({"objective": "speed"}, "objective"), ({"horizon": -1.0}, "horizon"),
-     ({"target_yield": 1.5}, "target_yield"), ({"flux_weight": -1.0}, "flux_weight")],
+    [
+        ({"objective": "speed"}, "objective"),
+        ({"horizon": -1.0}, "horizon"),
+        ({"target_yield": 1.5}, "target_yield"),
+        ({"flux_weight": -1.0}, "flux_weight"),
+    ],
 )
 def test_bad_arguments(kwargs, match):
     args = {"plan": report_plan(), "counts": 1, "encounter_rate": 0.01, "horizon": 10.0, **kwargs}

@@ -174,9 +174,15 @@ def test_absorbing_state_fills_the_grid():
 
 @pytest.mark.parametrize(
     ("kwargs", "match"),
-    [({"trajectories": 0}, "trajectories"), ({"trajectories": 2.5}, "trajectories"),
-     ({"seed": -1}, "seed"), ({"seed": "x"}, "seed"), ({"quantiles": (1.5,)}, "quantile"),
-     ({"times": np.array([1.0, 0.5])}, "ascending"), ({"times": np.array([])}, "non-empty")],
+    [
+        ({"trajectories": 0}, "trajectories"),
+        ({"trajectories": 2.5}, "trajectories"),
+        ({"seed": -1}, "seed"),
+        ({"seed": "x"}, "seed"),
+        ({"quantiles": (1.5,)}, "quantile"),
+        ({"times": np.array([1.0, 0.5])}, "ascending"),
+        ({"times": np.array([])}, "non-empty"),
+    ],
 )
 def test_bad_arguments(kwargs, match):
     args = {"times": TIMES, "trajectories": 2, "seed": 0, **kwargs}
