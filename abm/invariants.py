@@ -216,10 +216,18 @@ class AssemblyBook:
             bar_piece: ``world.bar_piece(r)`` for every robot.
 
         Raises:
-            InvariantError: a piece hanging from two robots.
+            InvariantError: a piece hanging from two robots, or holdings that
+                differ from the ones the lock/unlock events gave.
         """
         seen: dict[int, int] = {}
         for r, p in enumerate(bar_piece):
+            if p != self.held.get(r):
+                raise violation(
+                    step,
+                    f"robot {r}",
+                    RULE_ONE_ASSEMBLY,
+                    f"world holds piece {p}, lock events gave {self.held.get(r)}",
+                )
             if p is None:
                 continue
             if p in seen:

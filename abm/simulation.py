@@ -259,6 +259,14 @@ class Simulation:
                 if bond.product in self.plan.finals:
                     self.completion_ms = now
 
+    def _sample(self, now: int) -> None:
+        """Sampler process job: species counts, and bar holdings checked against the world."""
+        self.recorder.sample(now, self.book.species_counts())
+        world = self.world
+        self.book.check_holdings(
+            self.clock.steps_done, [world.bar_piece(r) for r in range(self.n_robots)]
+        )
+
     def _groups_for_frames(self):
         return {g for g in self.book.group_of if len(g) > 1}
 
@@ -266,8 +274,8 @@ class Simulation:
     def run(self, progress: bool = False) -> dict:
         """Run to the scenario's duration or to completion; returns the summary."""
         sc = self.scenario
-        clock, rec = self.clock, self.recorder
-        clock.every(sc.sample_interval_ms, lambda now: rec.sample(now, self.book.species_counts()))
+        clock = self.clock
+        clock.every(sc.sample_interval_ms, self._sample)
         bar = None
         step = self.step
         if progress:
@@ -290,10 +298,7 @@ class Simulation:
             self.wall_time_s = time.perf_counter() - t0
             if bar is not None:
                 bar.close()
-        rec.sample(end_ms, self.book.species_counts())
-        self.book.check_holdings(
-            clock.steps_done, [self.world.bar_piece(r) for r in range(self.n_robots)]
-        )
+        self._sample(end_ms)
         return self.summary(end_ms)
 
     def summary(self, end_ms: int) -> dict:

@@ -61,5 +61,8 @@ def test_one_assembly_per_robot():
     b.bar_unlock(0, 1)  # safe twice
     b.bar_lock(5, 1, 1)
     assert b.carried_assembly(1) == "2"
-    with pytest.raises(InvariantError, match="piece held by two robots"):
-        b.check_holdings(6, [3, 3, None, None])
+    b.check_holdings(6, [None, 1, None, None])  # agrees with the lock events
+    with pytest.raises(
+        InvariantError, match=r"robot 0.*world holds piece 3, lock events gave None"
+    ):
+        b.check_holdings(6, [3, 1, None, None])
