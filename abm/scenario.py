@@ -267,6 +267,8 @@ _SIMPLE = (
     "bond_prob",
 )
 _KEYS = {*_SIMPLE, "puzzles", "pieces", "plan", "faults"}
+SCENARIO_KEYS = frozenset(_KEYS)
+"""Every top-level key of the TOML layout."""
 _FAULT_KEYS = {f.name for f in dataclasses.fields(Faults)}
 
 
