@@ -78,7 +78,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
     radius = config["base"].get("arena_radius")
     t_end = float(config["base"]["duration_s"])
     points = [(int(r), int(k)) for r in config["grid"]["robots"] for k in config["grid"]["puzzles"]]
-    pops = [mc.population_stats(tables.species, tables.replicates, plan, r, k, radius)
+    pops = [mc.population_stats(tables.species, tables.replicates, plan, r, k, radius, t_end)
             for r, k in points]
     train = pops[0]
     geo_train = geometric_rates(train.circumradius)

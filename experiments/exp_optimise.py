@@ -99,7 +99,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
                                   workers=workers)
     ok = tables.replicates[tables.replicates["status"] == "ok"]
     curves = plots.yield_curves(tables.species, ok, plan.finals)
-    stats = plots.curve_stats(curves, by=["bond_prob"])
+    stats = plots.curve_stats(curves, by=["bond_prob"], t_end=horizon)
     stats.to_csv(out / "yield_curves.csv", index=False)
     final = plots.metric_summary(ok, "bond_prob", "yield")
     final.to_csv(out / "final_yield.csv", index=False)

@@ -41,7 +41,8 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
     rows = tables.replicates
     ok = rows[rows["status"] == "ok"].copy()
     curves = plots.yield_curves(tables.species, ok)
-    stats = plots.curve_stats(curves, by=["robots", "puzzles"])
+    stats = plots.curve_stats(curves, by=["robots", "puzzles"],
+                              t_end=float(config["base"]["duration_s"]))
     stats.to_csv(out / "yield_curves.csv", index=False)
     for puzzles, group in stats.groupby("puzzles"):
         plots.plot_curves({f"{r} robots": g for r, g in group.groupby("robots")},
@@ -51,12 +52,12 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
     final = plots.metric_summary(ok, "robots", "yield", group="puzzles")
     final.to_csv(out / "final_yield.csv", index=False)
     plots.plot_metric(final, "robots", out / "final_yield_vs_robots.png", group="puzzles",
-                      xlabel="robots", ylabel="final yield (completed / possible)",
+                      xlabel="robots", ylabel="final yield (completed / possible)", clip=(0.0, 1.0),
                       title=f"Final yield after {config['base']['duration_s']:.0f} s")
     by_pieces = plots.metric_summary(ok, "puzzles", "yield", group="robots")
     plots.plot_metric(by_pieces, "puzzles", out / "final_yield_vs_puzzles.png", group="robots",
                       xlabel="puzzles' worth of pieces (5 pieces each)",
-                      ylabel="final yield (completed / possible)",
+                      ylabel="final yield (completed / possible)", clip=(0.0, 1.0),
                       title=f"Final yield after {config['base']['duration_s']:.0f} s")
     done = ok.dropna(subset=["completion_time_s"])
     if not done.empty:

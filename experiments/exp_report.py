@@ -63,7 +63,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
     tables = run_experiment_sweep(config, out, "sweep", workers=workers)
     rows = tables.replicates
     curves = plots.yield_curves(tables.species, rows, scenario.plan.finals)
-    stats = plots.curve_stats(curves)
+    stats = plots.curve_stats(curves, t_end=float(base["duration_s"]))
     stats.to_csv(out / "yield_curve.csv", index=False)
     plots.plot_curves({f"{len(rows)} seeds": stats}, out / "yield_over_time.png",
                       title="Report scenario: yield over time (4 robots, 1 puzzle, planned)")

@@ -50,12 +50,14 @@ def crossover(summary: pd.DataFrame, fault: str) -> float | None:
 
 
 def _analyse(tables, fault: str, out: Path, duration: float) -> tuple[pd.DataFrame, dict]:
+    """Summaries, figures and crossover of one fault sweep."""
     ok = tables.replicates[tables.replicates["status"] == "ok"].copy()
     tag = fault.split(".")[-1]
     summary = plots.metric_summary(ok, fault, "yield", group="strategy")
     summary.to_csv(out / f"final_yield_vs_{tag}.csv", index=False)
     plots.plot_metric(summary, fault, out / f"final_yield_vs_{tag}.png", group="strategy",
                       xlabel=FAULTS[fault], ylabel="final yield (completed / possible)",
+                      clip=(0.0, 1.0),
                       title=f"Planned vs stochastic: final yield after {duration:.0f} s")
     done = ok.dropna(subset=["completion_time_s"])
     if not done.empty:
@@ -65,7 +67,7 @@ def _analyse(tables, fault: str, out: Path, duration: float) -> tuple[pd.DataFra
                           xlabel=FAULTS[fault], ylabel="time of the last completion (s)",
                           title="Completion time (replicates with a completion)")
     curves = plots.yield_curves(tables.species, ok)
-    stats = plots.curve_stats(curves, by=["strategy", fault])
+    stats = plots.curve_stats(curves, by=["strategy", fault], t_end=duration)
     stats.to_csv(out / f"yield_curves_{tag}.csv", index=False)
     return summary, {"crossover": crossover(summary, fault), "stats": stats}
 

@@ -85,8 +85,9 @@ def arena_for(robots: int, puzzles: int, arena_radius: float | None) -> tuple[fl
 
 
 def population_stats(species: pd.DataFrame, rows: pd.DataFrame, plan, robots: int,
-                     puzzles: int, arena_radius: float | None) -> Population:
-    """Simulation mean and sd of one population from a sweep's tables."""
+                     puzzles: int, arena_radius: float | None,
+                     t_end: float | None = None) -> Population:
+    """Simulation mean and sd of one population from a sweep's tables (up to ``t_end``)."""
     sel = rows[(rows["robots"] == robots) & (rows["puzzles"] == puzzles)
                & (rows["status"] == "ok")]
     sp = species[species["run"].isin(sel["run"])]
@@ -94,6 +95,8 @@ def population_stats(species: pd.DataFrame, rows: pd.DataFrame, plan, robots: in
                           aggfunc="last").reset_index()
     # Runs that stopped early (every puzzle complete) hold their last value.
     times = np.sort(wide["time_s"].unique())
+    if t_end is not None and times[-1] < t_end:
+        times = np.append(times, float(t_end))
     filled = []
     for _run, g in wide.groupby("run"):
         g = g.set_index("time_s").reindex(times).ffill()

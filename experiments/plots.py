@@ -44,18 +44,20 @@ def yield_curves(species: pd.DataFrame, replicates: pd.DataFrame,
 
 
 def curve_stats(curves: pd.DataFrame, by: Sequence[str] = (), value: str = "yield",
-                time: str = "time_s") -> pd.DataFrame:
+                time: str = "time_s", t_end: float | None = None) -> pd.DataFrame:
     """Mean, sd, quantiles and n of ``value`` per group and time.
 
-    Replicates whose samples end early (a run that stopped once complete)
-    are carried forward at their last value, so every replicate counts at
-    every time of the group.
+    Replicates whose samples end early (a run that stopped once every puzzle
+    was complete) are carried forward at their last value, up to ``t_end``
+    when given, so every replicate counts at every time of the group.
     """
     keys = [*by]
     frames = []
     groups = curves.groupby(keys) if keys else [((), curves)]
     for key, group in groups:
         wide = group.pivot_table(index=time, columns="run", values=value, aggfunc="last")
+        if t_end is not None and wide.index.max() < t_end:
+            wide.loc[float(t_end)] = np.nan
         wide = wide.sort_index().ffill()
         stats = pd.DataFrame({time: wide.index, "mean": wide.mean(axis=1).to_numpy(),
                               "sd": wide.std(axis=1, ddof=1).fillna(0.0).to_numpy(),
@@ -115,14 +117,19 @@ def metric_summary(table: pd.DataFrame, x: str, y: str,
 
 
 def plot_metric(summary: pd.DataFrame, x: str, path: Path, *, xlabel: str, ylabel: str,
-                title: str, group: str | None = None, logx: bool = False) -> Path:
-    """Mean ± sd (error bars) and the 5-95% range (shaded) of a metric against ``x``."""
+                title: str, group: str | None = None, logx: bool = False,
+                clip: tuple[float, float] | None = None) -> Path:
+    """Mean ± sd (error bars, cut at ``clip``) and the 5-95% range (shaded) against ``x``."""
     fig, ax = plt.subplots(figsize=(6.5, 4.2))
     groups = summary.groupby(group) if group else [("all", summary)]
     for key, g in groups:
         g = g.sort_values(x)
         label = f"{group} = {key}" if group else "mean ± sd"
-        bars = ax.errorbar(g[x], g["mean"], yerr=g["sd"].fillna(0.0), marker="o", capsize=3,
+        sd = g["sd"].fillna(0.0).to_numpy()
+        mean = g["mean"].to_numpy()
+        yerr = (np.vstack([np.minimum(sd, mean - clip[0]), np.minimum(sd, clip[1] - mean)])
+                if clip is not None else sd)
+        bars = ax.errorbar(g[x], mean, yerr=np.clip(yerr, 0, None), marker="o", capsize=3,
                            label=label)
         ax.fill_between(g[x], g["q05"], g["q95"], color=bars[0].get_color(), alpha=0.15,
                         label=f"{label}: 5-95%" if group else "5-95% of replicates")
