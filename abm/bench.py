@@ -6,8 +6,12 @@ N = 10, 100, 1000 it times control steps of the full simulation (physics,
 sensing, radio, controllers, metrics) and, in the same run, of a twin world
 with the same bodies (same scenario and seed, so the same placement):
 
-- ``world_ms_per_step``: ``World.step`` alone (the physics backend; every
-  robot driving a fixed arc, so bodies move and meet walls);
+- ``physics_ms_per_step``: the part of the full step spent in the physics
+  backend (``World.step``, ``read_ir``, ``set_wheel_speeds``), measured
+  inside the full run; ``abm_ms_per_step`` is the rest (controllers, radio,
+  sensing glue, metrics);
+- ``world_ms_per_step``: ``World.step`` of the twin alone (every robot
+  driving a fixed arc, nothing carried);
 - ``bare_ms_per_step``: bare Bullet, the same bodies driven by
   ``resetBaseVelocity`` and ``stepSimulation`` only (as ``bench physics``).
 
@@ -86,6 +90,30 @@ class _BareBullet:
         p.stepSimulation(physicsClientId=c)
 
 
+class _Meter:
+    """Accumulates the CPU time spent in some methods of an object."""
+
+    def __init__(self, obj, names: tuple[str, ...]) -> None:
+        self.total = 0.0
+        for name in names:
+            setattr(obj, name, self._wrap(getattr(obj, name)))
+
+    def start(self) -> None:
+        self.total = 0.0
+
+    def _wrap(self, fn):
+        clock = time.process_time
+
+        def timed(*args, **kwargs):
+            t0 = clock()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.total += clock() - t0
+
+        return timed
+
+
 def _block(fn, steps: int) -> float:
     t0 = time.process_time()
     for _ in range(steps):
@@ -107,6 +135,7 @@ def measure(scenario: Scenario, steps: int, blocks: int = BLOCKS) -> dict:
     sim = Simulation(scenario)
     twin = Simulation(scenario)
     per = max(1, steps // blocks)
+    physics = _Meter(sim.world, ("step", "read_ir", "set_wheel_speeds"))
     try:
         sim.clock.every_step(sim.step)
         sim.clock.run(WARMUP_STEPS * CONTROL_STEP_MS)
@@ -117,14 +146,18 @@ def measure(scenario: Scenario, steps: int, blocks: int = BLOCKS) -> dict:
         for _ in range(WARMUP_STEPS):
             world_step()
         full_ms = world_ms = bare_ms = np.inf
+        phys_ms = 0.0
         target = WARMUP_STEPS
         wall_full = 0.0
         with gc_tuned():
             for _ in range(blocks):
                 target += per
                 t0, c0 = time.perf_counter(), time.process_time()
+                physics.start()
                 sim.clock.run(target * CONTROL_STEP_MS)
-                full_ms = min(full_ms, 1e3 * (time.process_time() - c0) / per)
+                block_ms = 1e3 * (time.process_time() - c0) / per
+                if block_ms < full_ms:
+                    full_ms, phys_ms = block_ms, 1e3 * physics.total / per
                 wall_full += time.perf_counter() - t0
                 world_ms = min(world_ms, _block(world_step, per))
                 bare_ms = min(bare_ms, _block(bare.step, per))
@@ -139,6 +172,8 @@ def measure(scenario: Scenario, steps: int, blocks: int = BLOCKS) -> dict:
         "pieces": scenario.n_pieces,
         "steps": done,
         "ms_per_step": round(full_ms, 4),
+        "physics_ms_per_step": round(phys_ms, 4),
+        "abm_ms_per_step": round(full_ms - phys_ms, 4),
         "world_ms_per_step": round(world_ms, 4),
         "bare_ms_per_step": round(bare_ms, 4),
         "ratio": round(full_ms / bare_ms, 3),
@@ -178,15 +213,15 @@ def main(as_json: bool = False, sizes: list[int] | None = None) -> list[dict]:
         print(json.dumps({"rows": rows}))
         return rows
     print(
-        f"{'scenario':>8} {'robots':>6} {'pieces':>6} {'ms/step':>8} {'world ms':>8} "
-        f"{'bare ms':>8} {'ratio':>6} {'RTF':>7} {'bare RTF':>8} {'us/robot-step':>13} "
-        f"{'peak MB':>8}"
+        f"{'scenario':>8} {'robots':>6} {'pieces':>6} {'ms/step':>8} {'physics':>8} "
+        f"{'abm':>8} {'bare ms':>8} {'ratio':>6} {'RTF':>7} {'bare RTF':>8} "
+        f"{'us/robot-step':>13} {'peak MB':>8}"
     )
     for r in rows:
         print(
             f"{r['scenario']:>8} {r['n']:>6} {r['pieces']:>6} {r['ms_per_step']:>8.3f} "
-            f"{r['world_ms_per_step']:>8.3f} {r['bare_ms_per_step']:>8.3f} {r['ratio']:>6.2f} "
-            f"{r['rtf']:>6.1f}x {r['bare_rtf']:>7.1f}x {r['us_per_robot_step']:>13.1f} "
-            f"{r['peak_rss_mb']:>8.0f}"
+            f"{r['physics_ms_per_step']:>8.3f} {r['abm_ms_per_step']:>8.3f} "
+            f"{r['bare_ms_per_step']:>8.3f} {r['ratio']:>6.2f} {r['rtf']:>6.1f}x "
+            f"{r['bare_rtf']:>7.1f}x {r['us_per_robot_step']:>13.1f} {r['peak_rss_mb']:>8.0f}"
         )
     return rows
