@@ -158,6 +158,7 @@ class RadioMedium:
         self._pending: list[tuple[int, object]] = []
         self._backlog: list[tuple[int, object]] = []
         self._beacons: dict[int, object] = {}
+        self._beacon_cache: tuple[np.ndarray, list] | None = None
         self.dropped_budget = 0
         self.lost = 0
 
@@ -179,9 +180,21 @@ class RadioMedium:
             message: The packet it emits each step, or ``None``.
         """
         if message is None:
-            self._beacons.pop(sender, None)
-        else:
+            if self._beacons.pop(sender, None) is not None:
+                self._beacon_cache = None
+        elif self._beacons.get(sender) is not message:
             self._beacons[sender] = message
+            self._beacon_cache = None
+
+    def _beacon_arrays(self) -> tuple[np.ndarray, list]:
+        """Beacon sender ids (ascending) and their packets, rebuilt only on change."""
+        if self._beacon_cache is None:
+            ids = sorted(self._beacons)
+            self._beacon_cache = (
+                np.asarray(ids, dtype=np.int64),
+                [self._beacons[i] for i in ids],
+            )
+        return self._beacon_cache
 
     @property
     def beacons(self) -> dict[int, object]:
@@ -317,16 +330,23 @@ class RadioMedium:
             in delivery order.
         """
         sent = self._transmit()
-        # Beacons are merged into sender order as if each emitted once.
-        if self._beacons:
-            sent.extend(self._beacons.items())
-            sent.sort(key=_first)  # stable: keeps each sender's order
-        if not sent or len(receivers) == 0:
+        n_all = len(sent) + len(self._beacons)
+        if n_all == 0 or len(receivers) == 0:
             return {}
-        if frames is not None and len(sent) * len(receivers) <= SMALL_PAIRS:
+        if frames is not None and n_all * len(receivers) <= SMALL_PAIRS:
+            if self._beacons:  # merged into sender order as if each emitted once
+                sent.extend(self._beacons.items())
+                sent.sort(key=_first)  # stable: keeps each sender's order
             return self._route_small(positions, receivers, sent, frames)
         messages = [m for _, m in sent]
         sender_arr = np.fromiter((s for s, _ in sent), dtype=np.int64, count=len(sent))
+        if self._beacons:  # beacons kept as arrays: no object per beacon and step
+            b_ids, b_msgs = self._beacon_arrays()
+            sender_arr = np.concatenate([sender_arr, b_ids])
+            messages = messages + b_msgs
+            order = np.argsort(sender_arr, kind="stable")
+            sender_arr = sender_arr[order]
+            messages = [messages[i] for i in order.tolist()]
         recv_arr = np.asarray(receivers, dtype=np.int64)
         pair_recv_i, pair_idx = self._pairs(positions[recv_arr], positions[sender_arr])
         if len(pair_idx) == 0:
