@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 import matplotlib.pyplot as plt
+import numpy as np
 import pandas as pd
 
 from experiments import model_compare as mc
@@ -45,7 +46,8 @@ def _plot_population(pop: mc.Population, solved: dict, path: Path) -> None:
     for ax, model in zip(axes, MODELS, strict=True):
         sim_m, sim_s = pop.finals_mean / poss, pop.finals_sd / poss
         ax.plot(t, sim_m, color="black", lw=2, label=f"simulation mean (n={pop.replicates})")
-        ax.fill_between(t, sim_m - sim_s, sim_m + sim_s, color="gray", alpha=0.3,
+        ax.fill_between(t, np.clip(sim_m - sim_s, 0, 1), np.clip(sim_m + sim_s, 0, 1),
+                        color="gray", alpha=0.3,
                         label="simulation ± 1 sd")
         styles = {"ode": ("tab:blue", "-"), "ssa": ("tab:orange", "--"), "lna": ("tab:green", ":")}
         for method in METHODS:
@@ -54,7 +56,8 @@ def _plot_population(pop: mc.Population, solved: dict, path: Path) -> None:
             m, s = res["mean"] / poss, res["sd"] / poss
             ax.plot(t, m, color=color, ls=ls, label=f"{method.upper()} mean")
             if method != "ode":
-                ax.fill_between(t, m - s, m + s, color=color, alpha=0.12,
+                ax.fill_between(t, np.clip(m - s, 0, 1), np.clip(m + s, 0, 1), color=color,
+                                alpha=0.12,
                                 label=f"{method.upper()} ± 1 sd")
         ax.set_title(f"{model}: {pop.label}", fontsize=10)
         ax.set_xlabel("simulated time (min)")
@@ -134,18 +137,23 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
     for model in MODELS:
         sel = ode[ode["model"] == model]
         test = sel[~sel["training"]]
-        metrics[f"nrmse_{model}_train"] = float(sel[sel["training"]]["nrmse"].iloc[0])
+        train_row = sel[sel["training"]].iloc[0]
+        metrics[f"rmse_{model}_train"] = float(train_row["rmse_yield"])
+        metrics[f"rmse_{model}_test_mean"] = (float(test["rmse_yield"].mean()) if len(test)
+                                              else None)
+        metrics[f"nrmse_{model}_train"] = float(train_row["nrmse"])
         metrics[f"nrmse_{model}_test_mean"] = float(test["nrmse"].mean()) if len(test) else None
         sdr = lna[lna["model"] == model]["sd_ratio"].dropna()
         metrics[f"sd_ratio_lna_{model}_median"] = float(sdr.median()) if len(sdr) else None
-        findings.append(
-            f"{model}: ODE mean-yield NRMSE {metrics[f'nrmse_{model}_train']:.2f} on the "
-            f"training population, "
-            + (f"{metrics[f'nrmse_{model}_test_mean']:.2f} on the others (mean)"
-               if metrics[f"nrmse_{model}_test_mean"] is not None else "no other population")
-            + (f"; LNA/simulation sd ratio at the end (median) "
-               f"{metrics[f'sd_ratio_lna_{model}_median']:.2f}"
-               if metrics[f"sd_ratio_lna_{model}_median"] is not None else "") + ".")
+        text = (f"{model}: ODE mean-yield RMSE {metrics[f'rmse_{model}_train']:.2f} "
+                f"(NRMSE {metrics[f'nrmse_{model}_train']:.2f}) on the training population")
+        if len(test):
+            text += (f", {metrics[f'rmse_{model}_test_mean']:.2f} "
+                     f"(NRMSE {metrics[f'nrmse_{model}_test_mean']:.2f}) on the others (mean)")
+        if metrics[f"sd_ratio_lna_{model}_median"] is not None:
+            text += (f"; LNA/simulation sd ratio of completed puzzles at the end (median) "
+                     f"{metrics[f'sd_ratio_lna_{model}_median']:.2f}")
+        findings.append(text + ".")
     findings.append(f"Geometric pick-up constant {geo_train['pickup']:.3g} /s vs fitted "
                     f"{lsq['pickup']:.3g} /s; geometric bond constant {piece_geo:.3g} /s vs "
                     f"fitted {lsq['bond']:.3g} /s (training arena).")
