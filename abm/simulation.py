@@ -83,10 +83,19 @@ class Simulation:
         event_driven: Let FREE / NULL_STATE pieces sleep (default). ``False``
             steps every piece every step (the reference the sleeping agents
             must match byte for byte).
+        strict_invariants: Also re-derive every group from ``World.groups``
+            and compare the bar holdings with the world after every step (the
+            default checks them on every lock/unlock event, the only moments
+            they can change, and at every sample).
     """
 
     def __init__(
-        self, scenario: Scenario, *, animate: bool = False, event_driven: bool = True
+        self,
+        scenario: Scenario,
+        *,
+        animate: bool = False,
+        event_driven: bool = True,
+        strict_invariants: bool = False,
     ) -> None:
         from physics import HexArena, World
         from physics.errors import PhysicsConfigError
@@ -149,6 +158,7 @@ class Simulation:
         )
         self._robot_state = [c.state.value for c in self.robots]
         self.wall_time_s = 0.0
+        self.strict_invariants = strict_invariants
 
     # -- the control step ------------------------------------------------
     def step(self, k: int) -> bool:
@@ -180,6 +190,10 @@ class Simulation:
         events = body.step()
         self._log_transitions(now)
         self._handle_events(k, now, events)
+        if self.strict_invariants:
+            book.regroup(k, self.world.groups(), [])
+            world = self.world
+            book.check_holdings(k, [world.bar_piece(r) for r in range(self.n_robots)])
         # 4. radio
         positions = body.positions()
         self.pieces.wake_named(named, positions, radio.radius)
