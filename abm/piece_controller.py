@@ -247,7 +247,9 @@ class PieceController:
         self.claimed_by = NO_ID
         self._carrier_msg = None
         self._enter(PS.FREE)
-        return PieceCommand(emit=self._free_msg)
+        disarm = self.outward_face is not None
+        self.outward_face = None
+        return PieceCommand(emit=self._free_msg, disarm_side=disarm)
 
     def _from_carrier(self, s: PieceSensors) -> Received | None:
         found = None

@@ -118,8 +118,11 @@ class PieceCommand:
         outward_face: The side face to arm as outward-facing (``"W"``,
             ``"E"``, ``"A"``, ``"B"``), or None to keep the current one.
         unlock_side: Release the piece's side locks (stochastic detachment).
+        disarm_side: Disarm the outward face (``World.set_outward_face(p,
+            None)``): a piece back on the floor must not bond.
     """
 
     emit: Message | None = None
     outward_face: str | None = None
     unlock_side: bool = False
+    disarm_side: bool = False

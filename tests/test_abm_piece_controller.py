@@ -247,11 +247,14 @@ def test_carried_reading_after_arming_is_of_the_new_face():
     assert d.state is PS.NULL_STATE
 
 
-def test_carried_piece_dropped_reverts_to_free():
+def test_carried_piece_dropped_reverts_to_free_and_disarms_its_face():
     d = Drive()
     to_carried(d)
     cmd = d(top=False)
     assert d.state is PS.FREE and cmd.emit.state == "FREE"
+    assert cmd.disarm_side and d.c.outward_face is None
+    to_rotating(d)
+    assert not d(top=False).disarm_side  # nothing armed in ROTATING
 
 
 # --- 3.2.5 - 3.2.8 PIECE_n and their Lock messages -------------------------------------
