@@ -139,6 +139,9 @@ class RadioMedium:
         budget: Bytes per emitter per step.
         make_received: Builds the receiver-side object from
             ``(message, direction, distance)`` (default :class:`Delivery`).
+        max_packet_bytes: A bound the caller guarantees on every packet's
+            size; when it is within the budget, a step where every sender
+            emits one packet skips sizing them.
     """
 
     def __init__(
@@ -149,8 +152,10 @@ class RadioMedium:
         radius: float = RADIO_RANGE_M,
         budget: int = BYTES_PER_STEP,
         make_received: Callable | None = None,
+        max_packet_bytes: int | None = None,
     ) -> None:
         self.rng = rng
+        self.max_packet_bytes = max_packet_bytes
         self.faults = faults or RadioFaults()
         self.radius = float(radius)
         self.budget = int(budget)
@@ -210,11 +215,12 @@ class RadioMedium:
         # Fast path (every step of the report's agents): one packet per sender,
         # senders ascending, each within the budget.
         ids = [sid for sid, _ in items]
-        if (
-            all(a < b for a, b in itertools.pairwise(ids))
-            and max(message_bytes(m) for _, m in items) <= self.budget
-        ):
-            return items
+        if all(a < b for a, b in itertools.pairwise(ids)):
+            bound = self.max_packet_bytes
+            if bound is not None and bound <= self.budget:
+                return items
+            if max(message_bytes(m) for _, m in items) <= self.budget:
+                return items
         items.sort(key=_first)  # stable: backlog, then this step's, per sender
         out: list[tuple[int, object]] = []
         budget = self.budget

@@ -145,6 +145,7 @@ class Simulation:
             radio_rng,
             RadioFaults(scenario.faults.packet_loss, scenario.faults.direction_noise),
             make_received=Received,
+            max_packet_bytes=message_bound(self.plan),
         )
         self.recorder = Recorder(self.plan.species)
         self.clock = ControlClock(CONTROL_STEP_MS)
@@ -369,6 +370,19 @@ def gc_tuned():
     finally:
         gc.set_threshold(*old)
         gc.unfreeze()
+
+
+def message_bound(plan) -> int:
+    """An upper bound on the encoded size of any message of this plan's agents.
+
+    ``abm.messages`` packs a 6-byte header, three int32 ids, an optional
+    float32 angle, and at most three species strings (piece type, partner
+    type, lock type: length byte + UTF-8) plus an int32 lock robot; state
+    names are one-byte codes. Species names of a few characters give about
+    40 bytes, far inside the radio's 230 bytes per step.
+    """
+    longest = max(len(s.encode()) for s in (*plan.species, "0"))
+    return 6 + 12 + 4 + 3 * (1 + longest) + 4 + 64  # slack: an uncoded state name
 
 
 def _name(state) -> str:

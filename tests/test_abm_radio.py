@@ -207,3 +207,13 @@ def test_small_python_path_equals_numpy_path(faults):
         assert [x[0] for x in a[k]] == [x[0] for x in b[k]]
         np.testing.assert_allclose([x[1] for x in a[k]], [x[1] for x in b[k]], atol=1e-12)
         np.testing.assert_allclose([x[2] for x in a[k]], [x[2] for x in b[k]], atol=1e-15)
+
+
+def test_message_bound_covers_the_largest_report_messages():
+    from abm.messages import Message
+    from abm.simulation import message_bound
+    from reactions.plan import report_plan
+
+    bound = message_bound(report_plan())
+    biggest = Message(9999, "piece", "PIECE_8", "2", 42, "7", 1.5, "8", 3, 7, True, 3)
+    assert message_bytes(biggest) <= bound <= BYTES_PER_STEP
