@@ -19,10 +19,13 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing
+import os
 import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+
+import pandas as pd
 
 from experiments.sweep import run_sweep
 
@@ -74,20 +77,27 @@ def measure(workload: str = "crn", replicates: int = 12, seconds: float = 2.5) -
         seconds: Target wall time of one replicate.
 
     Returns:
-        ``workload, replicates, seconds_per_replicate, t1_s, t2_s, speedup, efficiency``.
+        ``workload, replicates, seconds_per_replicate, t1_s, t2_s, speedup, efficiency``,
+        the mean replicate wall time of each run and the load average around them.
     """
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
         config = Path(tmp) / "bench.toml"
         _write_config(config, workload, replicates, seconds)
-        times = {}
+        times, per_rep = {}, {}
+        load_before = os.getloadavg()[0]
         for workers in (1, 2):
             start = time.perf_counter()
             run_sweep(config, Path(tmp) / f"w{workers}", workers=workers, progress=False)
             times[workers] = time.perf_counter() - start
+            rows = pd.read_parquet(Path(tmp) / f"w{workers}" / "replicates.parquet")
+            per_rep[workers] = float(rows["wall_time_s"].mean())
     speedup = times[1] / times[2]
     return {"workload": workload, "replicates": replicates,
             "seconds_per_replicate": times[1] / replicates, "t1_s": times[1], "t2_s": times[2],
-            "speedup": speedup, "efficiency": speedup / 2}
+            "speedup": speedup, "efficiency": speedup / 2,
+            "replicate_wall_s_1worker": per_rep[1], "replicate_wall_s_2workers": per_rep[2],
+            "load_average_before": load_before, "load_average_after": os.getloadavg()[0],
+            "cpus": os.cpu_count()}
 
 
 def main(as_json: bool = False, workload: str = "crn", replicates: int = 12,
@@ -109,6 +119,10 @@ def main(as_json: bool = False, workload: str = "crn", replicates: int = 12,
     print(f"  1 worker : {row['t1_s']:8.2f} s")
     print(f"  2 workers: {row['t2_s']:8.2f} s   speedup {row['speedup']:.2f}x")
     print(f"  parallel efficiency (2 vs 1): {row['efficiency']:.1%}  (target >= 90%)")
+    print(f"  mean replicate wall time: {row['replicate_wall_s_1worker']:.2f} s (1 worker), "
+          f"{row['replicate_wall_s_2workers']:.2f} s (2 workers); load average "
+          f"{row['load_average_before']:.1f} -> {row['load_average_after']:.1f} "
+          f"on {row['cpus']} CPUs (other processes inflate the 2-worker time)")
 
 
 if __name__ == "__main__":
