@@ -20,6 +20,8 @@ WALL_THICKNESS = 0.1
 """Wall thickness (m); thicker than Bullet's 0.04 m box margin so faces stay flat."""
 WALL_HEIGHT = 0.3
 """Wall height (m), centred at z = 0.05 so the IR plane is far from the box edges."""
+WALL_OVERLAP = 0.02
+"""Adjacent wall segments overlap by this much (m), more than Bullet's edge rounding."""
 WALL_SEGMENT = 0.6
 """Longest wall segment (m): long walls are split so each has a small bounding box."""
 
@@ -118,5 +120,5 @@ class HexArena:
             yaw = math.atan2(n[1], n[0])
             for i in range(k):
                 offset = -length / 2 + seg * (i + 0.5)
-                out.append((base + tangent * offset, yaw, seg + 1e-3))
+                out.append((base + tangent * offset, yaw, seg + WALL_OVERLAP))
         return out

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as p
 
-from physics.puzzle import PIECE_BOUND, PIECE_THICKNESS, face_frame
-from physics.robot import BAR_LENGTH, BODY_HEIGHT, BODY_RADIUS
+from physics.puzzle import PIECE_BOUND, face_frame
+from physics.robot import BAR_LENGTH, BODY_RADIUS
 
 LINK_MAX_FORCE = 200.0
 """Largest force a magnet link applies (N): links in this world do not break."""
@@ -109,12 +109,17 @@ class BondBook:
         return out
 
     # ---- constraints --------------------------------------------------------
-    def lock_bar(self, robot: int, piece: int, offset: float, servo: float) -> None:
-        """Fix piece to the bar tip of robot, turned by ``servo + offset`` from the robot."""
+    def lock_bar(
+        self, robot: int, piece: int, offset: float, servo: float, robot_z: float, piece_z: float
+    ) -> None:
+        """Fix piece to the bar tip of robot, turned by ``servo + offset`` from the robot.
+
+        ``robot_z`` and ``piece_z`` are the heights of the two bodies' centres.
+        """
         c = self._client
         cid = p.createConstraint(
             self._robots[robot], -1, self._pieces[piece], -1, p.JOINT_FIXED, [0, 0, 0],
-            parentFramePosition=[BAR_LENGTH, 0.0, PIECE_THICKNESS / 2 - BODY_HEIGHT / 2],
+            parentFramePosition=[BAR_LENGTH, 0.0, piece_z - robot_z],
             childFramePosition=[0.0, 0.0, 0.0],
             childFrameOrientation=_yaw_quat(-(servo + offset)),
             physicsClientId=c,

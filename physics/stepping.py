@@ -22,10 +22,22 @@ from physics.robot import BAR_LENGTH, BODY_HEIGHT, SERVO_MAX_SPEED, wheel_twist
 
 CONTROL_STEP = 0.032
 """The report's control step (s)."""
-ROBOT_Z = BODY_HEIGHT / 2
-"""Height of a robot's centre (m)."""
-PIECE_Z = PIECE_THICKNESS / 2
-"""Height of a piece's centre (m)."""
+SHAPE_BOTTOM = -0.05
+"""Bottom of every robot and piece collision shape (m).
+
+There is no floor, so the shapes reach below z = 0: a robot and a piece then
+share their bottom and meet side to side, so contact normals stay horizontal
+and nothing pushes a body off its plane (with bottoms at z = 0 the robot's
+rounded rim pressed pieces down). Above the floor the shapes are the bodies'.
+"""
+ROBOT_HALF = (BODY_HEIGHT - SHAPE_BOTTOM) / 2
+"""Half height of the robot's collision cylinder (m)."""
+PIECE_HALF = (PIECE_THICKNESS - SHAPE_BOTTOM) / 2
+"""Half height of a piece's collision box (m)."""
+ROBOT_Z = SHAPE_BOTTOM + ROBOT_HALF
+"""Height of a robot's collision centre (m)."""
+PIECE_Z = SHAPE_BOTTOM + PIECE_HALF
+"""Height of a piece's collision centre (m)."""
 ESCAPE_DEPTH = WALL_THICKNESS / 2
 """A body centre this far beyond a wall's inner face has left the arena (m)."""
 DRIFT_Z = 1e-3
@@ -296,7 +308,7 @@ class StepMixin:
             tip = self.bar_tips()[r]
             self._move_rigidly(group, set(), self._ppose[q, :2].copy(), tip, 0.0)
         offset = _wrap(float(self._ppose[q, 2] - self._rpose[r, 2] - self._servo[r]))
-        self.bonds.lock_bar(r, q, offset, float(self._servo[r]))
+        self.bonds.lock_bar(r, q, offset, float(self._servo[r]), ROBOT_Z, PIECE_Z)
         self._links_changed()
 
     def _lock_side(self, a: int, fa: str, b: int, fb: str) -> None:

@@ -26,39 +26,41 @@ from physics.puzzle import (
     PIECE_BOUND,
     PIECE_MASS,
     PIECE_SIZE,
-    PIECE_THICKNESS,
     PIECE_TYPES,
     default_outward_face,
 )
 from physics.radio_geometry import report_directions
 from physics.robot import (
     BAR_LENGTH,
-    BODY_HEIGHT,
     BODY_MASS,
     BODY_RADIUS,
     MAX_WHEEL_SPEED,
     ir_noise_fraction,
     ir_raw,
 )
-from physics.stepping import CONTROL_STEP, PIECE_Z, ROBOT_Z, StepMixin
+from physics.stepping import (
+    CONTROL_STEP,
+    PIECE_HALF,
+    PIECE_Z,
+    ROBOT_HALF,
+    ROBOT_Z,
+    StepMixin,
+)
 
 _FLAT_INERTIA = 1e3
 """Inertia about the horizontal axes (kg m^2): contacts cannot tip bodies over."""
 
 
 def wall_shape(client: int, length: float) -> int:
-    """A wall segment as a static triangle-mesh box.
+    """A wall segment: a static Bullet box.
 
-    A mesh, not a Bullet box: Bullet's ray test on a triangle mesh is exact, while
-    its convex cast on a box rounds the edges by the collision margin (4 cm), which
-    would put the segment seams out of reach of an exact IR model.
+    Bullet rounds a box's edges by its collision margin (5 mm here), so segments
+    overlap by :data:`physics.arena.WALL_OVERLAP`: at a seam the ray meets the
+    flat face of one segment first, and the inner faces stay exact for the IR.
+    (Triangle-mesh walls would be exact too, but let squeezed pieces tunnel.)
     """
-    hx, hy, hz = WALL_THICKNESS / 2, length / 2, WALL_HEIGHT / 2
-    verts = [[sx * hx, sy * hy, sz * hz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
-    faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
-    tris = [i for a, b, cc, d in faces for i in (a, b, cc, a, cc, d)]
     return p.createCollisionShape(
-        p.GEOM_MESH, vertices=verts, indices=tris, flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
+        p.GEOM_BOX, halfExtents=[WALL_THICKNESS / 2, length / 2, WALL_HEIGHT / 2],
         physicsClientId=client,
     )  # fmt: skip
 
@@ -115,11 +117,11 @@ class World(StepMixin):
             deterministicOverlappingPairs=1, numSolverIterations=50,
         )  # fmt: skip
         self._robot_shape = p.createCollisionShape(
-            p.GEOM_CYLINDER, radius=BODY_RADIUS, height=BODY_HEIGHT, physicsClientId=c
+            p.GEOM_CYLINDER, radius=BODY_RADIUS, height=2 * ROBOT_HALF, physicsClientId=c
         )
         h = PIECE_SIZE / 2
         self._piece_shape = p.createCollisionShape(
-            p.GEOM_BOX, halfExtents=[h, h, PIECE_THICKNESS / 2], physicsClientId=c
+            p.GEOM_BOX, halfExtents=[h, h, PIECE_HALF], physicsClientId=c
         )
         self.wall_body_ids: list[int] = []
         for centre, yaw, length in self.arena.wall_segments():

@@ -7,9 +7,9 @@ import pybullet as p
 import pytest
 
 from physics import HexArena, World
+from physics.arena import WALL_HEIGHT, WALL_THICKNESS
 from physics.ir import ir_distances, ir_distances_numpy, sensor_rays
 from physics.robot import BODY_HEIGHT, BODY_RADIUS, IR_HEIGHT, IR_POSES, IR_RANGE, ir_raw
-from physics.world import wall_shape
 
 DS3 = IR_POSES[3]  # ds3 sticks out 3.4 mm beyond the body, so it can measure 0 m
 DS3_REACH = math.hypot(DS3[0], DS3[1])
@@ -55,12 +55,24 @@ def _random_scene(seed, n=14, radius=0.75):
     return world
 
 
+def _mesh_box(client, length):
+    hx, hy, hz = WALL_THICKNESS / 2, length / 2, WALL_HEIGHT / 2
+    verts = [[sx * hx, sy * hy, sz * hz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
+    faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    tris = [i for a, b, cc, d in faces for i in (a, b, cc, a, cc, d)]
+    return p.createCollisionShape(
+        p.GEOM_MESH, vertices=verts, indices=tris, flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
+        physicsClientId=client,
+    )  # fmt: skip
+
+
 def _prism_scene(world, sides=2048):
-    """A second client where the robots are static triangle-mesh prisms: Bullet's
-    ray-triangle test is exact there (its convex cast on cylinders is not)."""
+    """A second client with the world's walls and robots as static triangle meshes
+    (robots: prisms of 2048 sides). Bullet's ray-triangle test is exact; its convex
+    cast on the world's boxes and cylinders is not."""
     c = p.connect(p.DIRECT)
     for centre, yaw, length in world.arena.wall_segments():
-        shape = wall_shape(c, length)
+        shape = _mesh_box(c, length)
         quat = p.getQuaternionFromEuler([0, 0, yaw])
         p.createMultiBody(0, shape, -1, [centre[0], centre[1], 0.05], quat, physicsClientId=c)
     a = np.arange(sides) * 2 * np.pi / sides
@@ -118,8 +130,8 @@ def test_vectorised_ir_equals_ray_test_batch_on_random_scenes(seed):
 
 @pytest.mark.parametrize("seed", [4, 5])
 def test_ir_against_the_world_bodies(seed):
-    """Against the world's own bodies: walls exact; robot cylinders within Bullet's convex
-    ray-cast tolerance (its GJK cast on a cylinder is off by up to millimetres)."""
+    """Against the world's own bodies: within Bullet's convex ray-cast tolerance (its GJK
+    cast on boxes and cylinders is off by up to millimetres, most on grazing rays)."""
     with _random_scene(seed) as world:
         mine = world.ir_distances()
         ref = world.ir_distances_bullet()
@@ -129,7 +141,7 @@ def test_ir_against_the_world_bodies(seed):
         hit = origins + dirs * np.where(fin, mine, 0.0)[..., None]
         on_wall = fin & (world.arena.depth_outside(hit.reshape(-1, 2)).reshape(mine.shape) > -1e-9)
         assert on_wall.sum() > 5
-        assert np.abs(mine[on_wall] - ref[on_wall]).max() < 1e-6
+        assert np.median(np.abs(mine[on_wall] - ref[on_wall])) < 1e-6  # most wall hits exact
         assert np.abs(mine[fin] - ref[fin]).max() < 1.5e-2  # grazing rays are the worst
 
 
