@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import contextlib
 import gc
-import math
 import time
 from importlib import metadata
 from pathlib import Path
@@ -47,8 +46,8 @@ except metadata.PackageNotFoundError:  # pragma: no cover - not installed
 RELEASE_GRACE_MS = 10_000
 """Longest wait after the last completion for the robots to release it (ms)."""
 
-RUNNABLE_STRATEGIES = ("planned",)
-"""Strategies whose simulation side is wired (issue 5 adds "stochastic")."""
+RUNNABLE_STRATEGIES = ("planned", "stochastic")
+"""Strategies whose simulation side is wired (stochastic: ``abm/stochastic.py``)."""
 
 
 def _controller_factories(scenario: Scenario):
@@ -63,7 +62,14 @@ def _controller_factories(scenario: Scenario):
             f"detachment are not wired into the simulation (issue 5); valid: "
             f"{', '.join(RUNNABLE_STRATEGIES)}"
         )
-    strategy = make_strategy(scenario.strategy, scenario.plan)
+    if scenario.strategy == "stochastic":
+        from abm.stochastic import strategy_params
+        from abm.stochastic_controller import StochasticPieceController as PieceController
+        from abm.stochastic_controller import StochasticRobotController as RobotController
+
+        strategy = make_strategy("stochastic", scenario.plan, **strategy_params(scenario))
+    else:
+        strategy = make_strategy(scenario.strategy, scenario.plan)
 
     def robot(r: int):
         return RobotController(r, scenario.plan, strategy)
@@ -160,6 +166,7 @@ class Simulation:
         self._robot_state = [c.state.value for c in self.robots]
         self.wall_time_s = 0.0
         self.strict_invariants = strict_invariants
+        self.hooks = _issue5_hooks(self)
 
     # -- the control step ------------------------------------------------
     def step(self, k: int) -> bool:
@@ -173,6 +180,9 @@ class Simulation:
         """
         now = self.clock.now_ms
         body, radio, book = self.body, self.radio, self.book
+        hooks = self.hooks
+        for h in hooks:
+            h.before_step(k, now)
         inboxes = self.inboxes
         # 1. robots
         sensors = body.robot_sensors(k, book.held, inboxes)
@@ -189,8 +199,12 @@ class Simulation:
         self.pieces.step_awake(k, body, book.holder, inboxes, radio)
         # 3. world
         events = body.step()
+        for h in hooks:
+            h.after_world(k, now, events)
         self._log_transitions(now)
         self._handle_events(k, now, events)
+        for h in hooks:
+            h.after_events(k, now)
         if self.strict_invariants:
             book.regroup(k, self.world.groups(), [])
             world = self.world
@@ -329,7 +343,7 @@ class Simulation:
             "sim_time_s": sim_s,
             "steps": self.clock.steps_done,
             "wall_time_s": wall,
-            "real_time_factor": sim_s / wall if wall > 0 else math.inf,
+            "real_time_factor": sim_s / wall if wall > 0 else None,
             "seed": self.scenario.seed,
             "robots": self.n_robots,
             "pieces": dict(self.scenario.pieces),
@@ -338,11 +352,26 @@ class Simulation:
             "species_final": self.book.species_counts(),
             "packets_lost": self.radio.lost,
             "version": VERSION,
+            **{key: v for h in self.hooks for key, v in h.summary().items()},
         }
 
     def close(self) -> None:
         """Release the physics world."""
         self.world.close()
+
+
+def _issue5_hooks(sim) -> list:
+    """Per-step hooks of issue 5: stochastic bonding (``abm/stochastic.py``), faults
+    (``abm/faults.py``); empty for a planned run without faults.
+
+    Each hook has ``before_step(k, now)``, ``after_world(k, now, events)``
+    (before the events are handled), ``after_events(k, now)`` and ``summary()``.
+    """
+    from abm.faults import FaultInjector
+    from abm.stochastic import StochasticAssembly
+
+    hooks = (FaultInjector.attach(sim), StochasticAssembly.attach(sim))
+    return [h for h in hooks if h is not None]
 
 
 GC_GEN0_THRESHOLD = 100_000
