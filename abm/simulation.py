@@ -166,6 +166,11 @@ class Simulation:
         self._robot_state = [c.state.value for c in self.robots]
         self.wall_time_s = 0.0
         self.strict_invariants = strict_invariants
+        self.step_hooks: list = []
+        """Callables ``hook(sim, k, now_ms)`` run after each world step's events
+        (before the radio): the plug for fault injection and the stochastic
+        strategy's bonding (issue 5). They draw from ``sim.agent_rng`` and log
+        with ``sim.recorder.event(now_ms, "fault", ...)``."""
         self.hooks = _issue5_hooks(self)
 
     # -- the control step ------------------------------------------------
@@ -205,6 +210,8 @@ class Simulation:
         self._handle_events(k, now, events)
         for h in hooks:
             h.after_events(k, now)
+        for hook in self.step_hooks:
+            hook(self, k, now)
         if self.strict_invariants:
             book.regroup(k, self.world.groups(), [])
             world = self.world
