@@ -14,7 +14,9 @@ TOML layout (every key optional; unknown keys are an error)::
     seed = 0
     sample_interval_s = 1.0
     plan = "plan.toml"          # path relative to this file; default: the report's
-    bond_prob = 0.5             # stochastic strategy only
+    bond_prob = 0.5             # stochastic strategy only: one number or a table per bond
+    detach_rate = 3.125e-4      # stochastic: detachment rate (1/s), one or per bond
+    release_final = true        # stochastic: completed assemblies leave circulation
 
     [pieces]
     "1" = 1
@@ -24,6 +26,8 @@ TOML layout (every key optional; unknown keys are an error)::
     packet_loss = 0.0
     direction_noise = 0.0
     ir_noise = false
+    magnet_failure_rate = 0.0   # 1/s per magnet lock (abm/faults.py)
+    breakdown_rate = 0.0        # 1/s per robot
 """
 
 from __future__ import annotations
@@ -53,11 +57,16 @@ class Faults:
         packet_loss: Probability that a radio packet is lost (per receiver).
         direction_noise: Std of Gaussian noise on emitter-direction components.
         ir_noise: Draw IR noise from the response table's third column.
+        magnet_failure_rate: Rate (1/s) at which each magnet lock releases
+            spontaneously (see ``abm/faults.py``).
+        breakdown_rate: Rate (1/s) at which each robot breaks down for good.
     """
 
     packet_loss: float = 0.0
     direction_noise: float = 0.0
     ir_noise: bool = False
+    magnet_failure_rate: float = 0.0
+    breakdown_rate: float = 0.0
 
     def __post_init__(self) -> None:
         _check_prob("faults.packet_loss", self.packet_loss)
@@ -67,6 +76,10 @@ class Faults:
             )
         if not isinstance(self.ir_noise, bool):
             raise ScenarioError(f"faults.ir_noise={self.ir_noise!r} is invalid; valid: true/false")
+        for name in ("magnet_failure_rate", "breakdown_rate"):
+            v = getattr(self, name)
+            if not _is_number(v) or not 0 <= v < math.inf:
+                raise ScenarioError(f"faults.{name}={v!r} is invalid; valid: a number >= 0 (1/s)")
 
 
 @dataclass(frozen=True)
@@ -85,7 +98,11 @@ class Scenario:
         sample_interval_s: Sampling interval of ``species.csv``.
         plan: The assembly plan.
         faults: Fault injection settings.
-        bond_prob: Stochastic strategy: every reaction's bond probability.
+        bond_prob: Stochastic strategy: bond probability, one for every
+            reaction or a table per bond name (``abm/stochastic.py``).
+        detach_rate: Stochastic strategy: detachment rate (1/s), one or per bond.
+        release_final: Stochastic strategy: completed assemblies are released
+            and leave circulation.
     """
 
     robots: int = 4
@@ -97,7 +114,9 @@ class Scenario:
     sample_interval_s: float = 1.0
     plan: AssemblyPlan = field(default_factory=report_plan, repr=False)
     faults: Faults = field(default_factory=Faults)
-    bond_prob: float | None = None
+    bond_prob: float | Mapping[str, float] | None = None
+    detach_rate: float | Mapping[str, float] | None = None
+    release_final: bool = True
 
     def __post_init__(self) -> None:
         if not isinstance(self.plan, AssemblyPlan):
@@ -138,8 +157,15 @@ class Scenario:
         _check_int("seed", self.seed, 0)
         if not isinstance(self.faults, Faults):
             raise ScenarioError(f"faults={self.faults!r} is invalid; valid: a Faults table")
-        if self.bond_prob is not None:
+        if self.bond_prob is not None and not isinstance(self.bond_prob, Mapping):
             _check_prob("bond_prob", self.bond_prob)
+        if not isinstance(self.release_final, bool):
+            raise ScenarioError(
+                f"release_final={self.release_final!r} is invalid; valid: true/false"
+            )
+        from abm.stochastic import strategy_params
+
+        strategy_params(self)  # validates the stochastic parameters (ScenarioError)
 
     @property
     def n_pieces(self) -> int:
@@ -182,7 +208,9 @@ class Scenario:
             "sample_interval_s": self.sample_interval_s,
             "plan": [b.name for b in self.plan.bonds],
             "faults": dataclasses.asdict(self.faults),
-            "bond_prob": self.bond_prob,
+            "bond_prob": _plain(self.bond_prob),
+            "detach_rate": _plain(self.detach_rate),
+            "release_final": self.release_final,
         }
 
     @classmethod
@@ -265,6 +293,8 @@ _SIMPLE = (
     "seed",
     "sample_interval_s",
     "bond_prob",
+    "detach_rate",
+    "release_final",
 )
 _KEYS = {*_SIMPLE, "puzzles", "pieces", "plan", "faults"}
 SCENARIO_KEYS = frozenset(_KEYS)
@@ -284,6 +314,10 @@ def _load_plan(value, base_dir: Path) -> AssemblyPlan:
         return load_plan(p)
     except PlanError as err:
         raise ScenarioError(f"plan {str(p)!r}: {err}") from err
+
+
+def _plain(v):
+    return dict(v) if isinstance(v, Mapping) else v
 
 
 def _is_number(v) -> bool:
