@@ -18,8 +18,15 @@ PIECE_SIZE = 0.05
 """Side of a square piece (m)."""
 PIECE_THICKNESS = 0.015
 """Piece thickness (m): below the IR plane (0.027 m), so IR rays pass over pieces."""
-PIECE_MASS = 0.02
-"""Piece mass (kg): light, as the report's pieces had to be."""
+PIECE_MASS = 0.1
+"""Piece mass (kg).
+
+In the planar world mass matters only in contacts (there is no moment about
+the bar, the report's reason for very light pieces). At 0.02 kg, a robot
+driving its held piece into a wall squeezed it up to 4.7 cm deep: Bullet's
+sequential-impulse solver converges slowly at a robot:piece mass ratio of 35.
+At 0.1 kg (ratio 7) the squeeze stays under 6 mm.
+"""
 PIECE_BOUND = PIECE_SIZE / math.sqrt(2.0)
 """Radius of the circle around a piece (m)."""
 
