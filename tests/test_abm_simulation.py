@@ -210,9 +210,14 @@ def test_report_scenario_completes_in_8_of_10_seeds():
     assert piece_states | {"FREE"} == set(PIECE_STATE_NAMES)
 
 
-def test_stochastic_not_wired_yet_is_a_clear_error():
-    with pytest.raises(ScenarioError, match="strategy='stochastic' cannot run yet"):
-        Simulation(Scenario(strategy="stochastic"))
+def test_stochastic_strategy_is_wired():
+    """Issue 5 wired the stochastic strategy (its tests: tests/test_abm_stochastic.py)."""
+    sim = Simulation(Scenario(strategy="stochastic", duration_s=1.0))
+    try:
+        sim.run()
+    finally:
+        sim.close()
+    assert [type(h).__name__ for h in sim.hooks] == ["StochasticAssembly"]
 
 
 def test_strict_invariants_every_step_same_run():
