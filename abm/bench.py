@@ -16,10 +16,12 @@ with the same bodies (same scenario and seed, so the same placement):
   ``resetBaseVelocity`` and ``stepSimulation`` only (as ``bench physics``).
 
 Timings are process CPU time (``time.process_time``: the wall time on an idle
-core, and blind to other processes on a shared machine); they alternate
-blocks of full, world and bare steps and keep the fastest block's mean (as
-``bench physics`` does). ``rtf_wall`` is the full simulation's wall-clock
-real-time factor over all blocks, for reference.
+core, and blind to other processes on a shared machine). Blocks of full,
+world and bare steps alternate; the full simulation counts all its blocks
+(its work changes as the assembly goes on: a mean over the whole stretch),
+world and bare the fastest block's mean (as ``bench physics`` does).
+``rtf_wall`` is the full simulation's wall-clock real-time factor, for
+reference. The full run does not stop when the puzzle is complete.
 ``ratio`` is full over bare; ``us_per_robot_step`` the full cost per robot
 and step; ``peak_rss_mb`` the process's peak resident memory after the row
 (``ru_maxrss``: Bullet's C++ allocations included). A benchmark, not a test.
@@ -61,8 +63,8 @@ def steps_for(n_robots: int) -> int:
     if n_robots <= 10:
         return 1000
     if n_robots <= 100:
-        return 250
-    return 50
+        return 300
+    return 150
 
 
 def _peak_mb() -> float:
@@ -132,7 +134,7 @@ def measure(scenario: Scenario, steps: int, blocks: int = BLOCKS) -> dict:
     Returns:
         One result row.
     """
-    sim = Simulation(scenario)
+    sim = Simulation(scenario, stop_when_complete=False)
     twin = Simulation(scenario)
     per = max(1, steps // blocks)
     physics = _Meter(sim.world, ("step", "read_ir", "set_wheel_speeds"))
@@ -145,23 +147,22 @@ def measure(scenario: Scenario, steps: int, blocks: int = BLOCKS) -> dict:
         world_step = twin.world.step
         for _ in range(WARMUP_STEPS):
             world_step()
-        full_ms = world_ms = bare_ms = np.inf
-        phys_ms = 0.0
+        world_ms = bare_ms = np.inf
         target = WARMUP_STEPS
-        wall_full = 0.0
+        wall_full = cpu_full = cpu_phys = 0.0
+        physics.start()
         with gc_tuned():
             for _ in range(blocks):
                 target += per
                 t0, c0 = time.perf_counter(), time.process_time()
-                physics.start()
                 sim.clock.run(target * CONTROL_STEP_MS)
-                block_ms = 1e3 * (time.process_time() - c0) / per
-                if block_ms < full_ms:
-                    full_ms, phys_ms = block_ms, 1e3 * physics.total / per
+                cpu_full += time.process_time() - c0
                 wall_full += time.perf_counter() - t0
                 world_ms = min(world_ms, _block(world_step, per))
                 bare_ms = min(bare_ms, _block(bare.step, per))
+        cpu_phys = physics.total
         done = sim.clock.steps_done - WARMUP_STEPS
+        full_ms, phys_ms = 1e3 * cpu_full / done, 1e3 * cpu_phys / done
         pieces_stepped = sim.pieces.steps_taken
     finally:
         sim.close()

@@ -93,6 +93,8 @@ class Simulation:
             and compare the bar holdings with the world after every step (the
             default checks them on every lock/unlock event, the only moments
             they can change, and at every sample).
+        stop_when_complete: End the run once every possible final is complete
+            and released (default); ``False`` runs to the duration (benchmarks).
     """
 
     def __init__(
@@ -102,6 +104,7 @@ class Simulation:
         animate: bool = False,
         event_driven: bool = True,
         strict_invariants: bool = False,
+        stop_when_complete: bool = True,
     ) -> None:
         from physics import HexArena, World
         from physics.errors import PhysicsConfigError
@@ -166,6 +169,7 @@ class Simulation:
         self._robot_state = [c.state.value for c in self.robots]
         self.wall_time_s = 0.0
         self.strict_invariants = strict_invariants
+        self.stop_when_complete = stop_when_complete
         self.step_hooks: list = []
         """Callables ``hook(sim, k, now_ms)`` run after each world step's events
         (before the radio): the plug for fault injection and the stochastic
@@ -239,7 +243,9 @@ class Simulation:
         :data:`RELEASE_GRACE_MS` after the last completion.
         """
         book = self.book
-        if self.possible == 0 or book.completed() < self.possible:
+        if not self.stop_when_complete or self.possible == 0:
+            return False
+        if book.completed() < self.possible:
             return False
         if self.completion_ms is not None and now - self.completion_ms >= RELEASE_GRACE_MS:
             return True
