@@ -1,0 +1,218 @@
+"""The measurements of issue 5 (stochastic strategy and faults), one command each.
+
+Run ``python -m experiments.issue5_checks CHECK [--seeds N] [--out FILE]``
+with CHECK one of:
+
+- ``yield20``: default stochastic parameters, 20 robots, 4 puzzles' worth,
+  30 simulated minutes, seeds 0..N-1: completed puzzles per seed;
+- ``detach``: a long stochastic run (``--detach-rate``, default 0.05 /s):
+  the detachment rate measured from ``events.csv`` (unbonds over the
+  exposure, integrated exactly from the bond/unbond events) against the
+  configured one;
+- ``packet_loss``: the planned strategy on the report's scenario at packet
+  loss 0, 0.1, ..., 0.5, seeds 0..N-1: seeds that complete, mean yield;
+- ``soak``: 1 simulated hour (``--duration``), 30 robots, 6 puzzles' worth,
+  every fault on, both strategies: invariants re-derived every step, the
+  longest stay of a working robot in one state, resident memory by minute.
+
+Prints one JSON object per line (and appends them to ``--out``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+from collections import defaultdict
+
+from abm.scenario import Faults, Scenario
+from abm.simulation import Simulation, run_scenario
+
+SOAK_FAULTS = Faults(
+    packet_loss=0.1,
+    direction_noise=0.05,
+    ir_noise=True,
+    magnet_failure_rate=1e-3,
+    breakdown_rate=5e-5,
+)
+"""Every fault on, at levels that leave most robots working for the hour."""
+STUCK_STEPS = 2000
+"""Issue 5: no working robot stays longer than this in one state."""
+
+
+def _emit(row: dict, out: str | None) -> None:
+    line = json.dumps(row, sort_keys=True)
+    print(line, flush=True)
+    if out:
+        with open(out, "a", encoding="utf-8") as fh:
+            fh.write(line + "\n")
+
+
+def yield20(seeds: int, out: str | None) -> None:
+    """Completed puzzles in 30 minutes with the default stochastic parameters."""
+    done = []
+    for seed in range(seeds):
+        sc = Scenario(
+            robots=20,
+            pieces={"1": 4, "2": 8, "3": 4, "4": 4},
+            strategy="stochastic",
+            duration_s=1800.0,
+            seed=seed,
+            sample_interval_s=10.0,
+        )
+        s = run_scenario(sc, None)
+        first = s["events_table"].query("kind == 'bond' and product == '8'").time_s
+        row = {"check": "yield20", "seed": seed, "completed": s["completed"],
+               "first_completion_s": None if first.empty else float(first.iloc[0]),
+               "encounters": s["encounters"], "wall_s": round(s["wall_time_s"], 1)}  # fmt: skip
+        done.append(s["completed"])
+        _emit(row, out)
+    _emit({"check": "yield20", "completed_per_seed": done,
+           "seeds_with_one": sum(c >= 1 for c in done)}, out)  # fmt: skip
+
+
+def exposure_rates(events, plan, end_s: float) -> dict:
+    """Unbonds and exposure (assembly-seconds) per breakable species, from the event log."""
+    count: dict[str, int] = defaultdict(int)
+    for b in plan.base_species:
+        count[b] = 0
+    expo: dict[str, float] = defaultdict(float)
+    unb: dict[str, int] = defaultdict(int)
+    last = 0.0
+    rows = events[events.kind.isin(["bond", "unbond"])]
+    for t, kind, reactants, product in zip(rows.time_s, rows.kind, rows.reactants, rows["product"],
+                                           strict=True):  # fmt: skip
+        for s, n in count.items():
+            expo[s] += n * (t - last)
+        last = t
+        if kind == "bond":
+            for s in reactants.split("+"):
+                count[s] -= 1
+            count[product] += 1
+        else:
+            count[reactants] -= 1
+            unb[reactants] += 1
+            for s in product.split("+"):
+                count[s] += 1
+    for s, n in count.items():
+        expo[s] += n * (end_s - last)
+    return {"unbonds": dict(unb), "exposure_s": {s: v for s, v in expo.items() if v}}
+
+
+def detach(seeds: int, rate: float, duration: float, out: str | None) -> None:
+    """Measured against configured detachment rate (pooled over seeds)."""
+    total_u: dict[str, int] = defaultdict(int)
+    total_e: dict[str, float] = defaultdict(float)
+    for seed in range(seeds):
+        sc = Scenario(robots=20, pieces={"1": 4, "2": 8, "3": 4, "4": 4}, strategy="stochastic",
+                      duration_s=duration, seed=seed, sample_interval_s=10.0, bond_prob=1.0,
+                      detach_rate=rate)  # fmt: skip
+        s = run_scenario(sc, None)
+        r = exposure_rates(s["events_table"], sc.plan, s["sim_time_s"])
+        for k, v in r["unbonds"].items():
+            total_u[k] += v
+        for k, v in r["exposure_s"].items():
+            total_e[k] += v
+        _emit({"check": "detach", "seed": seed, **r}, out)
+    breakable = [b.product for b in sc.plan.bonds if b.product not in sc.plan.finals]
+    u = sum(total_u[s] for s in breakable)
+    e = sum(total_e[s] for s in breakable)
+    per = {s: round(total_u[s] / total_e[s], 5) for s in breakable if total_e[s]}
+    _emit({"check": "detach", "configured": rate, "measured": round(u / e, 5),
+           "ratio": round(u / e / rate, 4), "unbonds": u, "exposure_s": round(e, 1),
+           "per_species": per}, out)  # fmt: skip
+
+
+def packet_loss(seeds: int, out: str | None) -> None:
+    """Planned strategy, report's scenario, yield against packet loss."""
+    for loss in (0.0, 0.1, 0.2, 0.3, 0.4, 0.5):
+        ys, times = [], []
+        for seed in range(seeds):
+            s = run_scenario(Scenario(seed=seed, faults=Faults(packet_loss=loss)), None)
+            ys.append(s["yield"])
+            if s["completion_time_s"] is not None:
+                times.append(s["completion_time_s"])
+        _emit({"check": "packet_loss", "packet_loss": loss, "completed_seeds": sum(ys),
+               "seeds": seeds, "mean_yield": sum(ys) / seeds,
+               "mean_completion_s": round(sum(times) / len(times), 1) if times else None},
+              out)  # fmt: skip
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/statm") as fh:
+        return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+class StateWatch:
+    """A ``Simulation.step_hooks`` plug: longest stay in one state, memory by minute."""
+
+    def __init__(self, sim) -> None:
+        self.entry = [0] * sim.n_robots
+        self.state = [c.state for c in sim.robots]
+        self.longest: dict[str, int] = defaultdict(int)
+        self.stuck: list = []
+        self.rss: list[tuple[int, float]] = []
+
+    def __call__(self, sim, k: int, now: int) -> None:
+        broken = getattr(sim, "broken_robots", set())
+        for r, ctrl in enumerate(sim.robots):
+            if r in broken:
+                continue
+            if ctrl.state is not self.state[r]:
+                self.state[r], self.entry[r] = ctrl.state, k
+            dwell = k - self.entry[r]
+            name = ctrl.state.value
+            if dwell > self.longest[name]:
+                self.longest[name] = dwell
+            if dwell == STUCK_STEPS + 1:
+                self.stuck.append((r, name, k))
+        if now % 60_000 < 32:
+            self.rss.append((now // 60_000, round(_rss_mb(), 1)))
+
+
+def soak(duration: float, robots: int, out: str | None) -> None:
+    """Both strategies with every fault on, invariants every step."""
+    for strategy in ("planned", "stochastic"):
+        sc = Scenario(robots=robots, pieces={"1": 6, "2": 12, "3": 6, "4": 6}, strategy=strategy,
+                      duration_s=duration, seed=0, sample_interval_s=10.0,
+                      faults=SOAK_FAULTS)  # fmt: skip
+        sim = Simulation(sc, strict_invariants=True)
+        watch = StateWatch(sim)
+        sim.step_hooks.append(watch)
+        try:
+            s = sim.run()
+        finally:
+            sim.close()
+        _emit({"check": "soak", "strategy": strategy, "sim_time_s": s["sim_time_s"],
+               "completed": s["completed"], "possible": s["possible"],
+               "broken": len(sim.broken_robots), "longest_steps": dict(watch.longest),
+               "stuck_over_2000": watch.stuck[:20], "n_stuck": len(watch.stuck),
+               "rss_mb_by_minute": watch.rss, "event_rows": len(sim.recorder.event_rows),
+               "faults": {k: v for k, v in s.items() if k.startswith("faults_")},
+               "wall_s": round(s["wall_time_s"], 1)}, out)  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line (see the module docstring)."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("check", choices=["yield20", "detach", "packet_loss", "soak"])
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--detach-rate", type=float, default=0.05)
+    ap.add_argument("--duration", type=float, default=None)
+    ap.add_argument("--robots", type=int, default=30)
+    ap.add_argument("--out", default=None)
+    a = ap.parse_args(argv)
+    if a.check == "yield20":
+        yield20(a.seeds, a.out)
+    elif a.check == "detach":
+        detach(a.seeds, a.detach_rate, a.duration or 1800.0, a.out)
+    elif a.check == "packet_loss":
+        packet_loss(a.seeds, a.out)
+    else:
+        soak(a.duration or 3600.0, a.robots, a.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
