@@ -29,6 +29,7 @@ from abm.states import (
     ALIGN_Z_TOL,
     APPROACH_ROBOT_BACKUP_STEPS,
     APPROACH_SPEED,
+    APPROACH_STEER_GAIN,
     BACKUP_SPEED,
     BACKUP_STEPS,
     MESSAGE_SILENCE_STEPS,
@@ -207,7 +208,7 @@ class RobotController:
             return _stop()
         if self.elapsed > STATE_TIMEOUT_STEPS:
             return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_PIECE, forget_piece=True)
-        return RobotCommand(APPROACH_SPEED, APPROACH_SPEED)
+        return self._forward(self._heard(s, self.carried_id))
 
     # --- 3.1.4 ----------------------------------------------------------------
     def _rotate_piece(self, s: RobotSensors) -> RobotCommand:
@@ -297,7 +298,7 @@ class RobotController:
                 return _stop()
         if self.elapsed > STATE_TIMEOUT_STEPS:
             return self._back_up(APPROACH_ROBOT_BACKUP_STEPS, RS.SEARCH_FOR_ROBOT)
-        return RobotCommand(APPROACH_SPEED, APPROACH_SPEED)
+        return self._forward(self._heard(s, self.partner_id))
 
     # --- 3.1.9 ----------------------------------------------------------------
     def _separate_robots(self, s: RobotSensors) -> RobotCommand:
@@ -379,6 +380,15 @@ class RobotController:
                 self._spin_flip = -self._spin_flip
                 self._stall_ref = (bearing, self._now)
         return spin_command(d, turn_sign(d) * self._spin_flip)
+
+    @staticmethod
+    def _forward(rec: Received | None) -> RobotCommand:
+        """Move forward, steering to keep the target's emitter dead ahead.
+
+        Without a message from the target this step it drives straight.
+        """
+        steer = 0.0 if rec is None else APPROACH_STEER_GAIN * rec.direction[0]
+        return RobotCommand(APPROACH_SPEED + steer, APPROACH_SPEED - steer)
 
     def _heard(self, s: RobotSensors, sender: int) -> Received | None:
         """The last message of ``sender`` in this step's inbox (updates silence)."""

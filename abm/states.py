@@ -98,6 +98,12 @@ ALIGN_SLOW_Z = -0.8
 APPROACH_SPEED = 2.0
 """Forward speed in APPROACH_PIECE and APPROACH_ROBOT: 4.2 cm/s, 1.4 mm per step."""
 
+APPROACH_STEER_GAIN = 3.0
+"""While approaching, wheels get ``APPROACH_SPEED +/- gain * x`` of the target's
+emitter direction (turning towards it): a robot bumped off line after it
+aligned still meets its target. 0 drives straight, the report's literal
+'moves forward'."""
+
 BACKUP_SPEED = 2.0
 """Reverse speed of every back-up (wheels at -BACKUP_SPEED): 200 steps is 27 cm."""
 

@@ -279,6 +279,19 @@ def test_approach_piece_moves_forward_until_magnet_locks():
     assert d.state is RS.ROTATE_PIECE
 
 
+def test_approach_steers_towards_the_target_emitter():
+    d = Drive()
+    to_approach_piece(d)
+    right = d(rec(piece_msg(PIECE_ID, "CLAIMED", claimed_by=0), (0.1, 0.0, -0.995)))
+    assert right.left > right.right > 0  # emitter to the right: veer right
+    straight = d(rec(piece_msg(PIECE_ID + 1, "FREE")))  # not the target
+    assert straight.left == straight.right > 0
+    e = Drive(0)
+    to_approach_robot(e, 4, "1", "2")
+    left = e(rec(partner(4, "APPROACH_ROBOT", "2", 0), (-0.1, 0.0, -0.995)), locked=True)
+    assert 0 < left.left < left.right
+
+
 def test_approach_piece_timeout_backs_up_200_then_searches():
     d = Drive()
     to_approach_piece(d)
