@@ -158,14 +158,18 @@ class FaultInjector:
             bucket = now // self.sim.scenario.sample_interval_ms
             if bucket != self._bucket:
                 self._bucket = bucket
-                lost = self.sim.radio.lost
-                if lost > self._lost_logged:
-                    rec.event(now, "fault", reactants="packet_loss",
-                              product=str(lost - self._lost_logged))  # fmt: skip
-                    self._lost_logged = lost
+                self._log_losses(now)
+
+    def _log_losses(self, now: int) -> None:
+        lost = self.sim.radio.lost
+        if lost > self._lost_logged:
+            self.sim.recorder.event(now, "fault", reactants="packet_loss",
+                                    product=str(lost - self._lost_logged))  # fmt: skip
+            self._lost_logged = lost
 
     def summary(self) -> dict:
-        """Fault counters for ``summary.json``."""
+        """Fault counters for ``summary.json`` (and the last packet-loss row)."""
+        self._log_losses(self.sim.clock.now_ms)
         return {f"faults_{k}": v for k, v in self.counts.items()}
 
     # -- faults ------------------------------------------------------------
