@@ -1,18 +1,18 @@
 """Experiment 5: the optimised stochastic network run in the robot simulation.
 
-1. :func:`reactions.optimize.optimize_stochastic` chooses the bond
-   probability (one for all bonds, as the simulation's ``bond_prob``) and
-   detachment rate that maximise the expected yield at the horizon, with the
-   encounter constant of the simulated arena's geometry.
-2. The robot simulation runs the stochastic strategy with the default and
-   with the optimised probability (``configs/optimise.toml``; its
-   ``grid.bond_prob`` is replaced by ``[default, optimum]``); where the
-   scenario accepts a per-step detachment probability (``detach_prob``) the
-   optimised rate is passed as ``rate x 0.032 s``.
-3. Outputs: ``optimum.json``, ``prediction.csv`` (rate-equation yield
-   curves of both designs), ``yield_curves.csv``, ``final_yield.csv`` and the
-   figure ``optimised_vs_default.png`` (simulation mean ± sd and 5-95%
-   beside the predictions).
+1. :func:`reactions.optimize.optimize_stochastic` chooses per bond the bond
+   probability and the detachment rate (1/s) that maximise the expected yield
+   at the horizon, with the encounter constant of the simulated arena's
+   geometry (robot-robot encounters: carried pieces meet when robots meet).
+2. The robot simulation runs the stochastic strategy from
+   ``configs/optimise.toml`` twice: with the default parameters (bond
+   probability 0.5, the strategy's default detachment rate) and with the
+   optimum's per-bond ``bond_prob`` and ``detach_rate`` tables, which map one
+   to one onto the network's reactions.
+3. Outputs: ``optimum.json`` (and ``optimum_per_bond.csv``), ``prediction.csv``
+   (rate-equation yield curves of both designs), ``yield_curves.csv``,
+   ``final_yield.csv`` and ``optimised_vs_default.png`` (simulation mean ± sd
+   and 5-95% beside the predictions).
 
 Needs the stochastic strategy (issue 5): without it, a one-line
 ``ConfigError`` says so before anything runs.
@@ -42,8 +42,8 @@ from experiments.model_compare import arena_for
 
 NAME = "optimise"
 DEFAULT_BOND_PROB = 0.5
-DEFAULT_DETACHMENT = 0.001
-CONTROL_STEP_S = 0.032
+DEFAULT_DETACHMENT = 3.125e-4
+"""The stochastic strategy's default detachment rate (1/s), abm.stochastic_controller."""
 SMALL = {"replicates": 1, "base.duration_s": 30.0, "base.sample_interval_s": 5.0,
          "base.robots": 4, "base.puzzles": 1}
 
@@ -55,7 +55,6 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
         ConfigError: If the stochastic strategy is not available in ``abm``.
     """
     require_stochastic()
-    from abm.scenario import _KEYS as scenario_keys
     from reactions.builders import geometric_rates, stochastic_network
     from reactions.optimize import evaluate_design, optimize_stochastic
     from reactions.plan import report_plan
@@ -71,13 +70,17 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
     radius, _area = arena_for(robots, puzzles, base.get("arena_radius"))
     encounter = geometric_rates(radius)["bond"]
     best = optimize_stochastic(plan, puzzles, encounter, horizon, objective="finals",
-                               per_bond=False, max_evaluations=300 if small else 2000)
-    p_opt = float(next(iter(best.bond_probability.values())))
-    d_opt = float(next(iter(best.detachment_rate.values())))
+                               per_bond=True, max_evaluations=300 if small else 2000)
     default_net = stochastic_network(plan, puzzles, DEFAULT_BOND_PROB, encounter,
                                      DEFAULT_DETACHMENT)
     default = evaluate_design(plan, default_net, horizon)
-    optimum = {"bond_probability": p_opt, "detachment_rate_per_s": d_opt,
+    per_bond = pd.DataFrame({"bond": list(best.bond_probability),
+                             "bond_prob": list(best.bond_probability.values()),
+                             "detach_rate_per_s": [best.detachment_rate[b]
+                                                   for b in best.bond_probability]})
+    per_bond.to_csv(out / "optimum_per_bond.csv", index=False)
+    optimum = {"bond_probability": best.bond_probability,
+               "detachment_rate_per_s": best.detachment_rate,
                "encounter_rate_per_s": encounter, "arena_circumradius_m": radius,
                "predicted_yield_optimum": best.yield_at_horizon,
                "predicted_yield_default": default["yield"],
@@ -91,41 +94,54 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
                       "yield": default["finals"] / poss})])
     prediction.to_csv(out / "prediction.csv", index=False)
 
-    values = sorted({DEFAULT_BOND_PROB, round(p_opt, 4)})
-    overrides = {"grid": {"bond_prob": values}}
-    if "detach_prob" in scenario_keys:
-        overrides["base.detach_prob"] = min(1.0, d_opt * CONTROL_STEP_S)
-    tables = run_experiment_sweep(with_overrides(config, overrides), out, "sweep",
-                                  workers=workers)
-    ok = tables.replicates[tables.replicates["status"] == "ok"]
-    curves = plots.yield_curves(tables.species, ok, plan.finals)
-    stats = plots.curve_stats(curves, by=["bond_prob"], t_end=horizon)
+    designs = {
+        "default": {"base.bond_prob": DEFAULT_BOND_PROB, "base.detach_rate": DEFAULT_DETACHMENT},
+        "optimum": {"base.bond_prob": {k: round(v, 6) for k, v in best.bond_probability.items()},
+                    "base.detach_rate": {k: round(v, 8)
+                                         for k, v in best.detachment_rate.items()}},
+    }
+    rows, species = [], []
+    for design, overrides in designs.items():
+        tables = run_experiment_sweep(with_overrides(config, overrides), out, design,
+                                      workers=workers)
+        rows.append(tables.replicates.assign(design=design))
+        species.append(tables.species.assign(design=design))
+    all_rows = pd.concat(rows, ignore_index=True)
+    all_rows["run"] = all_rows["design"] + "/" + all_rows["run"].astype(str)
+    all_species = pd.concat(species, ignore_index=True)
+    all_species["run"] = all_species["design"] + "/" + all_species["run"].astype(str)
+    ok = all_rows[all_rows["status"] == "ok"]
+    curves = plots.yield_curves(all_species.drop(columns="design"), ok, plan.finals)
+    stats = plots.curve_stats(curves, by=["design"], t_end=horizon)
     stats.to_csv(out / "yield_curves.csv", index=False)
-    final = plots.metric_summary(ok, "bond_prob", "yield")
+    final = plots.metric_summary(ok, "design", "yield")
     final.to_csv(out / "final_yield.csv", index=False)
     _overlay_prediction(out / "optimised_vs_default.png", prediction, stats,
                         f"{robots} robots, {puzzles} puzzles")
-    sim = {float(r["bond_prob"]): r for _, r in final.iterrows()}
-    opt_row, def_row = sim.get(round(p_opt, 4)), sim.get(DEFAULT_BOND_PROB)
+    sim = {r["design"]: r for _, r in final.iterrows()}
+    opt_row, def_row = sim.get("optimum"), sim.get("default")
     metrics = {**optimum,
                "simulated_yield_optimum": None if opt_row is None else float(opt_row["mean"]),
                "simulated_yield_default": None if def_row is None else float(def_row["mean"]),
-               "detach_prob_passed": "detach_prob" in scenario_keys}
+               "failed": int((all_rows["status"] != "ok").sum())}
+    probs = ", ".join(f"{k} {v:.2f}" for k, v in best.bond_probability.items())
+    rates = ", ".join(f"{k} {v:.2g}" for k, v in best.detachment_rate.items())
     findings = [
-        f"Optimum (rate equations, horizon {horizon:.0f} s): bond probability {p_opt:.3f}, "
-        f"detachment {d_opt:.3g} /s; predicted yield {best.yield_at_horizon:.3f} vs "
-        f"{default['yield']:.3f} for the default (p = {DEFAULT_BOND_PROB}).",
+        f"Optimum (rate equations, horizon {horizon:.0f} s, encounter constant "
+        f"{encounter:.3g} /s): bond probabilities {probs}; detachment rates (1/s) {rates}.",
+        f"Predicted yield at the horizon {best.yield_at_horizon:.3f} (optimum) vs "
+        f"{default['yield']:.3f} (default p = {DEFAULT_BOND_PROB}, detachment "
+        f"{DEFAULT_DETACHMENT:g} /s); equilibrium flux {best.equilibrium_flux:.3g} vs "
+        f"{default['equilibrium_flux']:.3g} reactions/s.",
         "Simulated mean final yield: optimum "
         + ("n/a" if opt_row is None else f"{opt_row['mean']:.3f} ± {opt_row['sd']:.3f}")
         + ", default "
         + ("n/a" if def_row is None else f"{def_row['mean']:.3f} ± {def_row['sd']:.3f}") + ".",
     ]
-    if "detach_prob" not in scenario_keys:
-        findings.append("The scenario takes no detachment parameter: only the bond "
-                        "probability of the optimum was run in the simulation.")
     write_findings(out, "Experiment 5: optimised stochastic probabilities in the simulation",
                    f"{'small' if small else 'full'}: {robots} robots, {puzzles} puzzles, "
-                   f"{horizon:.0f} s, {config['replicates']} replicates", findings, metrics)
+                   f"{horizon:.0f} s, {config['replicates']} replicates per design",
+                   findings, metrics)
     return metrics
 
 
@@ -135,8 +151,8 @@ def _overlay_prediction(path: Path, prediction: pd.DataFrame, stats: pd.DataFram
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
-    for p, g in stats.groupby("bond_prob"):
-        plots.band(ax, g, f"simulation, bond_prob = {p:g}", scale=1 / 60)
+    for design, g in stats.groupby("design"):
+        plots.band(ax, g, f"simulation, {design}", scale=1 / 60)
     for design, g in prediction.groupby("design"):
         ax.plot(g["time_s"] / 60, g["yield"], ls="--", lw=1.5,
                 label=f"rate equations, {design}")

@@ -41,11 +41,11 @@ FAULTS = {"faults.packet_loss": "radio packet loss (probability per packet)",
 
 
 def crossover(summary: pd.DataFrame, fault: str) -> float | None:
-    """Smallest fault level where stochastic mean yield >= planned mean yield."""
+    """Smallest fault level where the stochastic mean yield is > 0 and >= the planned one."""
     wide = summary.pivot(index=fault, columns="strategy", values="mean").sort_index()
     if not {"planned", "stochastic"} <= set(wide.columns):
         return None
-    hit = wide.index[(wide["stochastic"] >= wide["planned"]) & (wide["planned"] < 1.0)]
+    hit = wide.index[(wide["stochastic"] >= wide["planned"]) & (wide["stochastic"] > 0)]
     return float(hit[0]) if len(hit) else None
 
 
