@@ -123,13 +123,16 @@ def _block(fn, steps: int) -> float:
     return 1e3 * (time.process_time() - t0) / steps
 
 
-def measure(scenario: Scenario, steps: int, blocks: int = BLOCKS) -> dict:
+def measure(
+    scenario: Scenario, steps: int, blocks: int = BLOCKS, warmup: int = WARMUP_STEPS
+) -> dict:
     """Time the full simulation beside the physics alone and bare Bullet.
 
     Args:
         scenario: The scenario (its duration is ignored).
         steps: Control steps of the full simulation to time, in ``blocks``.
         blocks: Alternating timing blocks (the fastest block's mean counts).
+        warmup: Untimed steps of the full simulation first.
 
     Returns:
         One result row.
@@ -140,7 +143,7 @@ def measure(scenario: Scenario, steps: int, blocks: int = BLOCKS) -> dict:
     physics = _Meter(sim.world, ("step", "read_ir", "set_wheel_speeds"))
     try:
         sim.clock.every_step(sim.step)
-        sim.clock.run(WARMUP_STEPS * CONTROL_STEP_MS)
+        sim.clock.run(warmup * CONTROL_STEP_MS)
         bare = _BareBullet(twin.world, np.random.default_rng(scenario.seed))
         n = twin.n_robots
         twin.world.set_wheel_speeds(np.full(n, 6.0), np.full(n, 5.0))  # moving, turning
@@ -148,7 +151,7 @@ def measure(scenario: Scenario, steps: int, blocks: int = BLOCKS) -> dict:
         for _ in range(WARMUP_STEPS):
             world_step()
         world_ms = bare_ms = np.inf
-        target = WARMUP_STEPS
+        target = warmup
         wall_full = cpu_full = cpu_phys = 0.0
         physics.start()
         with gc_tuned():
@@ -161,7 +164,7 @@ def measure(scenario: Scenario, steps: int, blocks: int = BLOCKS) -> dict:
                 world_ms = min(world_ms, _block(world_step, per))
                 bare_ms = min(bare_ms, _block(bare.step, per))
         cpu_phys = physics.total
-        done = sim.clock.steps_done - WARMUP_STEPS
+        done = sim.clock.steps_done - warmup
         full_ms, phys_ms = 1e3 * cpu_full / done, 1e3 * cpu_phys / done
         pieces_stepped = sim.pieces.steps_taken
     finally:
@@ -183,7 +186,7 @@ def measure(scenario: Scenario, steps: int, blocks: int = BLOCKS) -> dict:
         "bare_rtf": round(step_ms / bare_ms, 2),
         "rtf_wall": round(done * step_ms / 1e3 / wall_full, 2),
         "us_per_robot_step": round(1e3 * full_ms / scenario.robots, 2),
-        "piece_steps_per_step": round(pieces_stepped / (done + WARMUP_STEPS), 1),
+        "piece_steps_per_step": round(pieces_stepped / (done + warmup), 1),
         "peak_rss_mb": round(_peak_mb(), 1),
     }
 
@@ -195,7 +198,37 @@ def run(sizes: list[int] | tuple[int, ...] | None = None) -> list[dict]:
     for n in sizes or DEFAULT_SIZES:
         row = measure(Scenario(robots=n, pieces=pieces_for(n), seed=0), steps_for(n))
         rows.append({"scenario": f"N={n}", **row})
+    if ISSUE5_N in (sizes or DEFAULT_SIZES):
+        rows += issue5_rows()
     return rows
+
+
+ISSUE5_N = 100
+"""Issue 5's speed check: stochastic strategy and faults against planned at N = 100."""
+ISSUE5_WARMUP = 1500
+"""Untimed steps (48 s) first, so robots carry, bond and break while timed."""
+ISSUE5_FAULTS = {"packet_loss": 0.1, "direction_noise": 0.05, "ir_noise": True,
+                 "magnet_failure_rate": 1e-3, "breakdown_rate": 5e-5}  # fmt: skip
+
+
+def issue5_rows() -> list[dict]:
+    """Planned, and stochastic with every fault on, at N = 100 after the same warm-up.
+
+    The second row's ``vs_planned`` is its ``ms_per_step`` over the first's
+    (issue 5's target: at most 1.2).
+    """
+    from abm.scenario import Faults
+
+    n = ISSUE5_N
+    base = Scenario(robots=n, pieces=pieces_for(n), seed=0)
+    stoch = base.replace(strategy="stochastic", faults=Faults(**ISSUE5_FAULTS))
+    planned = measure(base, steps_for(n), warmup=ISSUE5_WARMUP)
+    other = measure(stoch, steps_for(n), warmup=ISSUE5_WARMUP)
+    other["vs_planned"] = round(other["ms_per_step"] / planned["ms_per_step"], 3)
+    return [
+        {"scenario": f"N={n} planned warm", **planned},
+        {"scenario": f"N={n} stochastic+faults warm", **other},
+    ]
 
 
 def main(as_json: bool = False, sizes: list[int] | None = None) -> list[dict]:

@@ -160,7 +160,8 @@ class RadioMedium:
         self.radius = float(radius)
         self.budget = int(budget)
         self.make_received = make_received or Delivery
-        self._pending: list[tuple[int, object]] = []
+        self._ids: list[int] = []
+        self._msgs: list[object] = []
         self._backlog: list[tuple[int, object]] = []
         self._beacons: dict[int, object] = {}
         self._beacon_cache: tuple[np.ndarray, list] | None = None
@@ -175,7 +176,18 @@ class RadioMedium:
             sender: Agent id of the emitter.
             message: The packet.
         """
-        self._pending.append((sender, message))
+        self._ids.append(sender)
+        self._msgs.append(message)
+
+    def send_many(self, senders: list[int], messages: list) -> None:
+        """Queue several packets at once (same as :meth:`send` for each, in order).
+
+        Args:
+            senders: Agent ids of the emitters.
+            messages: Their packets.
+        """
+        self._ids.extend(senders)
+        self._msgs.extend(messages)
 
     def set_beacon(self, sender: int, message) -> None:
         """Make ``sender`` repeat ``message`` every step (``None`` stops it).
@@ -206,23 +218,30 @@ class RadioMedium:
         """Sleeping emitters and the packet each repeats (read-only use)."""
         return self._beacons
 
-    def _transmit(self) -> list[tuple[int, object]]:
-        """Packets leaving their emitters this step, within budget, by sender (stable)."""
-        items = self._backlog + self._pending if self._backlog else self._pending
-        self._pending, self._backlog = [], []
-        if not items:
-            return items
-        # Fast path (every step of the report's agents): one packet per sender,
-        # senders ascending, each within the budget.
-        ids = [sid for sid, _ in items]
-        if all(a < b for a, b in itertools.pairwise(ids)):
-            bound = self.max_packet_bytes
-            if bound is not None and bound <= self.budget:
-                return items
-            if max(message_bytes(m) for _, m in items) <= self.budget:
-                return items
+    def _transmit(self) -> tuple[list[int], list]:
+        """Packets leaving their emitters this step, within budget, by sender (stable).
+
+        Returns:
+            ``(sender ids, packets)``, parallel lists.
+        """
+        ids, msgs = self._ids, self._msgs
+        self._ids, self._msgs = [], []
+        if not self._backlog:
+            if not ids:
+                return ids, msgs
+            # Fast path (every step of the report's agents): one packet per
+            # sender, senders ascending, each within the budget.
+            if all(a < b for a, b in itertools.pairwise(ids)):
+                bound = self.max_packet_bytes
+                if bound is not None and bound <= self.budget:
+                    return ids, msgs
+                if max(map(message_bytes, msgs)) <= self.budget:
+                    return ids, msgs
+        items = self._backlog + list(zip(ids, msgs, strict=True))
+        self._backlog = []
         items.sort(key=_first)  # stable: backlog, then this step's, per sender
-        out: list[tuple[int, object]] = []
+        out_ids: list[int] = []
+        out_msgs: list = []
         budget = self.budget
         sender, left, blocked, queued = None, 0, False, 0
         for item in items:
@@ -234,14 +253,15 @@ class RadioMedium:
                 self.dropped_budget += 1  # can never fit in one step
             elif not blocked and size <= left:
                 left -= size
-                out.append(item)
+                out_ids.append(sid)
+                out_msgs.append(msg)
             elif queued + size > QUEUE_LIMIT_BYTES:
                 self.dropped_budget += 1
             else:  # waits for the next step, keeping the sender's order
                 blocked = True
                 queued += size
                 self._backlog.append(item)
-        return out
+        return out_ids, out_msgs
 
     # -- routing -------------------------------------------------------
     def _pairs(self, recv_xy: np.ndarray, send_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -335,17 +355,17 @@ class RadioMedium:
             ``{receiver_id: [received, ...]}`` for receivers that got packets,
             in delivery order.
         """
-        sent = self._transmit()
-        n_all = len(sent) + len(self._beacons)
+        ids, messages = self._transmit()
+        n_all = len(ids) + len(self._beacons)
         if n_all == 0 or len(receivers) == 0:
             return {}
         if frames is not None and n_all * len(receivers) <= SMALL_PAIRS:
+            sent = list(zip(ids, messages, strict=True))
             if self._beacons:  # merged into sender order as if each emitted once
                 sent.extend(self._beacons.items())
                 sent.sort(key=_first)  # stable: keeps each sender's order
             return self._route_small(positions, receivers, sent, frames)
-        messages = [m for _, m in sent]
-        sender_arr = np.fromiter((s for s, _ in sent), dtype=np.int64, count=len(sent))
+        sender_arr = np.array(ids, dtype=np.int64)
         if self._beacons:  # beacons kept as arrays: no object per beacon and step
             b_ids, b_msgs = self._beacon_arrays()
             sender_arr = np.concatenate([sender_arr, b_ids])

@@ -196,14 +196,18 @@ class Simulation:
         # 1. robots
         sensors = body.robot_sensors(k, book.held, inboxes)
         named = []
+        ids, msgs = [], []
+        apply_robot = body.apply_robot
         for r, (ctrl, s) in enumerate(zip(self.robots, sensors, strict=True)):
             cmd = ctrl.step(s)
-            body.apply_robot(r, cmd)
+            apply_robot(r, cmd)
             msg = cmd.emit
             if msg is not None:
-                radio.send(r, msg)
+                ids.append(r)
+                msgs.append(msg)
                 if msg.piece_id >= 0:
                     named.append((r, msg.piece_id))
+        radio.send_many(ids, msgs)
         # 2. awake pieces
         self.pieces.step_awake(k, body, book.holder, inboxes, radio)
         # 3. world

@@ -107,21 +107,27 @@ class PieceAgents:
         self._woken.clear()
         asleep = []
         empty = ()
-        for p in self.awake_pieces():
-            ctrl = self.ctrls[p]
+        ids, msgs = [], []
+        sensors, apply_piece, ctrls = body.piece_sensors, body.apply_piece, self.ctrls
+        event_driven = self.event_driven
+        awake = self.awake_pieces()
+        self.steps_taken += len(awake)
+        for p in awake:
+            ctrl = ctrls[p]
             aid = off + p
-            cmd = ctrl.step(body.piece_sensors(k, p, p in holder, inboxes.get(aid, empty)))
-            self.steps_taken += 1
-            body.apply_piece(p, cmd)
-            if self.event_driven and ctrl.sleeping:
+            cmd = ctrl.step(sensors(k, p, p in holder, inboxes.get(aid, empty)))
+            apply_piece(p, cmd)
+            if event_driven and ctrl.sleeping:
                 asleep.append((p, cmd.emit))
             elif cmd.emit is not None:
-                radio.send(aid, cmd.emit)
+                ids.append(aid)
+                msgs.append(cmd.emit)
             tr = ctrl.transitions
             if tr:
                 for _s, a, b in tr:
                     self._transitions.append((p, _name(a), _name(b)))
                 tr.clear()
+        radio.send_many(ids, msgs)
         for p, beacon in asleep:
             self.awake[p] = False
             self._awake_list = None
