@@ -67,7 +67,7 @@ class Animator:
         piece_half: float = 0.025,
         every_steps: int = 8,
         max_frames: int = 150,
-        size_px: int = 360,
+        size_px: int = 480,
     ) -> None:
         self.radius = float(arena_radius)
         self.piece_types = piece_types
@@ -120,8 +120,6 @@ class Animator:
         ]
         d.polygon(hexagon, outline=(0, 0, 0), width=2)
         s = (self.size / 2 - 6) / self.radius
-        for p, q in f.bonds:
-            d.line([self._xy(*f.pieces[p, :2]), self._xy(*f.pieces[q, :2])], fill=0, width=3)
         h = self.piece_half
         for i, (x, y, th) in enumerate(f.pieces):
             c, sn = math.cos(th), math.sin(th)
@@ -130,6 +128,8 @@ class Animator:
                 for u, v in ((-h, -h), (h, -h), (h, h), (-h, h))
             ]
             d.polygon(corners, fill=PIECE_COLOURS.get(self.piece_types[i], (90, 90, 90)))
+        for p, q in f.bonds:  # on top of the pieces, centre to centre across the bond
+            d.line([self._xy(*f.pieces[p, :2]), self._xy(*f.pieces[q, :2])], fill=0, width=2)
         rr = ROBOT_RADIUS_M * s
         for (x, y, th), st in zip(f.robots, f.robot_states, strict=True):
             cx, cy = self._xy(x, y)
