@@ -128,7 +128,7 @@ class BodyInterface:
 
     # -- sensors -----------------------------------------------------------
     def robot_sensors(
-        self, step: int, held: dict[int, int], inboxes: dict[int, list[Received]]
+        self, step: int, held: dict[int, int], inboxes: dict[int, tuple[Received, ...]]
     ) -> list[RobotSensors]:
         """Sensors of every robot for this step.
 
@@ -141,13 +141,14 @@ class BodyInterface:
         wheels = braitenberg_speeds(ir).tolist()
         angles = self._read_servos()
         empty = ()
+        get = inboxes.get
         return [
             RobotSensorsWithAvoidance(
                 step,
                 ir[r],
                 r in held,
                 angles[r],
-                tuple(inboxes[r]) if r in inboxes else empty,
+                get(r, empty),
                 tuple(wheels[r]),
             )
             for r in range(self.n_robots)
@@ -163,11 +164,11 @@ class BodyInterface:
         return self.servo_angles.tolist()
 
     def piece_sensors(
-        self, step: int, piece: int, top_locked: bool, inbox: list[Received] | tuple
+        self, step: int, piece: int, top_locked: bool, inbox: tuple[Received, ...]
     ) -> PieceSensors:
         """Sensors of one awake piece."""
         side = self.world.side_locked(piece) if self._outward[piece] is not None else False
-        return PieceSensors(step, top_locked, side, tuple(inbox))
+        return PieceSensors(step, top_locked, side, inbox)
 
     # -- commands ----------------------------------------------------------
     def apply_robot(self, r: int, cmd: RobotCommand) -> None:

@@ -325,7 +325,7 @@ class RadioMedium:
             if box is None:
                 box = inboxes[rid] = []
             box.append(mk(sent[j][1], d, math.hypot(dx, dy)))
-        return inboxes
+        return {rid: tuple(box) for rid, box in inboxes.items()}
 
     def route(
         self,
@@ -352,7 +352,7 @@ class RadioMedium:
                 is cheaper than NumPy on a handful of agents.
 
         Returns:
-            ``{receiver_id: [received, ...]}`` for receivers that got packets,
+            ``{receiver_id: (received, ...)}`` for receivers that got packets,
             in delivery order.
         """
         ids, messages = self._transmit()
@@ -409,7 +409,7 @@ class RadioMedium:
         starts = [0, *cuts]
         ends = [*cuts, len(received)]
         rids = pair_recv[starts].tolist()
-        return {rid: received[a:b] for rid, a, b in zip(rids, starts, ends, strict=True)}
+        return {rid: tuple(received[a:b]) for rid, a, b in zip(rids, starts, ends, strict=True)}
 
 
 def _direction(c: float, s: float, dx: float, dy: float) -> tuple[float, float, float]:

@@ -158,7 +158,7 @@ class Simulation:
         )
         self.recorder = Recorder(self.plan.species)
         self.clock = ControlClock(CONTROL_STEP_MS)
-        self.inboxes: dict[int, list] = {}
+        self.inboxes: dict[int, tuple] = {}
         self.possible = scenario.possible
         self.completion_ms: int | None = None
         self.animator = (
