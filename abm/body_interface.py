@@ -171,10 +171,21 @@ class BodyInterface:
         return PieceSensors(step, top_locked, side, inbox)
 
     # -- commands ----------------------------------------------------------
+    def apply_robots(self, commands: Sequence[RobotCommand]) -> None:
+        """Stage every robot's wheels; apply the servo and magnet commands given."""
+        self._left = np.array([c.left for c in commands], dtype=float)
+        self._right = np.array([c.right for c in commands], dtype=float)
+        for r, cmd in enumerate(commands):
+            if cmd.servo_target is not None or cmd.magnet is not None:
+                self._apply_actuators(r, cmd)
+
     def apply_robot(self, r: int, cmd: RobotCommand) -> None:
         """Stage one robot's wheels; apply its servo and magnet commands."""
         self._left[r] = cmd.left
         self._right[r] = cmd.right
+        self._apply_actuators(r, cmd)
+
+    def _apply_actuators(self, r: int, cmd: RobotCommand) -> None:
         if cmd.servo_target is not None and cmd.servo_target != self._servo_target[r]:
             self._servo_target[r] = cmd.servo_target
             self._servo_moving[r] = True

@@ -195,19 +195,12 @@ class Simulation:
         inboxes = self.inboxes
         # 1. robots
         sensors = body.robot_sensors(k, book.held, inboxes)
-        named = []
-        ids, msgs = [], []
-        apply_robot = body.apply_robot
-        for r, (ctrl, s) in enumerate(zip(self.robots, sensors, strict=True)):
-            cmd = ctrl.step(s)
-            apply_robot(r, cmd)
-            msg = cmd.emit
-            if msg is not None:
-                ids.append(r)
-                msgs.append(msg)
-                if msg.piece_id >= 0:
-                    named.append((r, msg.piece_id))
+        commands = [ctrl.step(s) for ctrl, s in zip(self.robots, sensors, strict=True)]
+        body.apply_robots(commands)
+        ids = [r for r, c in enumerate(commands) if c.emit is not None]
+        msgs = [commands[r].emit for r in ids]
         radio.send_many(ids, msgs)
+        named = [(r, m.piece_id) for r, m in zip(ids, msgs, strict=True) if m.piece_id >= 0]
         # 2. awake pieces
         self.pieces.step_awake(k, body, book.holder, inboxes, radio)
         # 3. world
