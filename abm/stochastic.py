@@ -45,6 +45,7 @@ import math
 from collections.abc import Mapping
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from abm.magnet_ops import release_bar, reverse_link, rouse, snap_side, split_assembly
 from abm.states import RobotState
@@ -52,6 +53,8 @@ from physics.magnets import ConnectorRule
 from physics.puzzle import BOND_FACES, PIECE_BOUND, PIECE_SIZE, snap_pose
 from physics.robot import BODY_RADIUS
 
+NEAR_M = 2 * PIECE_BOUND + 0.01
+"""Pieces whose centres are farther apart than this (m) cannot be in contact."""
 ROBOT_CLEARANCE = BODY_RADIUS + PIECE_SIZE / 2
 """A snapped piece closer than this to a third robot's centre (m) would land on it."""
 
@@ -121,6 +124,7 @@ class StochasticAssembly:
         self._breakable: list = []
         self._bonds: list = []
         self._drawn: set = set()
+        self._carried_cache = None
         self._locks: list[tuple[str, int, int]] = []
         self._rows: list[tuple] = []
         self.encounters = 0
@@ -203,9 +207,23 @@ class StochasticAssembly:
 
     # -- bonding -----------------------------------------------------------
     def _carriers(self, skip: set[int]) -> dict[int, int]:
-        """Piece -> robot for every piece of an assembly a wandering robot carries."""
+        """Piece -> robot for every piece of an assembly a wandering robot carries.
+
+        Cached: it changes only with the groups, the bar holdings, the
+        robots' states and breakdowns.
+        """
         sim, book = self.sim, self.book
         broken = getattr(sim, "broken_robots", ())
+        key = (
+            book.group_of,
+            tuple(book.held.items()),
+            tuple([c.state for c in sim.robots]),
+            len(broken),
+            tuple(sorted(skip)),
+        )
+        cached = self._carried_cache
+        if cached is not None and cached[0][0] is key[0] and cached[0][1:] == key[1:]:
+            return cached[1]
         out: dict[int, int] = {}
         for r, p in book.held.items():
             if r in broken or p in skip:
@@ -217,11 +235,30 @@ class StochasticAssembly:
                 continue
             for q in book.group_of[p]:
                 out[q] = r
+        self._carried_cache = (key, out)
         return out
+
+    def _near(self, carried: dict[int, int]) -> bool:
+        """Whether two pieces of different carriers, with a bond between them, are close.
+
+        Bounding circles within :data:`NEAR_M`: a cheap test on the cached
+        poses that spares the Bullet contact query on most steps.
+        """
+        pieces = np.fromiter(carried, dtype=np.int64, count=len(carried))
+        xy = self.world.piece_poses()[pieces, :2]
+        pairs = cKDTree(xy).query_pairs(NEAR_M, output_type="ndarray")
+        if len(pairs) == 0:
+            return False
+        book, plan = self.book, self.plan
+        for i, j in pairs.tolist():
+            a, b = int(pieces[i]), int(pieces[j])
+            if carried[a] != carried[b] and plan.bond_for(book.species_of[a], book.species_of[b]):
+                return True
+        return False
 
     def _encounters(self, k: int, skip: set[int]) -> None:
         carried = self._carriers(skip)
-        if len(set(carried.values())) < 2:
+        if len(set(carried.values())) < 2 or not self._near(carried):
             self._drawn.clear()
             return
         book = self.book
