@@ -26,6 +26,8 @@ import os
 import sys
 from collections import defaultdict
 
+import numpy as np
+
 from abm.scenario import Faults, Scenario
 from abm.simulation import Simulation, run_scenario
 
@@ -144,8 +146,20 @@ def _rss_mb() -> float:
         return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
 
 
+WANDER_STATES = ("SEARCH_FOR_PIECE", "SEARCH_FOR_ROBOT")
+"""The report's two Braitenberg states: no timeout, a robot stays in them while
+there is nothing to find; held to moving instead (:data:`WANDER_MIN_PATH_M`)."""
+WANDER_MIN_PATH_M = 1.0
+"""A wandering robot travels at least this far (m) in every 2000 steps."""
+
+
 class StateWatch:
-    """A ``Simulation.step_hooks`` plug: longest stay in one state, memory by minute."""
+    """A ``Simulation.step_hooks`` plug: stays in one state, wandering, memory by minute.
+
+    A working robot is *stuck* when it stays more than :data:`STUCK_STEPS`
+    steps in a state other than the wander states, or travels less than
+    :data:`WANDER_MIN_PATH_M` in :data:`STUCK_STEPS` steps spent wandering.
+    """
 
     def __init__(self, sim) -> None:
         self.entry = [0] * sim.n_robots
@@ -153,9 +167,16 @@ class StateWatch:
         self.longest: dict[str, int] = defaultdict(int)
         self.stuck: list = []
         self.rss: list[tuple[int, float]] = []
+        self.path = np.zeros(sim.n_robots)
+        self.window = np.zeros(sim.n_robots)
+        self.last_xy = sim.world.robot_poses()[:, :2]
 
     def __call__(self, sim, k: int, now: int) -> None:
         broken = getattr(sim, "broken_robots", set())
+        xy = sim.world.robot_poses()[:, :2]
+        self.path += np.hypot(*(xy - self.last_xy).T)
+        self.last_xy = xy
+        check = k % STUCK_STEPS == 0 and k > 0
         for r, ctrl in enumerate(sim.robots):
             if r in broken:
                 continue
@@ -165,8 +186,15 @@ class StateWatch:
             name = ctrl.state.value
             if dwell > self.longest[name]:
                 self.longest[name] = dwell
-            if dwell == STUCK_STEPS + 1:
-                self.stuck.append((r, name, k))
+            if name not in WANDER_STATES:
+                if dwell == STUCK_STEPS + 1:
+                    self.stuck.append((r, name, k))
+            elif check and dwell >= STUCK_STEPS:
+                moved = self.path[r] - self.window[r]
+                if moved < WANDER_MIN_PATH_M:
+                    self.stuck.append((r, name, k, round(float(moved), 3)))
+        if check:
+            self.window = self.path.copy()
         if now % 60_000 < 32:
             self.rss.append((now // 60_000, round(_rss_mb(), 1)))
 
