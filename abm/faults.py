@@ -112,6 +112,8 @@ class FaultInjector:
         self._lost_logged = 0
         self._bucket = 0
         self._first = True
+        self._side_key = None
+        self._side: list[tuple] = []
         self.counts = {"breakdown": 0, "magnet_bar": 0, "magnet_side": 0}
 
     @classmethod
@@ -202,16 +204,20 @@ class FaultInjector:
         rouse(sim, [handle])
 
     def _locks(self) -> list[tuple]:
+        """Bar locks by robot, then the breakable side link of each assembly by piece."""
         sim, book = self.sim, self.sim.book
         locks: list[tuple] = [("bar", r, p) for r, p in sorted(book.held.items())]
-        finals = sim.plan.finals
-        seen = set()
-        for g in book.group_of:
-            if len(g) > 1 and g not in seen:
-                seen.add(g)
-                if book.species_of[min(g)] not in finals:
-                    locks.append(("side", min(g), g))
-        return locks
+        if self._side_key is not book.group_of:  # the groups changed
+            self._side_key = book.group_of
+            finals = sim.plan.finals
+            seen, side = set(), []
+            for g in book.group_of:
+                if len(g) > 1 and g not in seen:
+                    seen.add(g)
+                    if book.species_of[min(g)] not in finals:
+                        side.append(("side", min(g), g))
+            self._side = sorted(side, key=lambda t: t[1])
+        return locks + self._side
 
     def _magnets(self, k: int) -> None:
         locks = self._locks()

@@ -125,6 +125,13 @@ class StochasticAssembly:
         self._bonds: list = []
         self._drawn: set = set()
         self._carried_cache = None
+        self._carried_arrays = None
+        species = self.plan.species
+        self._species_index = {sp: i for i, sp in enumerate(species)}
+        self._bondable = np.array(
+            [[self.plan.bond_for(a, b) is not None for b in species] for a in species]
+        )
+        self._q = np.zeros(0)
         self._locks: list[tuple[str, int, int]] = []
         self._rows: list[tuple] = []
         self.encounters = 0
@@ -184,13 +191,14 @@ class StochasticAssembly:
             order = sorted(range(len(groups)), key=lambda i: min(groups[i]))
             self._breakable = [groups[i] for i in order]
             self._bonds = [bonds[i] for i in order]
+            self._q = np.array([self.strategy.detach_probability(b) for b in self._bonds])
         return self._breakable, self._bonds
 
     def _detach(self, k: int) -> set[int]:
-        groups, bonds = self._breakable_groups()
+        groups, _bonds = self._breakable_groups()
         if not groups:
             return set()
-        hit = self.strategy.draw_detach(bonds, self.rng)
+        hit = self.rng.random(len(self._q)) < self._q  # = strategy.draw_detach(bonds, rng)
         if not hit.any():
             return set()
         touched: set[int] = set()
@@ -236,6 +244,12 @@ class StochasticAssembly:
             for q in book.group_of[p]:
                 out[q] = r
         self._carried_cache = (key, out)
+        index = self._species_index
+        self._carried_arrays = (
+            np.fromiter(out, dtype=np.int64, count=len(out)),
+            np.fromiter(out.values(), dtype=np.int64, count=len(out)),
+            np.array([index[book.species_of[q]] for q in out], dtype=np.int64),
+        )
         return out
 
     def _near(self, carried: dict[int, int]) -> bool:
@@ -244,17 +258,13 @@ class StochasticAssembly:
         Bounding circles within :data:`NEAR_M`: a cheap test on the cached
         poses that spares the Bullet contact query on most steps.
         """
-        pieces = np.fromiter(carried, dtype=np.int64, count=len(carried))
+        pieces, robot, species = self._carried_arrays
         xy = self.world.piece_poses()[pieces, :2]
         pairs = cKDTree(xy).query_pairs(NEAR_M, output_type="ndarray")
         if len(pairs) == 0:
             return False
-        book, plan = self.book, self.plan
-        for i, j in pairs.tolist():
-            a, b = int(pieces[i]), int(pieces[j])
-            if carried[a] != carried[b] and plan.bond_for(book.species_of[a], book.species_of[b]):
-                return True
-        return False
+        i, j = pairs[:, 0], pairs[:, 1]
+        return bool((self._bondable[species[i], species[j]] & (robot[i] != robot[j])).any())
 
     def _encounters(self, k: int, skip: set[int]) -> None:
         carried = self._carriers(skip)
