@@ -114,7 +114,7 @@ class World(StepMixin):
         p.setGravity(0, 0, 0, physicsClientId=c)
         p.setPhysicsEngineParameter(
             fixedTimeStep=CONTROL_STEP, numSubSteps=physics_substeps,
-            deterministicOverlappingPairs=1, numSolverIterations=50,
+            deterministicOverlappingPairs=1, numSolverIterations=50, physicsClientId=c,
         )  # fmt: skip
         self._robot_shape = p.createCollisionShape(
             p.GEOM_CYLINDER, radius=BODY_RADIUS, height=2 * ROBOT_HALF, physicsClientId=c
