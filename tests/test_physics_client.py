@@ -15,21 +15,30 @@ CLIENT_FREE = {"connect"}
 
 def _pybullet_calls_without_client(path: Path):
     tree = ast.parse(path.read_text())
-    aliases = {"p", "pybullet"}
+    imported = {
+        alias.asname or alias.name
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Import)
+        for alias in node.names
+        if alias.name == "pybullet"
+    }
+    if not imported:
+        return
+    aliases = set(imported)
     for node in ast.walk(tree):
         if isinstance(node, ast.Assign) and isinstance(node.value, ast.Attribute):
             value = node.value
-            if isinstance(value.value, ast.Name) and value.value.id in {"p", "pybullet"}:
+            if isinstance(value.value, ast.Name) and value.value.id in imported:
                 aliases |= {t.id for t in node.targets if isinstance(t, ast.Name)}
     for node in ast.walk(tree):
         if not isinstance(node, ast.Call):
             continue
         fn = node.func
         if isinstance(fn, ast.Attribute) and isinstance(fn.value, ast.Name):
-            if fn.value.id not in {"p", "pybullet"} or fn.attr in CLIENT_FREE:
+            if fn.value.id not in imported or fn.attr in CLIENT_FREE:
                 continue
             name = fn.attr
-        elif isinstance(fn, ast.Name) and fn.id in aliases - {"p", "pybullet"}:
+        elif isinstance(fn, ast.Name) and fn.id in aliases - imported:
             name = fn.id
         else:
             continue
