@@ -74,11 +74,19 @@ def yield20(seeds: int, out: str | None) -> None:
            "seeds_with_one": sum(c >= 1 for c in done)}, out)  # fmt: skip
 
 
-def exposure_rates(events, plan, end_s: float) -> dict:
-    """Unbonds and exposure (assembly-seconds) per breakable species, from the event log."""
+def exposure_rates(events, plan, end_s: float, initial: dict | None = None) -> dict:
+    """Unbonds and exposure (assembly-seconds) per species, from the event log.
+
+    Args:
+        events: ``events.csv`` as a DataFrame.
+        plan: The assembly plan.
+        end_s: End of the run (s).
+        initial: Base piece counts at the start (only the base species'
+            exposures need them).
+    """
     count: dict[str, int] = defaultdict(int)
     for b in plan.base_species:
-        count[b] = 0
+        count[b] = (initial or {}).get(b, 0)
     expo: dict[str, float] = defaultdict(float)
     unb: dict[str, int] = defaultdict(int)
     last = 0.0
@@ -111,7 +119,7 @@ def detach(seeds: int, rate: float, duration: float, out: str | None) -> None:
                       duration_s=duration, seed=seed, sample_interval_s=10.0, bond_prob=1.0,
                       detach_rate=rate)  # fmt: skip
         s = run_scenario(sc, None)
-        r = exposure_rates(s["events_table"], sc.plan, s["sim_time_s"])
+        r = exposure_rates(s["events_table"], sc.plan, s["sim_time_s"], dict(sc.pieces))
         for k, v in r["unbonds"].items():
             total_u[k] += v
         for k, v in r["exposure_s"].items():
