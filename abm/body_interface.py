@@ -194,6 +194,15 @@ class BodyInterface:
             self._magnet[r] = cmd.magnet
             self.world.set_bar_magnet(r, cmd.magnet)
 
+    def release_bar(self, r: int) -> None:
+        """Release and disarm robot ``r``'s bar magnet outside its controller (issue 5 hook).
+
+        A magnet failure or the releasing robot of a stochastic bond; the
+        command cache is kept in step so the controller's next arm is sent.
+        """
+        self._magnet[r] = False
+        self.world.set_bar_magnet(r, False)
+
     def apply_piece(self, p: int, cmd: PieceCommand) -> None:
         """Apply one piece's outward face and unlock commands."""
         if cmd.outward_face is not None and cmd.outward_face != self._outward[p]:
