@@ -207,9 +207,9 @@ class StateWatch:
             self.rss.append((now // 60_000, round(_rss_mb(), 1)))
 
 
-def soak(duration: float, robots: int, out: str | None) -> None:
-    """Both strategies with every fault on, invariants every step."""
-    for strategy in ("planned", "stochastic"):
+def soak(duration: float, robots: int, out: str | None, strategies=("planned", "stochastic")):
+    """Both strategies (or the given ones) with every fault on, invariants every step."""
+    for strategy in strategies:
         sc = Scenario(robots=robots, pieces={"1": 6, "2": 12, "3": 6, "4": 6}, strategy=strategy,
                       duration_s=duration, seed=0, sample_interval_s=10.0,
                       faults=SOAK_FAULTS)  # fmt: skip
@@ -238,6 +238,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=None)
     ap.add_argument("--robots", type=int, default=30)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--strategy", default=None, help="soak: one strategy only")
     a = ap.parse_args(argv)
     if a.check == "yield20":
         yield20(a.seeds, a.out)
@@ -246,7 +247,8 @@ def main(argv: list[str] | None = None) -> int:
     elif a.check == "packet_loss":
         packet_loss(a.seeds, a.out)
     else:
-        soak(a.duration or 3600.0, a.robots, a.out)
+        strategies = (a.strategy,) if a.strategy else ("planned", "stochastic")
+        soak(a.duration or 3600.0, a.robots, a.out, strategies)
     return 0
 
 
