@@ -165,8 +165,10 @@ class StateWatch:
     """A ``Simulation.step_hooks`` plug: stays in one state, wandering, memory by minute.
 
     A working robot is *stuck* when it stays more than :data:`STUCK_STEPS`
-    steps in a state other than the wander states, or travels less than
-    :data:`WANDER_MIN_PATH_M` in :data:`STUCK_STEPS` steps spent wandering.
+    steps in a state other than the wander states (issue 5's criterion), and
+    *jammed* when it travels less than :data:`WANDER_MIN_PATH_M` in
+    :data:`STUCK_STEPS` steps spent wandering (pushing its load against a
+    wall or a body the IR does not see).
     """
 
     def __init__(self, sim) -> None:
@@ -174,6 +176,7 @@ class StateWatch:
         self.state = [c.state for c in sim.robots]
         self.longest: dict[str, int] = defaultdict(int)
         self.stuck: list = []
+        self.jammed: list = []
         self.rss: list[tuple[int, float]] = []
         self.path = np.zeros(sim.n_robots)
         self.window = np.zeros(sim.n_robots)
@@ -200,7 +203,7 @@ class StateWatch:
             elif check and dwell >= STUCK_STEPS:
                 moved = self.path[r] - self.window[r]
                 if moved < WANDER_MIN_PATH_M:
-                    self.stuck.append((r, name, k, round(float(moved), 3)))
+                    self.jammed.append((r, name, k, round(float(moved), 3)))
         if check:
             self.window = self.path.copy()
         if now % 60_000 < 32:
@@ -224,6 +227,8 @@ def soak(duration: float, robots: int, out: str | None, strategies=("planned", "
                "completed": s["completed"], "possible": s["possible"],
                "broken": len(sim.broken_robots), "longest_steps": dict(watch.longest),
                "stuck_over_2000": watch.stuck[:20], "n_stuck": len(watch.stuck),
+               "jammed": watch.jammed[:20], "n_jammed": len(watch.jammed),
+               "robots_jammed": len({j[0] for j in watch.jammed}),
                "rss_mb_by_minute": watch.rss, "event_rows": len(sim.recorder.event_rows),
                "faults": {k: v for k, v in s.items() if k.startswith("faults_")},
                "wall_s": round(s["wall_time_s"], 1)}, out)  # fmt: skip

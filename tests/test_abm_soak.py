@@ -34,7 +34,7 @@ def test_short_soak_every_fault_on(strategy):
     _sim, summary, watch = _soak(strategy, 8, {"1": 2, "2": 4, "3": 2, "4": 2}, 2 * STUCK_STEPS
                                 * 0.032 + 5, faults, arena_radius=0.9)  # fmt: skip
     assert summary["steps"] > 2 * STUCK_STEPS
-    assert watch.stuck == []
+    assert watch.stuck == [] and watch.jammed == []
     assert summary["faults_magnet_bar"] + summary["faults_magnet_side"] > 0
     assert summary["packets_lost"] > 0
 
@@ -45,7 +45,9 @@ def test_full_soak_one_hour_30_robots(strategy):
     _sim, summary, watch = _soak(strategy, 30, {"1": 6, "2": 12, "3": 6, "4": 6}, 3600.0,
                                 SOAK_FAULTS)  # fmt: skip
     assert summary["sim_time_s"] == pytest.approx(3600.0, abs=0.1)
-    assert watch.stuck == []
+    assert watch.stuck == []  # no stay over 2000 steps in a state with a timeout
+    # watch.jammed (wandering robots that hardly move) is reported, not asserted:
+    # see docs/stochastic.md, "Soak"
     rss = dict(watch.rss)
     # memory flat after the first minutes (the event log itself grows by a few MB)
     assert rss[max(rss)] - rss[10] < 64
