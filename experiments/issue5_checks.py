@@ -51,10 +51,10 @@ def _emit(row: dict, out: str | None) -> None:
             fh.write(line + "\n")
 
 
-def yield20(seeds: int, out: str | None) -> None:
+def yield20(seeds: int, out: str | None, first: int = 0) -> None:
     """Completed puzzles in 30 minutes with the default stochastic parameters."""
     done = []
-    for seed in range(seeds):
+    for seed in range(first, first + seeds):
         sc = Scenario(
             robots=20,
             pieces={"1": 4, "2": 8, "3": 4, "4": 4},
@@ -239,6 +239,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("check", choices=["yield20", "detach", "packet_loss", "soak"])
     ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--first-seed", type=int, default=0)
     ap.add_argument("--detach-rate", type=float, default=0.05)
     ap.add_argument("--duration", type=float, default=None)
     ap.add_argument("--robots", type=int, default=30)
@@ -246,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--strategy", default=None, help="soak: one strategy only")
     a = ap.parse_args(argv)
     if a.check == "yield20":
-        yield20(a.seeds, a.out)
+        yield20(a.seeds, a.out, a.first_seed)
     elif a.check == "detach":
         detach(a.seeds, a.detach_rate, a.duration or 1800.0, a.out)
     elif a.check == "packet_loss":
