@@ -104,6 +104,21 @@ def _section(folder: Path, root: Path) -> str:
     return "\n".join(out) if len(out) > 1 else ""
 
 
+def _order_key(folder: Path, root: Path) -> tuple[str, str]:
+    """Sort sections by the title of the nearest ``findings.json`` above (Experiment 1, 2...)."""
+    for parent in (folder, *folder.parents):
+        findings = parent / "findings.json"
+        if findings.exists():
+            try:
+                title = str(json.loads(findings.read_text(encoding="utf-8")).get("title", ""))
+            except ValueError:
+                title = ""
+            return title, str(folder.relative_to(root))
+        if parent == root:
+            break
+    return "", str(folder.relative_to(root))
+
+
 def build_report(results_dir: str | Path) -> Path:
     """Write ``report.html`` for a results folder and return its path.
 
@@ -125,7 +140,8 @@ def build_report(results_dir: str | Path) -> Path:
         dirs[:] = sorted(d for d in dirs if d not in SKIP_DIRS and not d.startswith("."))
         section = _section(Path(folder), root)
         if section:
-            sections.append(section)
+            sections.append((_order_key(Path(folder), root), section))
+    sections = [html_text for _key, html_text in sorted(sections)]
     if not sections:
         raise ConfigError(f"results folder {str(root)!r} holds no figures, tables or findings")
     stamp = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
