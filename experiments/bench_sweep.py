@@ -7,7 +7,7 @@ seconds each, and prints ``efficiency = T1 / (2 T2)`` (target >= 0.90).
 Workloads: ``crn`` (default): exact SSA trajectories of the report's plan as a
 reversible stochastic network with many pieces, the horizon calibrated so one
 replicate takes ``seconds`` on this machine; ``abm``: the report's scenario in
-the robot simulation, ``50 x seconds`` simulated seconds each; ``toy``: a
+the robot simulation, ``120 x seconds`` simulated seconds each; ``toy``: a
 CPU-bound stand-in (``experiments.toy_jobs.birth_curve`` with ``busy_s``).
 
 Run: ``swarm-assembly bench sweep`` or ``python -m experiments.bench_sweep
@@ -29,7 +29,7 @@ import pandas as pd
 
 from experiments.sweep import run_sweep
 
-ABM_SIM_S_PER_WALL_S = 50.0
+ABM_SIM_S_PER_WALL_S = 120.0
 """Rough real-time factor of the report's scenario, to size ``abm`` replicates."""
 
 
