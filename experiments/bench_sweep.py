@@ -6,9 +6,9 @@ seconds each, and prints ``efficiency = T1 / (2 T2)`` (target >= 0.90).
 
 Workloads: ``crn`` (default): exact SSA trajectories of the report's plan as a
 reversible stochastic network with many pieces, the horizon calibrated so one
-replicate takes ``seconds`` on this machine; ``abm``: the report's scenario in
-the robot simulation, ``120 x seconds`` simulated seconds each; ``toy``: a
-CPU-bound stand-in (``experiments.toy_jobs.birth_curve`` with ``busy_s``).
+replicate takes ``seconds`` on this machine; ``abm``: the robot simulation
+(4 robots, 2 puzzles' worth), ``80 x seconds`` simulated seconds each; ``toy``:
+a CPU-bound stand-in (``experiments.toy_jobs.birth_curve`` with ``busy_s``).
 
 Run: ``swarm-assembly bench sweep`` or ``python -m experiments.bench_sweep
 [--json] [--replicates N] [--seconds S] [--workload crn|abm|toy]``.
@@ -29,8 +29,11 @@ import pandas as pd
 
 from experiments.sweep import run_sweep
 
-ABM_SIM_S_PER_WALL_S = 120.0
-"""Rough real-time factor of the report's scenario, to size ``abm`` replicates."""
+ABM_SIM_S_PER_WALL_S = 80.0
+"""Rough real-time factor of 4 robots with 2 puzzles' worth, to size ``abm`` replicates.
+
+That population never completes (its robots deadlock), so every replicate
+runs its full duration and the replicates take about the same time."""
 
 
 def _calibrated_crn_job(seconds: float) -> dict:
@@ -59,7 +62,7 @@ def _write_config(path: Path, workload: str, replicates: int, seconds: float) ->
         base = "\n".join(f"{k} = {json.dumps(v)}" for k, v in job.items())
         kind = "crn"
     elif workload == "abm":
-        base = f"robots = 4\npuzzles = 1\nduration_s = {ABM_SIM_S_PER_WALL_S * seconds:.1f}"
+        base = f"robots = 4\npuzzles = 2\nduration_s = {ABM_SIM_S_PER_WALL_S * seconds:.1f}"
         kind = "abm"
     else:
         base = f'target = "experiments.toy_jobs:birth_curve"\nbusy_s = {seconds}'
