@@ -9,6 +9,7 @@ returns into Bullet constraints.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -18,6 +19,10 @@ DISTANCE_TOLERANCE = 0.02
 """Report: magnets lock within 2 cm (m)."""
 AXIS_TOLERANCE = 0.2
 """Report: and with their axes within 0.2 rad of anti-parallel (rad)."""
+SMALL_SIDE_SEARCH = 24
+"""Up to this many armed side magnets the search runs in plain Python
+(:func:`side_candidates_small`): NumPy's and the k-d tree's per-call overhead
+dominates there."""
 
 
 class ConnectorRule:
@@ -112,3 +117,59 @@ def side_candidates(
     ok = (d < distance) & (cos_opp >= np.cos(axis_tolerance))
     order = np.lexsort((j[ok], i[ok], d[ok]))
     return [(int(a), int(b)) for a, b in zip(i[ok][order], j[ok][order], strict=True)]
+
+
+def side_candidates_small(
+    centre: list[list[float]],
+    cos_yaw: list[float],
+    sin_yaw: list[float],
+    local_pos: list[tuple[float, float]],
+    local_axis: list[tuple[float, float]],
+    distance: float,
+    axis_tolerance: float,
+) -> list[tuple[int, int]]:
+    """:func:`side_candidates` in plain Python for a few magnets, from piece frames.
+
+    Every magnet's world origin and axis are computed with the same operations,
+    in the same order, as the world's NumPy path (``centre + R(yaw) local``),
+    and the pairs kept are those with ``d < distance`` and opposed axes, ``d``
+    and the axis cosine computed as :func:`side_candidates` does. The k-d tree
+    there only preselects pairs with ``d**2 <= distance**2`` (a superset of
+    ``d < distance``: the square root is correctly rounded and monotone), so the
+    result is the same list, in the same order.
+
+    Args:
+        centre: per magnet, its piece's (x, y).
+        cos_yaw: per magnet, ``np.cos`` of its piece's yaw.
+        sin_yaw: per magnet, ``np.sin`` of its piece's yaw.
+        local_pos: per magnet, its origin in the piece frame.
+        local_axis: per magnet, its outward unit axis in the piece frame.
+        distance: distance tolerance (m).
+        axis_tolerance: axis tolerance (rad).
+
+    Returns:
+        ``(i, j)`` with i < j, sorted by distance then indices.
+    """
+    k = len(centre)
+    if k < 2:
+        return []
+    px, py, ax, ay = [], [], [], []
+    for (x, y), cs, sn, (lx, ly), (ux, uy) in zip(
+        centre, cos_yaw, sin_yaw, local_pos, local_axis, strict=True
+    ):
+        px.append(x + (cs * lx - sn * ly))
+        py.append(y + (sn * lx + cs * ly))
+        ax.append(cs * ux - sn * uy)
+        ay.append(sn * ux + cs * uy)
+    cos_tol = float(np.cos(axis_tolerance))
+    sqrt = math.sqrt
+    found = []
+    for i in range(k - 1):
+        xi, yi, axi, ayi = px[i], py[i], ax[i], ay[i]
+        for j in range(i + 1, k):
+            dx, dy = xi - px[j], yi - py[j]
+            d = sqrt(dx * dx + dy * dy)
+            if d < distance and -(axi * ax[j] + ayi * ay[j]) >= cos_tol:
+                found.append((d, i, j))
+    found.sort()
+    return [(i, j) for _, i, j in found]

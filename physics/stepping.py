@@ -16,7 +16,12 @@ from scipy.spatial import cKDTree
 from physics._kernels import drive, pose_check, predict
 from physics.arena import WALL_THICKNESS
 from physics.errors import PhysicsError
-from physics.magnets import bar_candidates, side_candidates
+from physics.magnets import (
+    SMALL_SIDE_SEARCH,
+    bar_candidates,
+    side_candidates,
+    side_candidates_small,
+)
 from physics.puzzle import FACE_AXES, PIECE_SIZE, PIECE_THICKNESS, face_world, snap_pose
 from physics.robot import BAR_LENGTH, BODY_HEIGHT, SERVO_MAX_SPEED, wheel_twist
 
@@ -51,6 +56,8 @@ UNDISTURBED = 1e-9
 
 _FACE_POS = {f: np.array(a) * (PIECE_SIZE / 2) for f, a in FACE_AXES.items()}
 _FACE_AXIS = {f: np.array(a) for f, a in FACE_AXES.items()}
+_FACE_POS_T = {f: tuple(v.tolist()) for f, v in _FACE_POS.items()}
+_FACE_AXIS_T = {f: tuple(v.tolist()) for f, v in _FACE_AXIS.items()}
 
 
 @dataclass
@@ -234,16 +241,23 @@ class StepMixin:
         if len(armed) < 2:
             return
         idx = np.array([q for q, _ in armed])
-        lpos = np.array([_FACE_POS[f] for _, f in armed])
-        laxis = np.array([_FACE_AXIS[f] for _, f in armed])
         yaw = self._ppose[idx, 2]
         cs, sn = np.cos(yaw), np.sin(yaw)
+        if len(armed) <= SMALL_SIDE_SEARCH:
+            pairs = side_candidates_small(
+                self._ppose[idx, :2].tolist(), cs.tolist(), sn.tolist(),
+                [_FACE_POS_T[f] for _, f in armed], [_FACE_AXIS_T[f] for _, f in armed],
+                self._dist_tol, self._axis_tol,
+            )  # fmt: skip
+        else:
+            lpos = np.array([_FACE_POS[f] for _, f in armed])
+            laxis = np.array([_FACE_AXIS[f] for _, f in armed])
 
-        def rot(v: np.ndarray) -> np.ndarray:
-            return np.stack([cs * v[:, 0] - sn * v[:, 1], sn * v[:, 0] + cs * v[:, 1]], axis=1)
+            def rot(v: np.ndarray) -> np.ndarray:
+                return np.stack([cs * v[:, 0] - sn * v[:, 1], sn * v[:, 0] + cs * v[:, 1]], axis=1)
 
-        wpos = self._ppose[idx, :2] + rot(lpos)
-        pairs = side_candidates(wpos, rot(laxis), self._dist_tol, self._axis_tol)
+            wpos = self._ppose[idx, :2] + rot(lpos)
+            pairs = side_candidates(wpos, rot(laxis), self._dist_tol, self._axis_tol)
         for i, j in pairs:
             (a, fa), (b, fb) = armed[i], armed[j]
             if (a, fa) in bonds.side or (b, fb) in bonds.side or b in bonds.group(a):

@@ -181,3 +181,33 @@ def test_released_pair_locks_again_only_after_leaving_position():
         for _ in range(30):
             locks += world.step().locks
         assert locks == [("side", 0, 1)]
+
+
+def test_side_candidates_small_equals_kdtree_search():
+    """The plain-Python search returns the k-d tree search's pairs, in its order."""
+    from physics.magnets import side_candidates, side_candidates_small
+    from physics.stepping import _FACE_AXIS, _FACE_AXIS_T, _FACE_POS, _FACE_POS_T
+
+    rng = np.random.default_rng(1)
+    faces = list(_FACE_POS)
+    hits = 0
+    for _ in range(2000):
+        k = int(rng.integers(2, 12))
+        c = rng.uniform(-0.08, 0.08, (k, 2))
+        yaw = rng.choice([0.0, np.pi, np.pi / 2], k) + rng.normal(0.0, 0.15, k)
+        fs = rng.choice(faces, k)
+        cs, sn = np.cos(yaw), np.sin(yaw)
+        lpos = np.array([_FACE_POS[f] for f in fs])
+        lax = np.array([_FACE_AXIS[f] for f in fs])
+
+        def rot(v, cs=cs, sn=sn):
+            return np.stack([cs * v[:, 0] - sn * v[:, 1], sn * v[:, 0] + cs * v[:, 1]], axis=1)
+
+        ref = side_candidates(c + rot(lpos), rot(lax), 0.02, 0.2)
+        got = side_candidates_small(
+            c.tolist(), cs.tolist(), sn.tolist(), [_FACE_POS_T[f] for f in fs],
+            [_FACE_AXIS_T[f] for f in fs], 0.02, 0.2,
+        )  # fmt: skip
+        assert got == ref
+        hits += len(ref)
+    assert hits > 100
