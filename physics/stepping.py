@@ -53,6 +53,9 @@ RESYNC_STEPS = 64
 """Every this many steps every robot's pose is fetched from Bullet."""
 UNDISTURBED = 1e-9
 """A fetched robot pose this close to the predicted one (m, rad) means its velocity held."""
+SMALL_REFRESH = 16
+"""Up to this many fetched bodies of a kind, the pose cache's disturbance tests
+run in plain Python (NumPy's per-call overhead dominates on a handful)."""
 
 _FACE_POS = {f: np.array(a) * (PIECE_SIZE / 2) for f, a in FACE_AXES.items()}
 _FACE_AXIS = {f: np.array(a) for f, a in FACE_AXES.items()}
@@ -186,26 +189,51 @@ class StepMixin:
                     [self.robot_body_ids[r] for r in ridx], ROBOT_Z, "robot", ridx
                 )
                 # a robot whose pose is the predicted one kept the velocity it was sent
-                off = np.abs(fetched - pose[ridx])
-                off[:, 2] = np.minimum(off[:, 2], 2 * np.pi - off[:, 2])
-                moved_off = off.max(axis=1) > UNDISTURBED
-                self._vel_dirty[np.asarray(ridx)[moved_off]] = True
+                if len(ridx) <= SMALL_REFRESH:  # the same test in plain Python
+                    dirty = self._vel_dirty
+                    two_pi = 2 * np.pi
+                    for r, (fx, fy, fh), (px, py, ph) in zip(
+                        ridx, fetched.tolist(), pose[ridx].tolist(), strict=True
+                    ):
+                        oh = abs(fh - ph)
+                        if max(abs(fx - px), abs(fy - py), min(oh, two_pi - oh)) > UNDISTURBED:
+                            dirty[r] = True
+                else:
+                    off = np.abs(fetched - pose[ridx])
+                    off[:, 2] = np.minimum(off[:, 2], 2 * np.pi - off[:, 2])
+                    moved_off = off.max(axis=1) > UNDISTURBED
+                    self._vel_dirty[np.asarray(ridx)[moved_off]] = True
                 pose[ridx] = fetched
             self._rpose = pose
         if not self.n_pieces:
             return
         pib = self._piece_of_body
-        touched = {pib[b] for b in touched if b in pib}
-        touched.update(np.nonzero(self._carried)[0].tolist())
-        if not touched:
+        pushed = {pib[b] for b in touched if b in pib}
+        carried = self._carried
+        if not pushed and not carried.any():
             return
+        touched = set(pushed)
+        touched.update(np.nonzero(carried)[0].tolist())
         idx = sorted(touched)
         ids = [self.piece_body_ids[i] for i in idx]
         self._ppose[idx] = self._fetch(ids, PIECE_Z, "piece", idx)
-        moved = (self._ppose[idx] != self._pprev[idx]).any(axis=1) & ~self._carried[idx]
-        if moved.any():
+        if len(idx) <= SMALL_REFRESH:  # the same test in plain Python
+            # only free pieces can have been pushed; carried ones move with their carrier
+            free = [k for k, q in enumerate(idx) if not carried[q]]
+            if not free:
+                return
+            fq = [idx[k] for k in free]
+            moved = [
+                k for k, a, b in zip(
+                    free, self._ppose[fq].tolist(), self._pprev[fq].tolist(), strict=True
+                ) if a != b
+            ]  # fmt: skip
+        else:
+            moved_mask = (self._ppose[idx] != self._pprev[idx]).any(axis=1) & ~carried[idx]
+            moved = np.nonzero(moved_mask)[0].tolist()
+        if moved:
             self._pose_version += 1
-        for k in np.nonzero(moved)[0].tolist():  # floor friction: a pushed piece stops
+        for k in moved:  # floor friction: a pushed piece stops
             p.resetBaseVelocity(ids[k], (0, 0, 0), (0, 0, 0), physicsClientId=c)
 
     def resync(self) -> None:
