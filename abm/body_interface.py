@@ -4,7 +4,9 @@
 backend during a run. Per control step it
 
 - reads the IR sensors of all robots at once (one vectorised call) and the
-  servo angles, and builds each robot's :class:`~abm.seam.RobotSensors`;
+  servo angles, and builds each robot's :class:`~abm.seam.RobotSensors`
+  (with ``stall_escape`` on, also each robot's ``stalled`` flag, vectorised
+  from the poses cached for the radio: no extra physics call);
 - builds :class:`~abm.seam.PieceSensors` for the awake pieces;
 - applies the commands: all wheel speeds in one call, servo targets and
   magnet arm/release only when they change;
@@ -26,9 +28,11 @@ import numpy as np
 
 from abm.braitenberg import braitenberg_speeds
 from abm.seam import PieceCommand, PieceSensors, Received, RobotCommand, RobotSensors
+from abm.states import STALL_FRACTION, STALL_MIN_SPEED
 from physics.magnets import ConnectorRule
 from physics.puzzle import FACE_AXES, default_outward_face
 from physics.radio_geometry import report_directions
+from physics.robot import MAX_WHEEL_SPEED, WHEEL_RADIUS
 from reactions.plan import AssemblyPlan
 
 
@@ -46,6 +50,9 @@ class RobotSensorsWithAvoidance(RobotSensors):
 
     braitenberg: tuple[float, float] | None = None
 
+
+STEP_S = 0.032
+"""Control step (s): the commanded distance of a step is ``speed * WHEEL_RADIUS * STEP_S``."""
 
 FACE_ANGLE = {f: math.atan2(a[1], a[0]) for f, a in FACE_AXES.items()}
 """Angle of each face's outward axis in the piece frame (rad)."""
@@ -105,10 +112,15 @@ class BodyInterface:
         world: The physics world (``physics.World``).
         n_robots: Number of robots.
         n_pieces: Number of pieces.
+        stall_escape: Compute :attr:`~abm.seam.RobotSensors.stalled` (the
+            opt-in stall escape); off, every robot reads ``stalled=False``
+            at no cost.
     """
 
-    def __init__(self, world, n_robots: int, n_pieces: int) -> None:
+    def __init__(self, world, n_robots: int, n_pieces: int, stall_escape: bool = False) -> None:
         self.world = world
+        self.stall_escape = stall_escape
+        self._stall_xy: np.ndarray | None = None
         self.n_robots = n_robots
         self.n_pieces = n_pieces
         self._servo_target = [None] * n_robots
@@ -142,6 +154,14 @@ class BodyInterface:
         angles = self._read_servos()
         empty = ()
         get = inboxes.get
+        if self.stall_escape:
+            stalled = self.stalled().tolist()
+            return [
+                RobotSensorsWithAvoidance(
+                    step, ir[r], r in held, angles[r], get(r, empty), tuple(wheels[r]), stalled[r]
+                )
+                for r in range(self.n_robots)
+            ]
         return [
             RobotSensorsWithAvoidance(
                 step,
@@ -153,6 +173,29 @@ class BodyInterface:
             )
             for r in range(self.n_robots)
         ]
+
+    def stalled(self) -> np.ndarray:
+        """Which robots stalled in the last step, shape ``(R,)`` of bool.
+
+        A robot stalled when its commanded forward speed (mean of the staged
+        wheel speeds, clamped as the world clamps them) was at least
+        ``STALL_MIN_SPEED`` and it moved less than ``STALL_FRACTION`` of the
+        commanded distance. The displacement comes from the robot positions
+        cached by :meth:`positions` (the radio's poses of the last step); the
+        first call only records them (all False). Call it once per step,
+        before :meth:`apply_robots`.
+        """
+        R = self.n_robots
+        xy = self._origin[:R].copy()
+        prev, self._stall_xy = self._stall_xy, xy
+        if prev is None:
+            return np.zeros(R, dtype=bool)
+        left = np.clip(self._left, -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED)
+        right = np.clip(self._right, -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED)
+        forward = 0.5 * (left + right)
+        expected = forward * WHEEL_RADIUS * STEP_S
+        moved = np.hypot(*(xy - prev).T)
+        return (forward >= STALL_MIN_SPEED) & (moved < STALL_FRACTION * expected)
 
     def _read_servos(self) -> list[float]:
         world = self.world

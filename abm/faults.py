@@ -70,6 +70,8 @@ class BrokenRobot:
         self.strategy = ctrl.strategy
         self.carried_type = "0"
         self.transitions: list = []
+        self.escapes: list = []  # a broken robot never escapes a stall
+        self.n_escapes = getattr(ctrl, "n_escapes", 0)
         self._released = False
 
     def step(self, sensors) -> RobotCommand:

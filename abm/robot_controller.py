@@ -12,6 +12,10 @@ ROTATE_PIECE), and the type and id of the robot it pairs with.
 Back-ups ("backs up for 200 time steps and then reverts") are manoeuvres:
 the robot stays in the state that timed out while it backs up, then the
 transition is made.
+
+Opt-in, not in the report (``stall_escape``): a robot stalled for
+STALL_STEPS steps in a wander state (SEARCH_FOR_PIECE, SEARCH_FOR_ROBOT)
+backs up 25 steps, spins 25 and resumes the same state.
 """
 
 from __future__ import annotations
@@ -42,6 +46,7 @@ from abm.states import (
     SPIN_SPEED_SLOW,
     SPIN_STALL_ANGLE,
     SPIN_STALL_STEPS,
+    STALL_STEPS,
     STATE_TIMEOUT_STEPS,
     PieceState,
     RobotState,
@@ -94,6 +99,8 @@ class RobotController:
         robot_id: The robot's unique id (robots are ``0..R-1``).
         plan: The assembly plan.
         strategy: The strategy; default :class:`PlannedStrategy`.
+        stall_escape: Escape from a stall in the wander states (opt-in, not
+            in the report; ``docs/controllers.md``).
 
     Attributes:
         state: The current :class:`RobotState`.
@@ -103,10 +110,23 @@ class RobotController:
         carried_id: Id of the piece under the magnet or targeted (-1 none).
         partner_id: Robot paired with (-1 none); ``partner_type`` its species.
         flipped: The carried piece 2 is turned by pi (report 3.1.5).
+        escapes: Steps at which a stall escape began, since last drained
+            (always empty with ``stall_escape`` off).
+        n_escapes: Stall escapes in the run so far.
     """
 
-    def __init__(self, robot_id: int, plan: AssemblyPlan, strategy: Strategy | None = None) -> None:
+    def __init__(
+        self,
+        robot_id: int,
+        plan: AssemblyPlan,
+        strategy: Strategy | None = None,
+        stall_escape: bool = False,
+    ) -> None:
         self.robot_id = robot_id
+        self.stall_escape = stall_escape
+        self.escapes: list[int] = []
+        self.n_escapes = 0
+        self._stalled_for = 0
         self.plan = plan
         self.strategy = strategy if strategy is not None else PlannedStrategy(plan)
         self.state = RS.SEARCH_FOR_PIECE
@@ -182,7 +202,7 @@ class RobotController:
             self._direction = best.direction
             self._enter(RS.ALIGN_WITH_PIECE)
             return _stop()
-        return RobotCommand(*self._avoid(s))
+        return self._wander(s)
 
     # --- 3.1.2 ----------------------------------------------------------------
     def _align_with_piece(self, s: RobotSensors) -> RobotCommand:
@@ -233,7 +253,7 @@ class RobotController:
             return self._give_up_piece(release=True)  # the piece has come off
         rec = self._compatible_robot(s) if self.strategy.pairs_robots else None
         if rec is None:
-            return RobotCommand(*self._avoid(s))
+            return self._wander(s)
         m = rec.message
         self.partner_id, self.partner_type = m.sender, m.piece_type
         self.is_robot1 = self.robot_id < m.sender
@@ -362,6 +382,29 @@ class RobotController:
         self._entered = self._last_heard = self._now
         self._begun = False
         self._spin_flip, self._stall_ref = 1, None
+        self._stalled_for = 0
+
+    def _wander(self, s: RobotSensors) -> RobotCommand:
+        """Equation (1); with ``stall_escape``, back up and spin after STALL_STEPS stalled steps.
+
+        The escape is the report's separation manoeuvre (3.1.9): back up
+        SEPARATE_BACKUP_STEPS, spin SEPARATE_SPIN_STEPS; the robot stays in
+        its wander state throughout and resumes it (no transition).
+        """
+        if self.stall_escape:
+            self._stalled_for = self._stalled_for + 1 if s.stalled else 0
+            if self._stalled_for >= STALL_STEPS:
+                self._stalled_for = 0
+                self.escapes.append(self._now)
+                self.n_escapes += 1
+                self._maneuver.extend(
+                    [
+                        [SEPARATE_BACKUP_STEPS, -BACKUP_SPEED, -BACKUP_SPEED],
+                        [SEPARATE_SPIN_STEPS, -SEPARATE_SPIN_SPEED, SEPARATE_SPIN_SPEED],
+                    ]
+                )
+                return self._next_maneuver_command()
+        return RobotCommand(*self._avoid(s))
 
     def _spin(self) -> RobotCommand:
         """Turn towards the target's emitter; reverse if the turn is blocked.

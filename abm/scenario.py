@@ -17,6 +17,7 @@ TOML layout (every key optional; unknown keys are an error)::
     bond_prob = 0.5             # stochastic strategy only: one number or a table per bond
     detach_rate = 3.125e-4      # stochastic: detachment rate (1/s), one or per bond
     release_final = true        # stochastic: completed assemblies leave circulation
+    stall_escape = false        # opt-in, not in the report: wander robots escape stalls
 
     [pieces]
     "1" = 1
@@ -103,6 +104,8 @@ class Scenario:
         detach_rate: Stochastic strategy: detachment rate (1/s), one or per bond.
         release_final: Stochastic strategy: completed assemblies are released
             and leave circulation.
+        stall_escape: Opt-in, not in the report: a robot stalled in a wander
+            state backs up and spins (``docs/controllers.md``); off by default.
     """
 
     robots: int = 4
@@ -117,6 +120,7 @@ class Scenario:
     bond_prob: float | Mapping[str, float] | None = None
     detach_rate: float | Mapping[str, float] | None = None
     release_final: bool = True
+    stall_escape: bool = False
 
     def __post_init__(self) -> None:
         if not isinstance(self.plan, AssemblyPlan):
@@ -163,6 +167,8 @@ class Scenario:
             raise ScenarioError(
                 f"release_final={self.release_final!r} is invalid; valid: true/false"
             )
+        if not isinstance(self.stall_escape, bool):
+            raise ScenarioError(f"stall_escape={self.stall_escape!r} is invalid; valid: true/false")
         from abm.stochastic import strategy_params
 
         strategy_params(self)  # validates the stochastic parameters (ScenarioError)
@@ -211,6 +217,7 @@ class Scenario:
             "bond_prob": _plain(self.bond_prob),
             "detach_rate": _plain(self.detach_rate),
             "release_final": self.release_final,
+            "stall_escape": self.stall_escape,
         }
 
     @classmethod
@@ -295,6 +302,7 @@ _SIMPLE = (
     "bond_prob",
     "detach_rate",
     "release_final",
+    "stall_escape",
 )
 _KEYS = {*_SIMPLE, "puzzles", "pieces", "plan", "faults"}
 SCENARIO_KEYS = frozenset(_KEYS)

@@ -60,6 +60,10 @@ class RobotSensors:
             robot, precomputed for all robots at once with
             ``abm.braitenberg.braitenberg_speeds``; None: the controller
             computes it from ``ir``.
+        stalled: In the last step the robot was commanded forward (mean
+            wheel speed >= ``STALL_MIN_SPEED``) but moved less than
+            ``STALL_FRACTION`` of the commanded distance. Only computed when
+            the scenario's ``stall_escape`` is on (always False otherwise).
     """
 
     step: int
@@ -68,6 +72,7 @@ class RobotSensors:
     servo_angle: float
     inbox: tuple[Received, ...] = ()
     braitenberg: tuple[float, float] | None = None
+    stalled: bool = False
 
 
 @dataclass

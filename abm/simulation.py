@@ -71,7 +71,7 @@ def _controller_factories(scenario: Scenario):
         strategy = make_strategy(scenario.strategy, scenario.plan)
 
     def robot(r: int):
-        return RobotController(r, scenario.plan, strategy)
+        return RobotController(r, scenario.plan, strategy, stall_escape=scenario.stall_escape)
 
     def piece(agent_id: int, piece_type: str):
         return PieceController(agent_id, piece_type, scenario.plan)
@@ -144,7 +144,7 @@ class Simulation:
                 f"{R} robots and {P} pieces do not fit in an arena of circumradius "
                 f"{arena.circumradius:.3f} m; valid: fewer bodies or a larger arena_radius"
             ) from err
-        self.body = BodyInterface(self.world, R, P)
+        self.body = BodyInterface(self.world, R, P, stall_escape=scenario.stall_escape)
         self.robots = [make_robot(r) for r in range(R)]
         self.pieces = PieceAgents(
             [make_piece(R + p, t) for p, t in enumerate(self.piece_types)], R, event_driven
@@ -250,6 +250,7 @@ class Simulation:
 
     def _log_transitions(self, now: int) -> None:
         rec = self.recorder
+        stall = self.scenario.stall_escape
         for r, ctrl in enumerate(self.robots):
             tr = ctrl.transitions
             if tr:
@@ -257,6 +258,11 @@ class Simulation:
                     rec.event(now, "robot_state", robot=r, from_state=_name(a), to_state=_name(b))
                 tr.clear()
                 self._robot_state[r] = ctrl.state.value
+            esc = ctrl.escapes if stall else None
+            if esc:
+                for _step in esc:
+                    rec.event(now, "escape", robot=r, from_state=ctrl.state.value)
+                esc.clear()
         for p, a, b in self.pieces.drain_transitions():
             rec.event(now, "piece_state", piece=p, from_state=a, to_state=b)
 
@@ -361,6 +367,11 @@ class Simulation:
             "species_final": self.book.species_counts(),
             "packets_lost": self.radio.lost,
             "version": VERSION,
+            **(
+                {"stall_escapes": sum(c.n_escapes for c in self.robots)}
+                if self.scenario.stall_escape
+                else {}
+            ),
             **{key: v for h in self.hooks for key, v in h.summary().items()},
         }
 

@@ -64,6 +64,18 @@ SEPARATE_BACKUP_STEPS = 25
 SEPARATE_SPIN_STEPS = 25
 """... and then spins for 25 steps (report 3.1.9)."""
 
+# --- Stall escape (opt-in, not in the report; docs/controllers.md) -------------
+STALL_STEPS = 50
+"""Consecutive stalled steps (1.6 s) in a wander state before the escape manoeuvre
+(back up SEPARATE_BACKUP_STEPS, spin SEPARATE_SPIN_STEPS) when ``stall_escape`` is on."""
+
+STALL_MIN_SPEED = 2.0
+"""A step counts as stalled only when the commanded forward wheel speed (the mean
+of the two wheels, rad/s) is at least this: 1.4 mm per step."""
+
+STALL_FRACTION = 0.2
+"""... and the robot moved less than this fraction of the commanded distance."""
+
 # --- Piece error check (report 3.2.2) ------------------------------------------
 CLAIMED_TIMEOUT_STEPS = 200
 """A CLAIMED piece that stays unlocked for more than 200 steps reverts to FREE."""

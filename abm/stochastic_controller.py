@@ -194,12 +194,17 @@ class StochasticRobotController(RobotController):
         robot_id: The robot's unique id.
         plan: The assembly plan.
         strategy: A :class:`StochasticStrategy` (default: its defaults).
+        stall_escape: As :class:`~abm.robot_controller.RobotController`.
     """
 
     def __init__(
-        self, robot_id: int, plan: AssemblyPlan, strategy: StochasticStrategy | None = None
+        self,
+        robot_id: int,
+        plan: AssemblyPlan,
+        strategy: StochasticStrategy | None = None,
+        stall_escape: bool = False,
     ) -> None:
-        super().__init__(robot_id, plan, strategy or StochasticStrategy(plan))
+        super().__init__(robot_id, plan, strategy or StochasticStrategy(plan), stall_escape)
 
     def bonded(self, step: int, bond: Bond, partner_id: int = -1) -> None:
         """The assembly this robot carries has bonded by ``bond`` (the draw succeeded).
@@ -219,6 +224,7 @@ class StochasticRobotController(RobotController):
             )
         a, b = bond.reactants
         self._now = step
+        self._maneuver.clear()  # a stall escape in progress (stall_escape) ends here
         self.partner_type = b if mine == a else a
         self.partner_id = partner_id
         self.lock_type = bond.product
