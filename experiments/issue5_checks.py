@@ -13,7 +13,9 @@ with CHECK one of:
   loss 0, 0.1, ..., 0.5, seeds 0..N-1: seeds that complete, mean yield;
 - ``soak``: 1 simulated hour (``--duration``), 30 robots, 6 puzzles' worth,
   every fault on, both strategies: invariants re-derived every step, the
-  longest stay of a working robot in one state, resident memory by minute.
+  longest stay of a working robot in one state, resident memory by minute,
+  jammed wandering windows (``--no-faults``: faults off; ``--stall-escape``:
+  the opt-in stall escape on).
 
 Prints one JSON object per line (and appends them to ``--out``).
 """
@@ -210,12 +212,21 @@ class StateWatch:
             self.rss.append((now // 60_000, round(_rss_mb(), 1)))
 
 
-def soak(duration: float, robots: int, out: str | None, strategies=("planned", "stochastic")):
-    """Both strategies (or the given ones) with every fault on, invariants every step."""
+def soak(
+    duration: float,
+    robots: int,
+    out: str | None,
+    strategies=("planned", "stochastic"),
+    *,
+    faults: bool = True,
+    stall_escape: bool = False,
+):
+    """Both strategies (or the given ones) with every fault on (or off), invariants every step."""
     for strategy in strategies:
         sc = Scenario(robots=robots, pieces={"1": 6, "2": 12, "3": 6, "4": 6}, strategy=strategy,
                       duration_s=duration, seed=0, sample_interval_s=10.0,
-                      faults=SOAK_FAULTS)  # fmt: skip
+                      faults=SOAK_FAULTS if faults else Faults(),
+                      stall_escape=stall_escape)  # fmt: skip
         sim = Simulation(sc, strict_invariants=True)
         watch = StateWatch(sim)
         sim.step_hooks.append(watch)
@@ -223,7 +234,9 @@ def soak(duration: float, robots: int, out: str | None, strategies=("planned", "
             s = sim.run()
         finally:
             sim.close()
-        _emit({"check": "soak", "strategy": strategy, "sim_time_s": s["sim_time_s"],
+        _emit({"check": "soak", "strategy": strategy, "faults_on": faults,
+               "stall_escape": stall_escape, "stall_escapes": s.get("stall_escapes", 0),
+               "sim_time_s": s["sim_time_s"],
                "completed": s["completed"], "possible": s["possible"],
                "broken": len(sim.broken_robots), "longest_steps": dict(watch.longest),
                "stuck_over_2000": watch.stuck[:20], "n_stuck": len(watch.stuck),
@@ -245,6 +258,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--robots", type=int, default=30)
     ap.add_argument("--out", default=None)
     ap.add_argument("--strategy", default=None, help="soak: one strategy only")
+    ap.add_argument("--no-faults", action="store_true", help="soak: every fault off")
+    ap.add_argument("--stall-escape", action="store_true", help="soak: the opt-in stall escape")
     a = ap.parse_args(argv)
     if a.check == "yield20":
         yield20(a.seeds, a.out, a.first_seed)
@@ -254,7 +269,8 @@ def main(argv: list[str] | None = None) -> int:
         packet_loss(a.seeds, a.out)
     else:
         strategies = (a.strategy,) if a.strategy else ("planned", "stochastic")
-        soak(a.duration or 3600.0, a.robots, a.out, strategies)
+        soak(a.duration or 3600.0, a.robots, a.out, strategies,
+             faults=not a.no_faults, stall_escape=a.stall_escape)  # fmt: skip
     return 0
 
 
