@@ -19,6 +19,9 @@ DISTANCE_TOLERANCE = 0.02
 """Report: magnets lock within 2 cm (m)."""
 AXIS_TOLERANCE = 0.2
 """Report: and with their axes within 0.2 rad of anti-parallel (rad)."""
+SMALL_BAR_SEARCH = 256
+"""Up to this many (armed bar, piece) pairs the bar search runs in plain Python
+(:func:`bar_candidates_small`)."""
 SMALL_SIDE_SEARCH = 24
 """Up to this many armed side magnets the search runs in plain Python
 (:func:`side_candidates_small`): NumPy's and the k-d tree's per-call overhead
@@ -90,6 +93,40 @@ def bar_candidates(
     dist, idx = tops.query(tips, k=1, distance_upper_bound=distance)
     hit = np.nonzero(dist < distance)[0]
     return [(int(i), int(idx[i])) for i in hit]
+
+
+def bar_candidates_small(
+    tips: list[tuple[float, float]], tops: list[list[float]], distance: float
+) -> list[tuple[int, int]]:
+    """:func:`bar_candidates` in plain Python for a few magnets: the same pairs.
+
+    The nearest top is the one of least squared distance (the first on a tie),
+    and it is a hit when the square root of that is below ``distance``, as the
+    k-d tree's query computes them; its upper bound only drops points with
+    squared distance above ``distance**2``, which are no hit either (the
+    square root is correctly rounded and monotone).
+
+    Args:
+        tips: bar magnet positions.
+        tops: free top magnet positions, in the k-d tree's point order.
+        distance: distance tolerance (m).
+
+    Returns:
+        ``(i, j)`` index pairs into ``tips`` and ``tops``, ordered by i.
+    """
+    if not tips or not tops:
+        return []
+    out = []
+    for i, (tx, ty) in enumerate(tips):
+        best, best_j = math.inf, -1
+        for j, (x, y) in enumerate(tops):
+            dx, dy = tx - x, ty - y
+            d2 = dx * dx + dy * dy
+            if d2 < best:
+                best, best_j = d2, j
+        if math.sqrt(best) < distance:
+            out.append((i, best_j))
+    return out
 
 
 def side_candidates(

@@ -17,8 +17,10 @@ from physics._kernels import drive, pose_check, predict
 from physics.arena import WALL_THICKNESS
 from physics.errors import PhysicsError
 from physics.magnets import (
+    SMALL_BAR_SEARCH,
     SMALL_SIDE_SEARCH,
     bar_candidates,
+    bar_candidates_small,
     side_candidates,
     side_candidates_small,
 )
@@ -253,9 +255,20 @@ class StepMixin:
         cand = np.nonzero(self._armed & ~self._holding)[0]
         if len(cand) and self.n_pieces:
             h = self._rpose[cand, 2]
-            tips = self._rpose[cand, :2] + BAR_LENGTH * np.stack([np.cos(h), np.sin(h)], axis=1)
-            free, tree = self._free_tops()
-            pairs = bar_candidates(tips, tree, self._dist_tol)
+            cos_h, sin_h = np.cos(h), np.sin(h)
+            if len(cand) * int(self.n_pieces) <= SMALL_BAR_SEARCH:
+                free = np.nonzero(~self._carried)[0]
+                tips = [
+                    (x + BAR_LENGTH * c, y + BAR_LENGTH * s)
+                    for (x, y), c, s in zip(
+                        self._rpose[cand, :2].tolist(), cos_h.tolist(), sin_h.tolist(), strict=True
+                    )
+                ]  # fmt: skip
+                pairs = bar_candidates_small(tips, self._ppose[free, :2].tolist(), self._dist_tol)
+            else:
+                tips = self._rpose[cand, :2] + BAR_LENGTH * np.stack([cos_h, sin_h], axis=1)
+                free, tree = self._free_tops()
+                pairs = bar_candidates(tips, tree, self._dist_tol)
             cand = cand.tolist()
             for i, j in pairs:
                 r, q = cand[i], int(free[j])

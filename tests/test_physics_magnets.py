@@ -211,3 +211,21 @@ def test_side_candidates_small_equals_kdtree_search():
         assert got == ref
         hits += len(ref)
     assert hits > 100
+
+
+def test_bar_candidates_small_equals_kdtree_search():
+    """The plain-Python bar search returns the k-d tree query's pairs."""
+    from scipy.spatial import cKDTree
+
+    from physics.magnets import bar_candidates, bar_candidates_small
+
+    rng = np.random.default_rng(2)
+    hits = 0
+    for _ in range(2000):
+        tips = rng.uniform(-0.1, 0.1, (int(rng.integers(1, 5)), 2))
+        tops = rng.uniform(-0.1, 0.1, (int(rng.integers(1, 8)), 2))
+        ref = bar_candidates(tips, cKDTree(tops), 0.02)
+        got = bar_candidates_small([tuple(t) for t in tips.tolist()], tops.tolist(), 0.02)
+        assert got == ref
+        hits += len(ref)
+    assert hits > 100
