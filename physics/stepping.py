@@ -105,11 +105,12 @@ class StepMixin:
         c = self.client_id
         events = StepEvents(self._step + 1, unlocks=self._pending_unlocks)
         self._pending_unlocks = []
-        diff = self._servo_target - self._servo
-        moving = np.nonzero(np.abs(diff) > 0.0)[0]
-        if len(moving):
+        # finite doubles: target - servo is nonzero exactly where they differ
+        if (self._servo_target != self._servo).any():
+            diff = self._servo_target - self._servo
+            moving = np.nonzero(np.abs(diff) > 0.0)[0]
             lim = SERVO_MAX_SPEED * CONTROL_STEP
-            self._servo[moving] += np.clip(diff[moving], -lim, lim)
+            self._servo[moving] += np.minimum(np.maximum(diff[moving], -lim), lim)
             for r in moving.tolist():
                 if r in self.bonds.bar:
                     self.bonds.turn_bar(r, float(self._servo[r]))

@@ -301,8 +301,9 @@ class World(StepMixin):
             )
         if not (np.isfinite(left).all() and np.isfinite(right).all()):
             raise PhysicsConfigError("wheel speeds must be finite")
-        self._left = np.clip(left, -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED)
-        self._right = np.clip(right, -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED)
+        # np.clip's result for finite values, without its Python-level wrapper
+        self._left = np.minimum(np.maximum(left, -MAX_WHEEL_SPEED), MAX_WHEEL_SPEED)
+        self._right = np.minimum(np.maximum(right, -MAX_WHEEL_SPEED), MAX_WHEEL_SPEED)
 
     def set_servo_target(self, r: int, angle: float) -> None:
         """Command robot r's servo to an absolute angle (rad; turns at most 3 rad/s)."""
