@@ -131,7 +131,11 @@ def pose_check(flat, z0, normals, apothem, escape, drift_z, drift_tilt, pose, st
         drift_tilt: tilt that needs a correction.
         pose: (K, 3) output x, y, yaw.
         status: (K,) output: 0 fine, 1 non-finite, 2 outside the arena, 3 drifted.
+
+    Returns:
+        The number of bodies whose status is not 0.
     """
+    n_bad = 0
     for i in range(flat.shape[0]):
         finite = True
         for j in range(7):
@@ -143,16 +147,20 @@ def pose_check(flat, z0, normals, apothem, escape, drift_z, drift_tilt, pose, st
         pose[i, 2] = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
         if not finite:
             status[i] = 1
+            n_bad += 1
             continue
         depth = -np.inf
         for w in range(normals.shape[0]):
             depth = max(depth, flat[i, 0] * normals[w, 0] + flat[i, 1] * normals[w, 1] - apothem)
         if depth > escape:
             status[i] = 2
+            n_bad += 1
         elif abs(flat[i, 2] - z0) > drift_z or 2.0 * math.sqrt(qx * qx + qy * qy) > drift_tilt:
             status[i] = 3
+            n_bad += 1
         else:
             status[i] = 0
+    return n_bad
 
 
 @njit(cache=True)

@@ -143,9 +143,9 @@ class StepMixin:
         pose = np.empty((len(ids), 3))
         status = np.empty(len(ids), dtype=np.int64)
         arena = self.arena
-        pose_check(flat, z0, arena.wall_normals, arena.apothem, ESCAPE_DEPTH, DRIFT_Z, DRIFT_TILT,
-                   pose, status)  # fmt: skip
-        if status.any():
+        n_bad = pose_check(flat, z0, arena.wall_normals, arena.apothem, ESCAPE_DEPTH, DRIFT_Z,
+                           DRIFT_TILT, pose, status)  # fmt: skip
+        if n_bad:
             for i in np.nonzero(status)[0].tolist():
                 if status[i] == 1:
                     raise PhysicsError(
@@ -213,10 +213,10 @@ class StepMixin:
         pib = self._piece_of_body
         pushed = {pib[b] for b in touched if b in pib}
         carried = self._carried
-        if not pushed and not carried.any():
+        if not pushed and not self._carried_list:
             return
         touched = set(pushed)
-        touched.update(np.nonzero(carried)[0].tolist())
+        touched.update(self._carried_list)
         idx = sorted(touched)
         ids = [self.piece_body_ids[i] for i in idx]
         self._ppose[idx] = self._fetch(ids, PIECE_Z, "piece", idx)
@@ -253,7 +253,9 @@ class StepMixin:
     # ---- magnets ------------------------------------------------------------
     def _magnet_checks(self, events: StepEvents) -> None:
         bonds = self.bonds
-        cand = np.nonzero(self._armed & ~self._holding)[0]
+        if self._bar_cand is None:  # armed bars that hold nothing: changes with commands
+            self._bar_cand = np.nonzero(self._armed & ~self._holding)[0]
+        cand = self._bar_cand
         if len(cand) and self.n_pieces:
             h = self._rpose[cand, 2]
             cos_h, sin_h = np.cos(h), np.sin(h)
@@ -279,7 +281,12 @@ class StepMixin:
                 events.locks.append(("bar", r, q))
         if bonds.refractory:
             self._clear_refractory()
-        armed = [(q, f) for q, f in sorted(self._armed_faces.items()) if (q, f) not in bonds.side]
+        key = (self._faces_version, bonds.version)
+        if self._armed_cache is None or self._armed_cache[0] != key:
+            faces = sorted(self._armed_faces.items())
+            armed = [(q, f) for q, f in faces if (q, f) not in bonds.side]
+            self._armed_cache = (key, armed)
+        armed = self._armed_cache[1]
         if len(armed) < 2:
             return
         idx = np.array([q for q, _ in armed])
@@ -390,6 +397,8 @@ class StepMixin:
         carried = np.zeros(self.n_pieces, dtype=bool)
         carried[list(self.bonds.carried_pieces())] = True
         self._carried = carried
+        self._carried_list = np.nonzero(carried)[0].tolist()
+        self._bar_cand = None
 
     # ---- contacts and life cycle -------------------------------------------
     def contacts(self) -> list[tuple[str, int, str, int]]:

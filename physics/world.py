@@ -153,6 +153,10 @@ class World(StepMixin):
         self._tops_cache = None
         self.bonds = BondBook(c, self.robot_body_ids, self.piece_body_ids)
         self._carried = np.zeros(0, dtype=bool)
+        self._carried_list: list[int] = []
+        self._bar_cand: np.ndarray | None = None
+        self._faces_version = 0
+        self._armed_cache: tuple[tuple[int, int], list[tuple[int, str]]] | None = None
         self._pending_unlocks: list[tuple[str, int, int]] = []
         self._step = 0
         self._ir_cache: tuple[int, np.ndarray] | None = None
@@ -215,6 +219,7 @@ class World(StepMixin):
         self._vel_dirty = np.append(self._vel_dirty, True)
         self._robot_of_body[body] = self.n_robots - 1
         self._ir_cache = None
+        self._bar_cand = None
         return self.n_robots - 1
 
     def add_piece(self, piece_type: str, x: float, y: float, heading: float) -> int:
@@ -323,6 +328,7 @@ class World(StepMixin):
         """
         r = self._robot(r)
         self._armed[r] = bool(armed)
+        self._bar_cand = None
         if not armed:
             q = self.bonds.unlock_bar(r)
             if q is not None:
@@ -347,6 +353,7 @@ class World(StepMixin):
                 f"its faces are {', '.join(FACES[self._types[q]])}"
             )
         self._outward[q] = face
+        self._faces_version += 1
         if face is None:
             self._armed_faces.pop(q, None)
         else:
