@@ -270,6 +270,19 @@ class Simulation:
         book, rec = self.book, self.recorder
         side_locks: list[tuple[int, int]] = []
         side_changed = False
+        # Releases were commanded before the step and locks formed during it: book the
+        # releases first, or a piece dropped by one robot and caught by another in the
+        # same step reads as held by two.
+        for kind, a, b in events.unlocks:
+            if kind == "bar":
+                book.bar_unlock(a, b)
+                self.pieces.touch(b)
+                rec.event(now, "unlock", robot=a, piece=b, reactants="bar")
+            else:
+                side_changed = True
+                self.pieces.touch(a)
+                self.pieces.touch(b)
+                rec.event(now, "unlock", piece=a, reactants="side", product=str(b))
         for kind, a, b in events.locks:
             if kind == "bar":
                 book.bar_lock(k, a, b)
@@ -281,16 +294,6 @@ class Simulation:
                 self.pieces.touch(a)
                 self.pieces.touch(b)
                 rec.event(now, "lock", piece=a, reactants="side", product=str(b))
-        for kind, a, b in events.unlocks:
-            if kind == "bar":
-                book.bar_unlock(a, b)
-                self.pieces.touch(b)
-                rec.event(now, "unlock", robot=a, piece=b, reactants="bar")
-            else:
-                side_changed = True
-                self.pieces.touch(a)
-                self.pieces.touch(b)
-                rec.event(now, "unlock", piece=a, reactants="side", product=str(b))
         if side_changed:
             for bond in book.regroup(k, self.world.groups(), side_locks):
                 rec.event(
