@@ -198,15 +198,21 @@ def side_candidates_small(
         py.append(y + (sn * lx + cs * ly))
         ax.append(cs * ux - sn * uy)
         ay.append(sn * ux + cs * uy)
-    cos_tol = float(np.cos(axis_tolerance))
-    sqrt = math.sqrt
+    # d < distance implies d**2 <= fl(distance**2) (see above): a cheap superset first
+    lim2 = distance * distance
+    cos_tol = None
     found = []
     for i in range(k - 1):
-        xi, yi, axi, ayi = px[i], py[i], ax[i], ay[i]
+        xi, yi = px[i], py[i]
         for j in range(i + 1, k):
             dx, dy = xi - px[j], yi - py[j]
-            d = sqrt(dx * dx + dy * dy)
-            if d < distance and -(axi * ax[j] + ayi * ay[j]) >= cos_tol:
+            d2 = dx * dx + dy * dy
+            if d2 > lim2:
+                continue
+            d = math.sqrt(d2)
+            if cos_tol is None:
+                cos_tol = float(np.cos(axis_tolerance))
+            if d < distance and -(ax[i] * ax[j] + ay[i] * ay[j]) >= cos_tol:
                 found.append((d, i, j))
     found.sort()
     return [(i, j) for _, i, j in found]
