@@ -124,7 +124,7 @@ class StepMixin:
         rv = p.resetBaseVelocity
         ids = self.robot_body_ids
         for r, (a, b, om) in zip(send.tolist(), self._sent_vel[send].tolist(), strict=True):
-            rv(ids[r], (a, b, 0.0), (0.0, 0.0, om), c)  # client positionally: cheaper parse
+            rv(ids[r], (a, b, 0.0), (0.0, 0.0, om), physicsClientId=c)
         p.stepSimulation(physicsClientId=c)
         self._step += 1
         self._refresh_poses()
@@ -139,7 +139,7 @@ class StepMixin:
         if not ids:
             return np.zeros((0, 3))
         gp = p.getBasePositionAndOrientation
-        flat = np.array([pos + orn for pos, orn in (gp(b, c) for b in ids)])  # client positionally
+        flat = np.array([sum(gp(b, physicsClientId=c), ()) for b in ids])
         pose = np.empty((len(ids), 3))
         status = np.empty(len(ids), dtype=np.int64)
         arena = self.arena
