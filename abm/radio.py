@@ -289,12 +289,12 @@ class RadioMedium:
         xy = positions.tolist()
         r2 = self.radius * self.radius
         cand = []
+        senders = [(j, sid, *xy[sid]) for j, (sid, _) in enumerate(sent)]
         for rid in receivers:
             rx, ry = xy[rid]
-            for j, (sid, _) in enumerate(sent):
+            for j, sid, sx, sy in senders:
                 if sid == rid:
                     continue
-                sx, sy = xy[sid]
                 dx, dy = sx - rx, sy - ry
                 if dx * dx + dy * dy <= r2:
                     cand.append((rid, j, dx, dy))
