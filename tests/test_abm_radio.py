@@ -217,3 +217,15 @@ def test_message_bound_covers_the_largest_report_messages():
     bound = message_bound(report_plan())
     biggest = Message(9999, "piece", "PIECE_8", "2", 42, "7", 1.5, "8", 3, 7, True, 3)
     assert message_bytes(biggest) <= bound <= BYTES_PER_STEP
+
+
+def test_fast_maker_builds_equal_frozen_objects():
+    """The cheaper builder gives objects equal to the class's own (type, fields, hash)."""
+    from abm.radio import _fast_maker
+    from abm.seam import Received
+
+    build = _fast_maker(Received)
+    got, ref = build("m", (0.0, 0.0, -1.0), 0.25), Received("m", (0.0, 0.0, -1.0), 0.25)
+    assert type(got) is Received and got == ref and hash(got) == hash(ref)
+    assert repr(got) == repr(ref)
+    assert _fast_maker(tuple) is tuple
