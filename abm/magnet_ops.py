@@ -1,7 +1,7 @@
 """Magnet operations the stochastic strategy and the faults need (issue 5).
 
-The physics ``World`` offers arming, releasing a bar, and releasing every
-side link of a piece. Issue 5 also needs to
+The physics ``World`` offers arming and releasing magnets; issue 5 also
+needs to
 
 - snap two assemblies together by a plan bond at once (the stochastic
   strategy's collision bonding): :func:`snap_side`;
@@ -14,10 +14,8 @@ side link of a piece. Issue 5 also needs to
 - split an assembly by the reverse of the bond that made it, and tell the
   controllers where the parts went: :func:`split_assembly`.
 
-The two world-level operations are adapters on the abm side over the
-physics' own link code (``World._lock_side``, ``World.unlock_side``); they
-use a public ``World.snap_side`` / ``World.unlock_link`` when the physics
-provides one.
+The two world-level operations are the physics' ``World.snap_side`` and
+``World.unlock_link``.
 """
 
 from __future__ import annotations
@@ -55,13 +53,7 @@ def release_bar(sim, r: int) -> None:
 
     The unlock is reported by the world's next step, like a commanded release.
     """
-    body = sim.body
-    hook = getattr(body, "release_bar", None)
-    if hook is not None:
-        hook(r)
-        return
-    body._magnet[r] = False  # BodyInterface caches the last magnet command
-    sim.world.set_bar_magnet(r, False)
+    sim.body.release_bar(r)
 
 
 def snap_side(world, a: int, fa: str, b: int, fb: str) -> None:
@@ -72,33 +64,17 @@ def snap_side(world, a: int, fa: str, b: int, fb: str) -> None:
     opposed axes, as a magnet lock does (``docs/physics.md``). No lock event
     is produced: the caller reports it.
     """
-    public = getattr(world, "snap_side", None)
-    if public is not None:
-        public(a, fa, b, fb)
-        return
-    world._lock_side(a, fa, b, fb)
+    world.snap_side(a, fa, b, fb)
 
 
 def unlink_side(world, a: int, fa: str) -> None:
     """Release the one side link at face ``fa`` of piece ``a`` (safe twice).
 
-    ``World.unlock_side`` releases every link of a piece; the other links of
-    ``a`` are hidden from it for the call, so only this one goes (constraint
-    removed, released pair refractory, unlock reported by the next step).
+    ``World.unlock_side`` would release every link of a piece; only this one
+    goes (constraint removed, released pair refractory, unlock reported by
+    the next step).
     """
-    public = getattr(world, "unlock_link", None)
-    if public is not None:
-        public(a, fa)
-        return
-    side = world.bonds.side
-    if (a, fa) not in side:
-        return
-    others = [k for k in side if k[0] == a and k[1] != fa]
-    hidden = {k: side.pop(k) for k in others}
-    try:
-        world.unlock_side(a)
-    finally:
-        side.update(hidden)
+    world.unlock_link(a, fa)
 
 
 def _links(world, group: Iterable[int]) -> list[tuple[int, str, int, str]]:

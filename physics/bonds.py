@@ -168,15 +168,22 @@ class BondBook:
         """Remove every side link of piece; returns the (piece, other) pairs released."""
         out = []
         for key in [k for k in self.side if k[0] == piece]:
-            link = self.side.pop(key)
-            self.side.pop((link.other, link.other_face), None)
-            self._adj[piece].discard(link.other)
-            self._adj[link.other].discard(piece)
-            p.removeConstraint(link.constraint, physicsClientId=self._client)
-            out.append((piece, link.other))
-            self.refractory.add(frozenset({key, (link.other, link.other_face)}))
-            self.version += 1
+            out += self.unlock_face(piece, key[1])
         return out
+
+    def unlock_face(self, piece: int, face: str) -> list[tuple[int, int]]:
+        """Remove the side link at one face of piece (none: no-op); returns the pair released."""
+        key = (piece, face)
+        link = self.side.pop(key, None)
+        if link is None:
+            return []
+        self.side.pop((link.other, link.other_face), None)
+        self._adj[piece].discard(link.other)
+        self._adj[link.other].discard(piece)
+        p.removeConstraint(link.constraint, physicsClientId=self._client)
+        self.refractory.add(frozenset({key, (link.other, link.other_face)}))
+        self.version += 1
+        return [(piece, link.other)]
 
     # ---- collision filters -------------------------------------------------
     def _wanted(self) -> dict[tuple[int, int], tuple[str, int, str, int]]:

@@ -378,6 +378,41 @@ class World(StepMixin):
         if released:
             self._links_changed()
 
+    def unlock_link(self, q: int, face: str) -> None:
+        """Release only the side link at ``face`` of piece q (safe to repeat).
+
+        Like :meth:`unlock_side` for one magnet: the released pair is refractory
+        until out of position, and the unlock is reported by the next step.
+        """
+        q = self._piece(q)
+        released = self.bonds.unlock_face(q, face)
+        for a, b in released:
+            self._pending_unlocks.append(("side", a, b))
+        if released:
+            self._links_changed()
+
+    def snap_side(self, a: int, fa: str, b: int, fb: str) -> None:
+        """Lock face ``fb`` of piece b to face ``fa`` of piece a now, snapping them together.
+
+        The group held by fewer robots is moved rigidly (with its carriers) so the
+        two faces coincide with opposed axes, as a magnet lock with Webots' snap
+        does. No lock event is reported: the caller decided this bond.
+
+        Raises:
+            PhysicsConfigError: an unknown piece, a face the piece does not have,
+                or a face that is already locked.
+        """
+        a, b = self._piece(a), self._piece(b)
+        for q, f in ((a, fa), (b, fb)):
+            if f not in FACES[self._types[q]]:
+                raise PhysicsConfigError(
+                    f"piece {q} (type {self._types[q]}) has no face {f!r}; "
+                    f"valid: {list(FACES[self._types[q]])}"
+                )
+            if (q, f) in self.bonds.side:
+                raise PhysicsConfigError(f"face {f!r} of piece {q} is already locked")
+        self._lock_side(a, fa, b, fb)
+
     def side_locked(self, q: int) -> bool:
         """Whether piece q's armed side magnet is locked (any side link if none is armed)."""
         q = self._piece(q)
