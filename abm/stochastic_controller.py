@@ -54,6 +54,8 @@ from abm.robot_controller import RobotController
 from abm.seam import PieceCommand, PieceSensors
 from abm.states import PieceState, RobotState
 from abm.strategy import Strategy
+from reactions.errors import PlanError
+from reactions.plan import per_bond
 
 if TYPE_CHECKING:
     from reactions.plan import AssemblyPlan, Bond
@@ -73,22 +75,10 @@ PS = PieceState
 def _per_bond(
     plan: AssemblyPlan, value: float | Mapping[str, float], what: str
 ) -> dict[str, float]:
-    if isinstance(value, Mapping):
-        out = {}
-        for name, v in value.items():
-            try:
-                out[plan.bond_named(str(name)).name] = float(v)
-            except ValueError as err:
-                raise ScenarioError(f"{what}: {err}") from err
-        missing = [b.name for b in plan.bonds if b.name not in out]
-        if missing:
-            raise ScenarioError(
-                f"{what}: no value for bonds {missing}; give every bond or one number"
-            )
-        return out
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise ScenarioError(f"{what}={value!r} is invalid; valid: a number or a table per bond")
-    return {b.name: float(value) for b in plan.bonds}
+    try:
+        return per_bond(plan, value, what)
+    except PlanError as err:
+        raise ScenarioError(str(err)) from err
 
 
 class StochasticStrategy(Strategy):

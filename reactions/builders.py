@@ -18,7 +18,7 @@ from collections.abc import Mapping
 
 from reactions.errors import NetworkError, PlanError
 from reactions.network import ReactionNetwork, make_reaction
-from reactions.plan import AssemblyPlan
+from reactions.plan import AssemblyPlan, per_bond
 from reactions.rates import hexagon_area, robot_part_rate, robot_robot_rate
 
 IDLE = "idle"
@@ -46,20 +46,6 @@ def _base_counts(plan: AssemblyPlan, counts: int | Mapping[str, int]) -> dict[st
     return {b: int(counts.get(b, 0)) for b in plan.base_species}
 
 
-def _per_bond(
-    plan: AssemblyPlan, value: float | Mapping[str, float], what: str
-) -> dict[str, float]:
-    if isinstance(value, Mapping):
-        out = {}
-        for name, v in value.items():
-            out[plan.bond_named(name).name] = float(v)
-        missing = [b.name for b in plan.bonds if b.name not in out]
-        if missing:
-            raise PlanError(f"{what}: no value for bonds {missing}")
-        return out
-    return {b.name: float(value) for b in plan.bonds}
-
-
 def planned_network(
     plan: AssemblyPlan, counts: int | Mapping[str, int], rate: float | Mapping[str, float]
 ) -> ReactionNetwork:
@@ -70,7 +56,7 @@ def planned_network(
         counts: Puzzles' worth (int) or base piece counts.
         rate: Rate constant (per second per pair), one for all bonds or per bond name.
     """
-    rates = _per_bond(plan, rate, "rate")
+    rates = per_bond(plan, rate, "rate")
     reactions = [make_reaction(b.equation, rates[b.name], b.name) for b in plan.bonds]
     return ReactionNetwork(plan.species, reactions, _base_counts(plan, counts))
 
@@ -97,8 +83,8 @@ def stochastic_network(
     Raises:
         NetworkError: if a probability lies outside [0, 1] or a rate is negative.
     """
-    probs = _per_bond(plan, bond_probability, "bond_probability")
-    detach = _per_bond(plan, detachment_rate, "detachment_rate")
+    probs = per_bond(plan, bond_probability, "bond_probability")
+    detach = per_bond(plan, detachment_rate, "detachment_rate")
     reactions = []
     for b in plan.bonds:
         p = probs[b.name]
@@ -169,7 +155,7 @@ def robot_network(
     clash = set(robot_species) & set(plan.species)
     if clash:
         raise PlanError(f"plan species {sorted(clash)} clash with the robot species names")
-    rates = _per_bond(plan, bond_rate, "bond_rate")
+    rates = per_bond(plan, bond_rate, "bond_rate")
     reactions = [
         make_reaction(f"{IDLE} + {b} -> {carrying(b)}", pickup_rate, f"pickup_{b}")
         for b in plan.base_species

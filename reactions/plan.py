@@ -150,6 +150,35 @@ class AssemblyPlan:
         return {"plan": {"base": list(self.base_species), "bonds": bonds}}
 
 
+def per_bond(plan: AssemblyPlan, value: float | Mapping[str, float], what: str) -> dict[str, float]:
+    """One number for every bond, or a table of bond name -> number, as bond name -> float.
+
+    Args:
+        plan: The plan whose bonds are named.
+        value: A number (the same for every bond) or a table with every bond.
+        what: The setting's name, for error messages.
+
+    Raises:
+        PlanError: an unknown bond name, a missing bond, or a value that is no number.
+    """
+    if isinstance(value, Mapping):
+        out = {}
+        for name, v in value.items():
+            try:
+                out[plan.bond_named(str(name)).name] = float(v)
+            except PlanError as err:
+                raise PlanError(f"{what}: {err}") from err
+            except (TypeError, ValueError) as err:
+                raise PlanError(f"{what}[{name!r}]={v!r} is invalid; valid: a number") from err
+        missing = [b.name for b in plan.bonds if b.name not in out]
+        if missing:
+            raise PlanError(f"{what}: no value for bonds {missing}; give every bond or one number")
+        return out
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise PlanError(f"{what}={value!r} is invalid; valid: a number or a table per bond")
+    return {b.name: float(value) for b in plan.bonds}
+
+
 def _max_finals(plan: AssemblyPlan, remaining: dict[str, int]) -> int:
     """Exact maximum number of finals for several final products (small search)."""
     finals = plan.finals

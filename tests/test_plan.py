@@ -93,3 +93,20 @@ def test_load_plan_errors(tmp_path):
         plan_from_dict({"plan": {"base": ["1"], "bonds": []}, "extra": 1})
     with pytest.raises(PlanError, match="needs 'bonds'"):
         plan_from_dict({"plan": {"base": ["1"]}})
+
+
+def test_per_bond_values():
+    from reactions.plan import per_bond
+
+    plan = report_plan()
+    assert per_bond(plan, 0.5, "p") == dict.fromkeys([b.name for b in plan.bonds], 0.5)
+    table = {"1 + 2 -> 5": 1, "3+4->6": 2, "5+6->7": 3, "7+2->8": 4}
+    assert list(per_bond(plan, table, "p").values()) == [1.0, 2.0, 3.0, 4.0]
+    with pytest.raises(PlanError, match="no value for bonds"):
+        per_bond(plan, {"1+2->5": 1}, "p")
+    with pytest.raises(PlanError, match="p: unknown bond"):
+        per_bond(plan, {**table, "1+3->9": 1}, "p")
+    with pytest.raises(PlanError, match="is invalid; valid: a number"):
+        per_bond(plan, "x", "p")
+    with pytest.raises(PlanError, match=r"p\['1\+2->5'\]='x' is invalid"):
+        per_bond(plan, {**table, "1+2->5": "x"}, "p")
