@@ -112,20 +112,6 @@ def run_experiment_sweep(config: Mapping[str, Any], out_dir: Path, name: str,
                        pd.read_parquet(events) if events.exists() else None)
 
 
-def first_crossing(times: np.ndarray, values: np.ndarray, level: float) -> float | None:
-    """First time a curve reaches ``level`` (linear interpolation), or ``None``."""
-    times, values = np.asarray(times, float), np.asarray(values, float)
-    above = np.flatnonzero(values >= level)
-    if above.size == 0:
-        return None
-    i = int(above[0])
-    if i == 0:
-        return float(times[0])
-    v0, v1 = values[i - 1], values[i]
-    frac = (level - v0) / (v1 - v0) if v1 != v0 else 0.0
-    return float(times[i - 1] + frac * (times[i] - times[i - 1]))
-
-
 def clean(value: Any) -> Any:
     """JSON-safe scalars (NaN -> None, numpy -> Python)."""
     if isinstance(value, dict):

@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 from scipy import optimize
 
-from experiments.exp_common import first_crossing
+from reactions.optimize import first_crossing
 
 SSA_TRAJECTORIES = 1000
 

@@ -75,15 +75,18 @@ def _finals_index(plan: AssemblyPlan, net: ReactionNetwork) -> list[int]:
     return [net.index[s] for s in plan.finals]
 
 
-def _first_crossing(times: np.ndarray, values: np.ndarray, level: float) -> float | None:
+def first_crossing(times: np.ndarray, values: np.ndarray, level: float) -> float | None:
+    """First time a curve reaches ``level`` (linear interpolation), or ``None``."""
+    times, values = np.asarray(times, float), np.asarray(values, float)
     above = np.flatnonzero(values >= level)
     if above.size == 0:
         return None
     i = int(above[0])
     if i == 0:
         return float(times[0])
-    t0, t1, v0, v1 = times[i - 1], times[i], values[i - 1], values[i]
-    return float(t0 + (level - v0) * (t1 - t0) / (v1 - v0))
+    v0, v1 = values[i - 1], values[i]
+    frac = (level - v0) / (v1 - v0) if v1 != v0 else 0.0
+    return float(times[i - 1] + frac * (times[i] - times[i - 1]))
 
 
 def evaluate_design(
@@ -109,7 +112,7 @@ def evaluate_design(
         "finals": finals,
         "max_products": best,
         "yield": float(finals[-1] / best) if best else 0.0,
-        "time_to_target": _first_crossing(times, finals, target_yield * best) if best else None,
+        "time_to_target": first_crossing(times, finals, target_yield * best) if best else None,
         "equilibrium_flux": flux,
     }
 
