@@ -36,9 +36,9 @@ import time
 import numpy as np
 import pybullet as p
 
+from abm.engine.scheduler import CONTROL_STEP_MS
+from abm.engine.simulation import Simulation, gc_tuned
 from abm.scenario import Scenario
-from abm.scheduler import CONTROL_STEP_MS
-from abm.simulation import Simulation, gc_tuned
 
 DEFAULT_SIZES = (10, 100, 1000)
 PUZZLE_ORDER = ("1", "2", "3", "4", "2")

@@ -1,6 +1,6 @@
 """Scenarios: what a run simulates (populations, arena, strategy, duration, seed).
 
-A scenario is plain, validated data; :func:`abm.simulation.run_scenario` runs
+A scenario is plain, validated data; :func:`abm.engine.simulation.run_scenario` runs
 any of them. The defaults are the report's scenario: 4 robots, pieces
 1, 2, 3, 4, 2 (one puzzle's worth), the planned strategy, seed 0, 20 minutes.
 
@@ -27,7 +27,7 @@ TOML layout (every key optional; unknown keys are an error)::
     packet_loss = 0.0
     direction_noise = 0.0
     ir_noise = false
-    magnet_failure_rate = 0.0   # 1/s per magnet lock (abm/faults.py)
+    magnet_failure_rate = 0.0   # 1/s per magnet lock (abm/mechanisms/faults.py)
     breakdown_rate = 0.0        # 1/s per robot
 """
 
@@ -59,7 +59,7 @@ class Faults:
         direction_noise: Std of Gaussian noise on emitter-direction components.
         ir_noise: Draw IR noise from the response table's third column.
         magnet_failure_rate: Rate (1/s) at which each magnet lock releases
-            spontaneously (see ``abm/faults.py``).
+            spontaneously (see ``abm/mechanisms/faults.py``).
         breakdown_rate: Rate (1/s) at which each robot breaks down for good.
     """
 
@@ -100,7 +100,7 @@ class Scenario:
         plan: The assembly plan.
         faults: Fault injection settings.
         bond_prob: Stochastic strategy: bond probability, one for every
-            reaction or a table per bond name (``abm/stochastic.py``).
+            reaction or a table per bond name (``abm/mechanisms/collision_bonding.py``).
         detach_rate: Stochastic strategy: detachment rate (1/s), one or per bond.
         release_final: Stochastic strategy: completed assemblies are released
             and leave circulation.
@@ -169,7 +169,7 @@ class Scenario:
             )
         if not isinstance(self.stall_escape, bool):
             raise ScenarioError(f"stall_escape={self.stall_escape!r} is invalid; valid: true/false")
-        from abm.stochastic import strategy_params
+        from abm.mechanisms.collision_bonding import strategy_params
 
         strategy_params(self)  # validates the stochastic parameters (ScenarioError)
 

@@ -40,15 +40,15 @@ def validate_abm_job(job: Mapping[str, Any], base_dir: Path) -> None:
 def stochastic_available() -> bool:
     """Whether this build of ``abm`` can run the stochastic strategy (issue 5).
 
-    True when ``abm.stochastic_controller`` exists and ``abm.simulation``
+    True when ``abm.controllers.stochastic`` exists and ``abm.engine.simulation``
     lists ``"stochastic"`` among its runnable strategies (where it says).
     """
     import importlib
     import importlib.util
 
-    if importlib.util.find_spec("abm.stochastic_controller") is None:
+    if importlib.util.find_spec("abm.controllers.stochastic") is None:
         return False
-    simulation = importlib.import_module("abm.simulation")
+    simulation = importlib.import_module("abm.engine.simulation")
     runnable = getattr(simulation, "RUNNABLE_STRATEGIES", None)
     return runnable is None or "stochastic" in runnable
 
@@ -75,11 +75,11 @@ def run_abm_job(job: Mapping[str, Any], seed: int, base_dir: Path,
         events: Keep the event table.
 
     Returns:
-        The summary of ``abm.simulation.run_scenario`` (``completed``,
+        The summary of ``abm.engine.simulation.run_scenario`` (``completed``,
         ``yield``, ``completion_time_s``, ``sim_time_s``, ``species_table``,
         ``events_table``).
     """
-    from abm.simulation import run_scenario
+    from abm.engine.simulation import run_scenario
 
     scenario = build_scenario(job, seed, base_dir)
     summary = dict(run_scenario(scenario, None, animate=False, plot=False, progress=False))

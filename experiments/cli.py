@@ -156,8 +156,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    from abm.engine.simulation import run_scenario
     from abm.scenario import Scenario
-    from abm.simulation import run_scenario
 
     overrides = {
         "robots": args.robots,

@@ -43,7 +43,7 @@ from experiments.model_compare import arena_for
 NAME = "optimise"
 DEFAULT_BOND_PROB = 0.5
 DEFAULT_DETACHMENT = 3.125e-4
-"""The stochastic strategy's default detachment rate (1/s), abm.stochastic_controller."""
+"""The stochastic strategy's default detachment rate (1/s), abm.controllers.stochastic."""
 SMALL = {"replicates": 1, "base.duration_s": 30.0, "base.sample_interval_s": 5.0,
          "base.robots": 4, "base.puzzles": 1}
 

@@ -42,8 +42,8 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
     Returns:
         The metrics written to ``findings.json``.
     """
+    from abm.engine.simulation import run_scenario
     from abm.scenario import Scenario
-    from abm.simulation import run_scenario
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -30,8 +30,8 @@ from collections import defaultdict
 
 import numpy as np
 
+from abm.engine.simulation import Simulation, run_scenario
 from abm.scenario import Faults, Scenario
-from abm.simulation import Simulation, run_scenario
 
 SOAK_FAULTS = Faults(
     packet_loss=0.1,

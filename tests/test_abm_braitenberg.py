@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from abm.braitenberg import (
+from abm.controllers.braitenberg import (
     BRAITENBERG_RANGE,
     MAX_WHEEL_SPEED,
     SPEED_UNIT,

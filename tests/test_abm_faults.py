@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
+from abm.engine.simulation import Simulation, run_scenario
 from abm.errors import ScenarioError
-from abm.faults import BROKEN, BrokenRobot, FaultInjector, fault_rngs
+from abm.mechanisms.faults import BROKEN, BrokenRobot, FaultInjector, fault_rngs
 from abm.scenario import Faults, Scenario
-from abm.simulation import Simulation, run_scenario
 
 PIECES = {"1": 2, "2": 4, "3": 2, "4": 2}
 

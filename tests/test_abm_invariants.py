@@ -2,8 +2,8 @@
 
 import pytest
 
+from abm.engine.assemblies import AssemblyBook
 from abm.errors import InvariantError
-from abm.invariants import AssemblyBook
 from reactions.plan import report_plan
 
 TYPES = ["1", "2", "2", "3", "4"]  # pieces 0..4

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from abm.messages import Message, decode, encode
+from abm.controllers.messages import Message, decode, encode
 
 BYTES_PER_STEP = 57600 * 0.032 / 8
 

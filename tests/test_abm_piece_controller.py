@@ -10,11 +10,11 @@ import math
 
 import pytest
 
+from abm.controllers.io import PieceSensors, Received
+from abm.controllers.messages import NO_ID, NO_TYPE, ROBOT, Message
+from abm.controllers.piece import PieceController
+from abm.controllers.states import CLAIMED_TIMEOUT_STEPS, PieceState
 from abm.errors import ScenarioError
-from abm.messages import NO_ID, NO_TYPE, ROBOT, Message
-from abm.piece_controller import PieceController
-from abm.seam import PieceSensors, Received
-from abm.states import CLAIMED_TIMEOUT_STEPS, PieceState
 from reactions.plan import report_plan
 
 PLAN = report_plan()

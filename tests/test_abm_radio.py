@@ -5,8 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from abm.errors import AbmError
-from abm.radio import (
+from abm.engine.radio import (
     BYTES_PER_STEP,
     RADIO_RANGE_M,
     RadioFaults,
@@ -14,6 +13,7 @@ from abm.radio import (
     brute_force_neighbours,
     message_bytes,
 )
+from abm.errors import AbmError
 
 
 @dataclass(frozen=True)
@@ -98,9 +98,9 @@ def test_byte_budget_defers_overflow_to_next_steps():
 
 @pytest.mark.parametrize("dense", [0, 10**9])
 def test_neighbour_search_matches_brute_force(monkeypatch, dense):
-    import abm.radio
+    import abm.engine.radio
 
-    monkeypatch.setattr(abm.radio, "DENSE_PAIRS", dense)  # cKDTree path, dense path
+    monkeypatch.setattr(abm.engine.radio, "DENSE_PAIRS", dense)  # cKDTree path, dense path
     rng = np.random.default_rng(4)
     pos = rng.uniform(-3, 3, (600, 2))
     senders = sorted(rng.choice(600, 300, replace=False).tolist())
@@ -144,7 +144,7 @@ def test_bad_faults(kw):
 
 
 def test_report_messages_use_their_encoded_size():
-    from abm.messages import Message, encode
+    from abm.controllers.messages import Message, encode
 
     m = Message(0, "robot", "SEARCH_FOR_PIECE", "0", -1)
     assert message_bytes(m) == len(encode(m)) < BYTES_PER_STEP
@@ -210,8 +210,8 @@ def test_small_python_path_equals_numpy_path(faults):
 
 
 def test_message_bound_covers_the_largest_report_messages():
-    from abm.messages import Message
-    from abm.simulation import message_bound
+    from abm.controllers.messages import Message
+    from abm.engine.simulation import message_bound
     from reactions.plan import report_plan
 
     bound = message_bound(report_plan())
@@ -221,8 +221,8 @@ def test_message_bound_covers_the_largest_report_messages():
 
 def test_fast_maker_builds_equal_frozen_objects():
     """The cheaper builder gives objects equal to the class's own (type, fields, hash)."""
-    from abm.radio import _fast_maker
-    from abm.seam import Received
+    from abm.controllers.io import Received
+    from abm.engine.radio import _fast_maker
 
     build = _fast_maker(Received)
     got, ref = build("m", (0.0, 0.0, -1.0), 0.25), Received("m", (0.0, 0.0, -1.0), 0.25)

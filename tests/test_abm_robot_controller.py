@@ -12,11 +12,11 @@ from typing import ClassVar
 import numpy as np
 import pytest
 
-from abm.braitenberg import braitenberg_wheels
-from abm.messages import NO_ID, NO_TYPE, PIECE, ROBOT, Message
-from abm.robot_controller import PAIRING_GRACE_STEPS, RobotController, is_aligned
-from abm.seam import PieceSensors, Received, RobotSensors
-from abm.states import (
+from abm.controllers.braitenberg import braitenberg_wheels
+from abm.controllers.io import PieceSensors, Received, RobotSensors
+from abm.controllers.messages import NO_ID, NO_TYPE, PIECE, ROBOT, Message
+from abm.controllers.robot import PAIRING_GRACE_STEPS, RobotController, is_aligned
+from abm.controllers.states import (
     APPROACH_ROBOT_BACKUP_STEPS,
     BACKUP_STEPS,
     MESSAGE_SILENCE_STEPS,
@@ -29,7 +29,7 @@ from abm.states import (
     STATE_TIMEOUT_STEPS,
     RobotState,
 )
-from abm.strategy import PlannedStrategy
+from abm.controllers.strategy import PlannedStrategy
 from reactions.plan import report_plan
 
 PLAN = report_plan()
@@ -648,7 +648,7 @@ class FakeWorld:
     BONDS = ({("1", "E"), ("2", "A")}, {("3", "E"), ("4", "W")})
 
     def __init__(self, robots, pieces):
-        from abm.piece_controller import PieceController
+        from abm.controllers.piece import PieceController
 
         self.rpose = [list(p) for p in robots]
         self.ppose = [list(p[1:]) for p in pieces]

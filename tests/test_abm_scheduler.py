@@ -2,8 +2,8 @@
 
 import pytest
 
+from abm.engine.scheduler import CONTROL_STEP_MS, ControlClock
 from abm.errors import AbmError
-from abm.scheduler import CONTROL_STEP_MS, ControlClock
 
 
 def test_no_drift_over_100k_steps():

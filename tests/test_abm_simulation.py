@@ -6,10 +6,10 @@ from types import SimpleNamespace
 
 import pytest
 
+from abm.engine.simulation import Simulation, run_scenario
 from abm.errors import InvariantError, ScenarioError
-from abm.recorder import EVENT_COLUMNS
+from abm.outputs.recorder import EVENT_COLUMNS
 from abm.scenario import Scenario
-from abm.simulation import Simulation, run_scenario
 
 SHORT = Scenario(duration_s=12.0)
 
@@ -192,7 +192,7 @@ def test_report_scenario_completes_quick():
 @pytest.mark.slow
 def test_report_scenario_completes_in_8_of_10_seeds():
     """Must-show: the report's scenario completes in >= 8 of 10 seeds within 20 minutes."""
-    from abm.states import PIECE_STATE_NAMES, ROBOT_STATE_NAMES
+    from abm.controllers.states import PIECE_STATE_NAMES, ROBOT_STATE_NAMES
 
     done = 0
     robot_states, piece_states = set(), set()

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import pytest
 
+from abm.engine.simulation import Simulation
 from abm.scenario import Faults, Scenario
-from abm.simulation import Simulation
 from experiments.issue5_checks import SOAK_FAULTS, STUCK_STEPS, StateWatch
 
 

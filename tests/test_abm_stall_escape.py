@@ -12,14 +12,10 @@ import math
 import numpy as np
 import pytest
 
-from abm.body_interface import BodyInterface
-from abm.braitenberg import braitenberg_wheels
-from abm.errors import ScenarioError
-from abm.robot_controller import RobotController
-from abm.scenario import Scenario
-from abm.seam import RobotSensors
-from abm.simulation import run_scenario
-from abm.states import (
+from abm.controllers.braitenberg import braitenberg_wheels
+from abm.controllers.io import RobotSensors
+from abm.controllers.robot import RobotController
+from abm.controllers.states import (
     BACKUP_SPEED,
     SEPARATE_BACKUP_STEPS,
     SEPARATE_SPIN_SPEED,
@@ -27,7 +23,11 @@ from abm.states import (
     STALL_STEPS,
     RobotState,
 )
-from abm.stochastic_controller import StochasticRobotController
+from abm.controllers.stochastic import StochasticRobotController
+from abm.engine.bodies import BodyInterface
+from abm.engine.simulation import run_scenario
+from abm.errors import ScenarioError
+from abm.scenario import Scenario
 from reactions.plan import report_plan
 
 PLAN = report_plan()

@@ -4,10 +4,15 @@ from __future__ import annotations
 
 import pytest
 
+from abm.engine.simulation import Simulation, run_scenario
 from abm.errors import ScenarioError
+from abm.mechanisms.collision_bonding import (
+    NoAutoLock,
+    StochasticAssembly,
+    network_parameters,
+    strategy_params,
+)
 from abm.scenario import Scenario
-from abm.simulation import Simulation, run_scenario
-from abm.stochastic import NoAutoLock, StochasticAssembly, network_parameters, strategy_params
 from experiments.issue5_checks import exposure_rates
 from reactions.builders import stochastic_network
 

@@ -5,11 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from abm.errors import AbmError, ScenarioError
-from abm.messages import NO_ID, NO_TYPE, PIECE, ROBOT, Message
-from abm.seam import PieceSensors, Received, RobotSensors
-from abm.states import SEPARATE_BACKUP_STEPS, SEPARATE_SPIN_STEPS, PieceState, RobotState
-from abm.stochastic_controller import (
+from abm.controllers.io import PieceSensors, Received, RobotSensors
+from abm.controllers.messages import NO_ID, NO_TYPE, PIECE, ROBOT, Message
+from abm.controllers.states import (
+    SEPARATE_BACKUP_STEPS,
+    SEPARATE_SPIN_STEPS,
+    PieceState,
+    RobotState,
+)
+from abm.controllers.stochastic import (
     DEFAULT_BOND_PROB,
     DEFAULT_DETACH_RATE,
     STEP_S,
@@ -17,7 +21,8 @@ from abm.stochastic_controller import (
     StochasticRobotController,
     StochasticStrategy,
 )
-from abm.strategy import PlannedStrategy, make_strategy
+from abm.controllers.strategy import PlannedStrategy, make_strategy
+from abm.errors import AbmError, ScenarioError
 from reactions.builders import stochastic_network
 from reactions.plan import report_plan
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
-pytest.importorskip("abm.simulation")
+pytest.importorskip("abm.engine.simulation")
 
 from experiments.errors import ConfigError
 from experiments.sweep import build_tasks, run_sweep

@@ -11,7 +11,7 @@ import pytest
 from experiments.errors import ConfigError
 from experiments.report import build_report
 
-pytest.importorskip("abm.simulation")
+pytest.importorskip("abm.engine.simulation")
 
 from experiments.abm_job import stochastic_available
 

@@ -4,10 +4,10 @@
 backend during a run. Per control step it
 
 - reads the IR sensors of all robots at once (one vectorised call) and the
-  servo angles, and builds each robot's :class:`~abm.seam.RobotSensors`
+  servo angles, and builds each robot's :class:`~abm.controllers.io.RobotSensors`
   (with ``stall_escape`` on, also each robot's ``stalled`` flag, vectorised
   from the poses cached for the radio: no extra physics call);
-- builds :class:`~abm.seam.PieceSensors` for the awake pieces;
+- builds :class:`~abm.controllers.io.PieceSensors` for the awake pieces;
 - applies the commands: all wheel speeds in one call, servo targets and
   magnet arm/release only when they change;
 - steps the world and returns its lock/unlock events.
@@ -26,9 +26,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from abm.braitenberg import braitenberg_speeds
-from abm.seam import PieceCommand, PieceSensors, Received, RobotCommand, RobotSensors
-from abm.states import STALL_FRACTION, STALL_MIN_SPEED
+from abm.controllers.braitenberg import braitenberg_speeds
+from abm.controllers.io import PieceCommand, PieceSensors, Received, RobotCommand, RobotSensors
+from abm.controllers.states import STALL_FRACTION, STALL_MIN_SPEED
 from physics.magnets import ConnectorRule
 from physics.puzzle import FACE_AXES, default_outward_face
 from physics.radio_geometry import report_directions
@@ -38,7 +38,7 @@ from reactions.plan import AssemblyPlan
 
 @dataclass(frozen=True)
 class RobotSensorsWithAvoidance(RobotSensors):
-    """:class:`~abm.seam.RobotSensors` plus the Braitenberg wheel speeds.
+    """:class:`~abm.controllers.io.RobotSensors` plus the Braitenberg wheel speeds.
 
     The speeds of equation (1) are computed for all robots in one matrix
     product; a controller that finds ``braitenberg`` uses them instead of
@@ -112,7 +112,7 @@ class BodyInterface:
         world: The physics world (``physics.World``).
         n_robots: Number of robots.
         n_pieces: Number of pieces.
-        stall_escape: Compute :attr:`~abm.seam.RobotSensors.stalled` (the
+        stall_escape: Compute :attr:`~abm.controllers.io.RobotSensors.stalled` (the
             opt-in stall escape); off, every robot reads ``stalled=False``
             at no cost.
     """

@@ -24,10 +24,10 @@ import math
 from collections import deque
 from typing import TYPE_CHECKING, ClassVar
 
-from abm.braitenberg import braitenberg_wheels
-from abm.messages import NO_ID, NO_TYPE, PIECE, ROBOT, Message
-from abm.seam import Received, RobotCommand, RobotSensors
-from abm.states import (
+from abm.controllers.braitenberg import braitenberg_wheels
+from abm.controllers.io import Received, RobotCommand, RobotSensors
+from abm.controllers.messages import NO_ID, NO_TYPE, PIECE, ROBOT, Message
+from abm.controllers.states import (
     ALIGN_SLOW_Z,
     ALIGN_X_TOL,
     ALIGN_Z_TOL,
@@ -51,7 +51,7 @@ from abm.states import (
     PieceState,
     RobotState,
 )
-from abm.strategy import PlannedStrategy, Strategy
+from abm.controllers.strategy import PlannedStrategy, Strategy
 
 if TYPE_CHECKING:
     from reactions.plan import AssemblyPlan

@@ -1,7 +1,7 @@
 """States, timeouts, tolerances and speeds of the robot and piece controllers.
 
 Every number the report's section 3 names lives here under one name, so that
-``abm/robot_controller.py`` and ``abm/piece_controller.py`` read like the
+``abm/controllers/robot.py`` and ``abm/controllers/piece.py`` read like the
 report. All durations are in control steps of 32 ms (the report's time step).
 
 Speeds the report leaves open (spin, approach, back-up) are documented

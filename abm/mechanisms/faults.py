@@ -3,7 +3,7 @@
 Scenario ``[faults]`` keys and where each is drawn:
 
 - ``packet_loss``: a packet is lost, per (packet, receiver); drawn by
-  ``abm/radio.py`` (the radio's generator);
+  ``abm/engine/radio.py`` (the radio's generator);
 - ``direction_noise``: N(0, sd^2) on each emitter-direction component; radio;
 - ``ir_noise``: IR noise of the response table's third column; drawn by the
   physics ``World.read_ir`` (the world's generator);
@@ -46,8 +46,8 @@ import math
 
 import numpy as np
 
-from abm.magnet_ops import handle_piece, release_bar, reverse_link, rouse, split_assembly
-from abm.seam import RobotCommand
+from abm.controllers.io import RobotCommand
+from abm.mechanisms.magnet_ops import handle_piece, release_bar, reverse_link, rouse, split_assembly
 
 STEP_S = 0.032
 """Control step (s)."""

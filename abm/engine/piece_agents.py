@@ -24,7 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from abm.radio import RADIO_RANGE_M
+from abm.engine.radio import RADIO_RANGE_M
 
 
 class PieceAgents:
@@ -96,7 +96,7 @@ class PieceAgents:
 
         Args:
             k: Step index.
-            body: The :class:`~abm.body_interface.BodyInterface`.
+            body: The :class:`~abm.engine.bodies.BodyInterface`.
             holder: Piece -> robot whose bar holds it.
             inboxes: Agent id -> messages delivered this step.
             radio: The radio medium.

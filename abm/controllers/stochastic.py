@@ -47,13 +47,13 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
+from abm.controllers.io import PieceCommand, PieceSensors
+from abm.controllers.messages import PIECE, Message
+from abm.controllers.piece import PieceController
+from abm.controllers.robot import RobotController
+from abm.controllers.states import PieceState, RobotState
+from abm.controllers.strategy import Strategy
 from abm.errors import AbmError, ScenarioError
-from abm.messages import PIECE, Message
-from abm.piece_controller import PieceController
-from abm.robot_controller import RobotController
-from abm.seam import PieceCommand, PieceSensors
-from abm.states import PieceState, RobotState
-from abm.strategy import Strategy
 from reactions.errors import PlanError
 from reactions.plan import per_bond
 
@@ -90,7 +90,7 @@ class StochasticStrategy(Strategy):
         detach_rate: Detachment rate (1/s), one or per bond name.
         detach_prob: Instead of ``detach_rate``: probability per step.
         release_final: Final assemblies are released and leave circulation.
-        keepers: As :class:`~abm.strategy.Strategy`.
+        keepers: As :class:`~abm.controllers.strategy.Strategy`.
 
     Raises:
         ScenarioError: for a probability outside [0, 1], a negative rate, an
@@ -184,7 +184,7 @@ class StochasticRobotController(RobotController):
         robot_id: The robot's unique id.
         plan: The assembly plan.
         strategy: A :class:`StochasticStrategy` (default: its defaults).
-        stall_escape: As :class:`~abm.robot_controller.RobotController`.
+        stall_escape: As :class:`~abm.controllers.robot.RobotController`.
     """
 
     def __init__(

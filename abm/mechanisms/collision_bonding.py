@@ -1,6 +1,6 @@
 """Stochastic self-assembly, the simulation's side (issue 5).
 
-The controllers' side is :mod:`abm.stochastic_controller` (robots pick up
+The controllers' side is :mod:`abm.controllers.stochastic` (robots pick up
 pieces as planned robots do and wander with what they carry; they never
 pair). This module decides, each control step, from the physics:
 
@@ -47,8 +47,8 @@ from collections.abc import Mapping
 import numpy as np
 from scipy.spatial import cKDTree
 
-from abm.magnet_ops import release_bar, reverse_link, rouse, snap_side, split_assembly
-from abm.states import RobotState
+from abm.controllers.states import RobotState
+from abm.mechanisms.magnet_ops import release_bar, reverse_link, rouse, snap_side, split_assembly
 from physics.magnets import ConnectorRule
 from physics.puzzle import BOND_FACES, PIECE_BOUND, PIECE_SIZE, snap_pose
 from physics.robot import BODY_RADIUS
@@ -79,7 +79,7 @@ def strategy_params(scenario) -> dict:
         params["bond_prob"] = _table(scenario.bond_prob)
     if scenario.detach_rate is not None:
         params["detach_rate"] = _table(scenario.detach_rate)
-    from abm.stochastic_controller import StochasticStrategy
+    from abm.controllers.stochastic import StochasticStrategy
 
     StochasticStrategy(scenario.plan, **params)
     return params
@@ -99,13 +99,13 @@ def network_parameters(scenario) -> dict[str, dict[str, float]]:
     simulation plays; an optimiser's tables go the other way unchanged
     (scenario keys ``bond_prob`` and ``detach_rate``).
     """
-    from abm.stochastic_controller import StochasticStrategy
+    from abm.controllers.stochastic import StochasticStrategy
 
     return StochasticStrategy(scenario.plan, **strategy_params(scenario)).network_parameters()
 
 
 class StochasticAssembly:
-    """Collision bonding and per-step detachment for one :class:`~abm.simulation.Simulation`.
+    """Collision bonding and per-step detachment for one :class:`~abm.engine.simulation.Simulation`.
 
     Args:
         sim: The simulation (stochastic strategy).

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from abm.messages import Message
+from abm.controllers.messages import Message
 
 __all__ = [
     "Message",
@@ -58,7 +58,7 @@ class RobotSensors:
         inbox: Messages delivered this step, in order.
         braitenberg: Optional ``(left, right)`` of equation (1) for this
             robot, precomputed for all robots at once with
-            ``abm.braitenberg.braitenberg_speeds``; None: the controller
+            ``abm.controllers.braitenberg.braitenberg_speeds``; None: the controller
             computes it from ``ir``.
         stalled: In the last step the robot was commanded forward (mean
             wheel speed >= ``STALL_MIN_SPEED``) but moved less than

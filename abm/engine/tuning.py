@@ -35,7 +35,7 @@ def gc_tuned():
 def message_bound(plan) -> int:
     """An upper bound on the encoded size of any message of this plan's agents.
 
-    ``abm.messages`` packs a 6-byte header, three int32 ids, an optional
+    ``abm.controllers.messages`` packs a 6-byte header, three int32 ids, an optional
     float32 angle, and at most three species strings (piece type, partner
     type, lock type: length byte + UTF-8) plus an int32 lock robot; state
     names are one-byte codes. Species names of a few characters give about

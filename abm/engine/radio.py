@@ -52,12 +52,12 @@ HEADER_BYTES = 8
 def message_bytes(message) -> int:
     """Size of a packet on air: a small header plus its fields.
 
-    A message with an ``nbytes`` attribute (``abm.messages.Message``: its
+    A message with an ``nbytes`` attribute (``abm.controllers.messages.Message``: its
     compact encoding) reports its own size; other dataclasses count ints as 4
     bytes, floats 8, strings their UTF-8 length + 1 and ``None`` 1 byte.
 
     Args:
-        message: A dataclass message (``abm.messages.Message``) or ``bytes``.
+        message: A dataclass message (``abm.controllers.messages.Message``) or ``bytes``.
 
     Returns:
         The size in bytes.
@@ -65,7 +65,7 @@ def message_bytes(message) -> int:
     if isinstance(message, bytes | bytearray):
         return len(message)
     nbytes = getattr(message, "nbytes", None)
-    if nbytes is not None:  # abm.messages.Message knows its encoded size
+    if nbytes is not None:  # abm.controllers.messages.Message knows its encoded size
         return int(nbytes)
     size = HEADER_BYTES
     for f in dataclasses.fields(message):

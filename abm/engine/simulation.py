@@ -24,17 +24,17 @@ from pathlib import Path
 
 import numpy as np
 
-from abm.animation import Animator
-from abm.body_interface import BodyInterface, PlanConnectorRule
+from abm.controllers.io import Received
+from abm.engine.assemblies import AssemblyBook
+from abm.engine.bodies import BodyInterface, PlanConnectorRule
+from abm.engine.piece_agents import PieceAgents
+from abm.engine.radio import RadioFaults, RadioMedium
+from abm.engine.scheduler import CONTROL_STEP_MS, ControlClock
+from abm.engine.tuning import gc_tuned, message_bound
 from abm.errors import ScenarioError
-from abm.invariants import AssemblyBook
-from abm.radio import RadioFaults, RadioMedium
-from abm.recorder import Recorder
-from abm.runtime import gc_tuned, message_bound
+from abm.outputs.animation import Animator
+from abm.outputs.recorder import Recorder
 from abm.scenario import Scenario
-from abm.scheduler import CONTROL_STEP_MS, ControlClock
-from abm.seam import Received
-from abm.sleep import PieceAgents
 
 try:
     VERSION = metadata.version("swarm-assembly")
@@ -45,26 +45,18 @@ except metadata.PackageNotFoundError:  # pragma: no cover - not installed
 RELEASE_GRACE_MS = 10_000
 """Longest wait after the last completion for the robots to release it (ms)."""
 
-RUNNABLE_STRATEGIES = ("planned", "stochastic")
-"""Strategies whose simulation side is wired (stochastic: ``abm/stochastic.py``)."""
 
 
 def _controller_factories(scenario: Scenario):
     """Robot and piece controller constructors for the scenario's strategy."""
-    from abm.piece_controller import PieceController
-    from abm.robot_controller import RobotController
-    from abm.strategy import make_strategy
+    from abm.controllers.piece import PieceController
+    from abm.controllers.robot import RobotController
+    from abm.controllers.strategy import make_strategy
 
-    if scenario.strategy not in RUNNABLE_STRATEGIES:
-        raise ScenarioError(
-            f"strategy={scenario.strategy!r} cannot run yet: its collision bonding and "
-            f"detachment are not wired into the simulation (issue 5); valid: "
-            f"{', '.join(RUNNABLE_STRATEGIES)}"
-        )
     if scenario.strategy == "stochastic":
-        from abm.stochastic import strategy_params
-        from abm.stochastic_controller import StochasticPieceController as PieceController
-        from abm.stochastic_controller import StochasticRobotController as RobotController
+        from abm.controllers.stochastic import StochasticPieceController as PieceController
+        from abm.controllers.stochastic import StochasticRobotController as RobotController
+        from abm.mechanisms.collision_bonding import strategy_params
 
         strategy = make_strategy("stochastic", scenario.plan, **strategy_params(scenario))
     else:
@@ -174,7 +166,7 @@ class Simulation:
         (before the radio): the plug for fault injection and the stochastic
         strategy's bonding (issue 5). They draw from ``sim.agent_rng`` and log
         with ``sim.recorder.event(now_ms, "fault", ...)``."""
-        self.hooks = _issue5_hooks(self)
+        self.hooks = _mechanism_hooks(self)
 
     # -- the control step ------------------------------------------------
     def step(self, k: int) -> bool:
@@ -383,15 +375,15 @@ class Simulation:
         self.world.close()
 
 
-def _issue5_hooks(sim) -> list:
-    """Per-step hooks of issue 5: stochastic bonding (``abm/stochastic.py``), faults
-    (``abm/faults.py``); empty for a planned run without faults.
+def _mechanism_hooks(sim) -> list:
+    """Per-step mechanism hooks: collision bonding and faults (``abm/mechanisms/``);
+    empty for a planned run without faults.
 
     Each hook has ``before_step(k, now)``, ``after_world(k, now, events)``
     (before the events are handled), ``after_events(k, now)`` and ``summary()``.
     """
-    from abm.faults import FaultInjector
-    from abm.stochastic import StochasticAssembly
+    from abm.mechanisms.collision_bonding import StochasticAssembly
+    from abm.mechanisms.faults import FaultInjector
 
     hooks = (FaultInjector.attach(sim), StochasticAssembly.attach(sim))
     return [h for h in hooks if h is not None]
@@ -461,7 +453,7 @@ def run_scenario(
     out_dir = Path(out_dir)
     sim.recorder.write(out_dir, summary)
     if plot:
-        from abm.plots import plot_yield
+        from abm.outputs.plots import plot_yield
 
         plot_yield(
             sim.recorder.species_table(),

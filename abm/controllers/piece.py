@@ -25,10 +25,10 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING, ClassVar
 
+from abm.controllers.io import PieceCommand, PieceSensors, Received
+from abm.controllers.messages import NO_ID, PIECE, ROBOT, Message
+from abm.controllers.states import CLAIMED_TIMEOUT_STEPS, PIECE_ALIGN_Z_TOL, PieceState, RobotState
 from abm.errors import ScenarioError
-from abm.messages import NO_ID, PIECE, ROBOT, Message
-from abm.seam import PieceCommand, PieceSensors, Received
-from abm.states import CLAIMED_TIMEOUT_STEPS, PIECE_ALIGN_Z_TOL, PieceState, RobotState
 
 if TYPE_CHECKING:
     from reactions.plan import AssemblyPlan

@@ -36,7 +36,7 @@ import struct
 from dataclasses import dataclass
 from functools import cached_property
 
-from abm.states import PIECE_STATE_NAMES, ROBOT_STATE_NAMES
+from abm.controllers.states import PIECE_STATE_NAMES, ROBOT_STATE_NAMES
 
 ROBOT = "robot"
 PIECE = "piece"

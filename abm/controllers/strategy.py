@@ -28,8 +28,8 @@ from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
+from abm.controllers.states import PI_TURN, SEVEN_TURN, RobotState
 from abm.errors import ScenarioError
-from abm.states import PI_TURN, SEVEN_TURN, RobotState
 
 if TYPE_CHECKING:
     from reactions.plan import AssemblyPlan, Bond
@@ -158,7 +158,7 @@ def make_strategy(name: str, plan: AssemblyPlan, **params) -> Strategy:
         name: ``"planned"`` or ``"stochastic"``.
         plan: The assembly plan.
         **params: Strategy parameters (stochastic: ``bond_prob``,
-            ``detach_prob``, see :mod:`abm.stochastic_controller`).
+            ``detach_prob``, see :mod:`abm.controllers.stochastic`).
 
     Returns:
         The strategy.
@@ -169,7 +169,7 @@ def make_strategy(name: str, plan: AssemblyPlan, **params) -> Strategy:
     if name == "planned":
         return PlannedStrategy(plan, **params)
     if name == "stochastic":
-        from abm.stochastic_controller import StochasticStrategy
+        from abm.controllers.stochastic import StochasticStrategy
 
         return StochasticStrategy(plan, **params)
     raise ScenarioError(f"unknown strategy {name!r}; valid: planned, stochastic")
