@@ -18,6 +18,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from abm.outputs.palette import STRATEGY_COLOURS, robot_state_colours
+
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 
 
@@ -96,13 +98,19 @@ def plot_curves(curves: Mapping[str, pd.DataFrame], path: Path, *, title: str,
     scale = 1 / 60 if time_unit == "min" else 1.0
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     for label, stats in curves.items():
-        band(ax, stats, label, scale=scale, quantiles=quantiles)
+        band(ax, stats, label, color=label_colour(label), scale=scale, quantiles=quantiles)
     ax.set_xlabel(f"simulated time ({time_unit})")
     ax.set_ylabel(ylabel)
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2 if len(curves) > 2 else 1)
     return save(fig, path)
+
+
+def label_colour(label: object) -> str | None:
+    """The palette's colour for a strategy name (``abm/outputs/palette.py``), else None
+    (matplotlib's colour cycle)."""
+    return STRATEGY_COLOURS.get(str(label))
 
 
 def metric_summary(table: pd.DataFrame, x: str, y: str,
@@ -130,7 +138,7 @@ def plot_metric(summary: pd.DataFrame, x: str, path: Path, *, xlabel: str, ylabe
         yerr = (np.vstack([np.minimum(sd, mean - clip[0]), np.minimum(sd, clip[1] - mean)])
                 if clip is not None else sd)
         bars = ax.errorbar(g[x], mean, yerr=np.clip(yerr, 0, None), marker="o", capsize=3,
-                           label=label)
+                           label=label, color=label_colour(key))
         ax.fill_between(g[x], g["q05"], g["q95"], color=bars[0].get_color(), alpha=0.15,
                         label=f"{label}: 5-95%" if group else "5-95% of replicates")
     ax.set_xlabel(xlabel)
@@ -145,8 +153,26 @@ def plot_metric(summary: pd.DataFrame, x: str, path: Path, *, xlabel: str, ylabe
 
 TIMELINE_KINDS = {"bond": ("tab:red", "*"), "unbond": ("tab:purple", "x"),
                   "lock": ("tab:green", "^"), "unlock": ("tab:olive", "v"),
-                  "fault": ("black", "X"), "robot_state": ("tab:blue", "|"),
-                  "piece_state": ("tab:orange", "|")}
+                  "fault": ("black", "X"), "piece_state": ("tab:orange", "|")}
+"""Marker of each event kind on the timeline (robot states are drawn as bars)."""
+
+
+def robot_state_spans(events: pd.DataFrame, t_end: float) -> pd.DataFrame:
+    """Each robot's state over time: ``robot, state, start_s, end_s``.
+
+    A robot is in its first event's ``from_state`` from 0 s, then in each
+    event's ``to_state`` until its next event, the last until ``t_end``.
+    """
+    rows = []
+    states = events[events["kind"] == "robot_state"]
+    for robot, g in states.groupby(pd.to_numeric(states["robot"]), sort=True):
+        times = g["time_s"].astype(float).to_list()
+        names = [str(g["from_state"].iloc[0]), *map(str, g["to_state"])]
+        edges = [0.0, *times, max(float(t_end), times[-1])]
+        for name, a, b in zip(names, edges[:-1], edges[1:], strict=True):
+            if b > a:
+                rows.append((int(robot), name, a, b))
+    return pd.DataFrame(rows, columns=["robot", "state", "start_s", "end_s"])
 
 
 def _agent_rows(events: pd.DataFrame) -> dict[tuple[str, int], int]:
@@ -162,13 +188,23 @@ def _agent_rows(events: pd.DataFrame) -> dict[tuple[str, int], int]:
 def plot_event_timeline(events: pd.DataFrame, path: Path, *, title: str) -> Path:
     """Event timeline: one row per robot and per piece, a marker per event kind.
 
-    State changes are ticks on the agent's row (robots' for ``robot_state``,
-    pieces' for ``piece_state``); magnet and fault events sit on the robot's
+    Each robot's row is a bar coloured by its state over time (the palette's
+    robot-state colours, as in the animation); piece state changes are ticks
+    on the piece's row; magnet and fault events sit on the robot's
     row, or the piece's when no robot is named; each plan bond is a vertical
     line labelled with its reaction above the axes.
     """
     fig, ax = plt.subplots(figsize=(9, 4.8))
     rows = _agent_rows(events)
+    t_end = float(events["time_s"].max()) if len(events) else 0.0
+    spans = robot_state_spans(events, t_end)
+    colours = robot_state_colours(spans["state"].unique()) if len(spans) else {}
+    for state, colour in colours.items():
+        sub = spans[spans["state"] == state]
+        for i, (robot, g) in enumerate(sub.groupby("robot")):
+            ax.broken_barh(list(zip(g["start_s"], g["end_s"] - g["start_s"], strict=True)),
+                           (rows[("robot", int(robot))] - 0.3, 0.6), facecolors=colour,
+                           edgecolors="none", label=state if i == 0 else None, zorder=1)
     robot = pd.to_numeric(events.get("robot"), errors="coerce")
     piece = pd.to_numeric(events.get("piece"), errors="coerce")
     for kind, (color, marker) in TIMELINE_KINDS.items():

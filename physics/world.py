@@ -10,7 +10,6 @@ contacts between robots, pieces and walls. Free pieces slide only while pushed
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pybullet as p
@@ -20,6 +19,7 @@ from physics.bonds import BondBook, face_arrays
 from physics.errors import PhysicsConfigError
 from physics.ir import bullet_ir_distances, ir_distances
 from physics.magnets import ConnectorRule, PuzzleConnectorRule
+from physics.palette import ROBOT_STATE_COLOURS, rgba, species_colour
 from physics.placement import place_discs
 from physics.puzzle import (
     FACES,
@@ -38,6 +38,7 @@ from physics.robot import (
     ir_noise_fraction,
     ir_raw,
 )
+from physics.scene import Scene
 from physics.stepping import (
     CONTROL_STEP,
     PIECE_HALF,
@@ -46,6 +47,9 @@ from physics.stepping import (
     ROBOT_Z,
     StepMixin,
 )
+
+ROBOT_START_COLOUR = ROBOT_STATE_COLOURS["SEARCH_FOR_PIECE"]
+"""A robot's colour in the GUI until its first state change (the report's first state)."""
 
 _FLAT_INERTIA = 1e3
 """Inertia about the horizontal axes (kg m^2): contacts cannot tip bodies over."""
@@ -74,7 +78,7 @@ def _wrap(a: np.ndarray | float) -> np.ndarray | float:
 
 
 class World(StepMixin):
-    """One PyBullet world in DIRECT mode with its own client.
+    """One PyBullet world with its own client (DIRECT, or the GUI for a live view).
 
     Args:
         arena: the walled hexagon (default: ``HexArena()``).
@@ -83,6 +87,9 @@ class World(StepMixin):
         physics_substeps: Bullet steps per 32 ms control step (>= 1).
         connector_rule: decides which side-magnet pairs may lock (default: the
             puzzle's face pairs, :class:`physics.magnets.PuzzleConnectorRule`).
+        gui: open PyBullet's GUI (a window; needs a display) instead of DIRECT,
+            with a top-down camera, pieces in their species colours and robots
+            tinted by :meth:`tint_robot`. The physics is the same.
 
     Raises:
         PhysicsConfigError: for a non-positive or non-integer substep count.
@@ -95,6 +102,7 @@ class World(StepMixin):
         ir_noise: bool = False,
         physics_substeps: int = 1,
         connector_rule: ConnectorRule | None = None,
+        gui: bool = False,
     ) -> None:
         if not isinstance(physics_substeps, int) or physics_substeps < 1:
             raise PhysicsConfigError(
@@ -109,8 +117,17 @@ class World(StepMixin):
         )
         self._dist_tol = float(getattr(self.rule, "distance_tolerance", 0.02))
         self._axis_tol = float(getattr(self.rule, "axis_tolerance", 0.2))
-        self.client_id = p.connect(p.DIRECT)
+        self.gui = bool(gui)
+        self.client_id = p.connect(p.GUI if self.gui else p.DIRECT)
+        if self.client_id < 0:
+            raise PhysicsConfigError("cannot open the PyBullet GUI (no display?); run without it")
         c = self.client_id
+        if self.gui:
+            p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=c)
+            p.resetDebugVisualizerCamera(
+                cameraDistance=2.2 * self.arena.circumradius, cameraYaw=0.0, cameraPitch=-89.9,
+                cameraTargetPosition=[0.0, 0.0, 0.0], physicsClientId=c,
+            )  # fmt: skip
         p.setGravity(0, 0, 0, physicsClientId=c)
         p.setPhysicsEngineParameter(
             fixedTimeStep=CONTROL_STEP, numSubSteps=physics_substeps,
@@ -123,6 +140,11 @@ class World(StepMixin):
         self._piece_shape = p.createCollisionShape(
             p.GEOM_BOX, halfExtents=[h, h, PIECE_HALF], physicsClientId=c
         )
+        self._visual_kw = {
+            self._robot_shape: {"shapeType": p.GEOM_CYLINDER, "radius": BODY_RADIUS,
+                                "length": 2 * ROBOT_HALF},
+            self._piece_shape: {"shapeType": p.GEOM_BOX, "halfExtents": [h, h, PIECE_HALF]},
+        }  # fmt: skip
         self.wall_body_ids: list[int] = []
         for centre, yaw, length in self.arena.wall_segments():
             shape = wall_shape(c, length)
@@ -190,9 +212,14 @@ class World(StepMixin):
             )
 
     def _new_body(self, mass: float, shape: int, x: float, y: float, z: float, heading: float,
-                  izz: float) -> int:  # fmt: skip
+                  izz: float, colour: str = ROBOT_START_COLOUR) -> int:  # fmt: skip
         c = self.client_id
-        body = p.createMultiBody(mass, shape, -1, [x, y, z], _yaw_quat(heading), physicsClientId=c)
+        visual = -1
+        if self.gui:  # a visual shape of the collision shape's geometry, in the palette's colour
+            kw = self._visual_kw[shape]
+            visual = p.createVisualShape(rgbaColor=rgba(colour), physicsClientId=c, **kw)
+        body = p.createMultiBody(mass, shape, visual, [x, y, z], _yaw_quat(heading),
+                                 physicsClientId=c)  # fmt: skip
         p.changeDynamics(
             body, -1, linearDamping=0.0, angularDamping=0.0, restitution=0.0, lateralFriction=0.3,
             localInertiaDiagonal=[_FLAT_INERTIA, _FLAT_INERTIA, izz],
@@ -230,7 +257,8 @@ class World(StepMixin):
             )
         self._check_spot(f"piece {self.n_pieces}", x, y, heading, PIECE_BOUND)
         izz = PIECE_MASS * PIECE_SIZE**2 / 6
-        body = self._new_body(PIECE_MASS, self._piece_shape, x, y, PIECE_Z, heading, izz)
+        body = self._new_body(PIECE_MASS, self._piece_shape, x, y, PIECE_Z, heading, izz,
+                              species_colour(piece_type))  # fmt: skip
         self.piece_body_ids.append(body)
         self._piece_of_body[body] = self.n_pieces - 1
         self._types.append(piece_type)
@@ -526,11 +554,35 @@ class World(StepMixin):
         fwd = self.piece_forward(q, face)
         return report_directions(pose[:2], fwd, np.asarray(points, dtype=float).reshape(-1, 2))
 
-    def render_top_down(self, path: str | Path | None = None, size_px: int = 600) -> np.ndarray:
-        """A top-down RGB image of the world (matplotlib); saved to ``path`` if given."""
-        from physics.render import render_world
+    def scene(self) -> Scene:
+        """What a top-down picture shows now (poses, magnets, bonds), as plain arrays.
 
-        return render_world(self, path, size_px)
+        Draw it with :func:`physics.render.render_scene`; the abm adds robot
+        states, assembly species and the time with ``dataclasses.replace``.
+        """
+        bar_piece = np.full(self.n_robots, -1, dtype=np.int64)
+        for r, link in self.bonds.bar.items():
+            bar_piece[r] = link.piece
+        links = tuple(
+            sorted((a, f, ln.other, ln.other_face)
+                   for (a, f), ln in self.bonds.side.items() if a < ln.other)
+        )  # fmt: skip
+        return Scene(
+            arena_corners=self.arena.corners,
+            robot_poses=self._rpose.copy(),
+            bar_armed=self._armed.copy(),
+            bar_piece=bar_piece,
+            piece_types=tuple(self._types),
+            piece_poses=self._ppose.copy(),
+            armed_faces=tuple(self._outward),
+            side_links=links,
+        )
+
+    def tint_robot(self, r: int, colour: str) -> None:
+        """Colour robot r's body in the GUI view (``"#RRGGBB"``; no-op without a GUI)."""
+        if self.gui:
+            p.changeVisualShape(self.robot_body_ids[self._robot(r)], -1,
+                                rgbaColor=rgba(colour), physicsClientId=self.client_id)  # fmt: skip
 
     def __enter__(self) -> World:
         return self

@@ -4,6 +4,7 @@ import numpy as np
 
 from physics import HexArena, World
 from physics.bench import braitenberg
+from physics.render import render_scene
 
 
 def _run(seed, steps=1000):
@@ -50,6 +51,6 @@ def test_contacts_and_render():
         world.set_wheel_speeds(np.full(2, 5.0), np.full(2, 5.0))
         world.step()
         assert ("robot", 0, "robot", 1) in world.contacts()
-        img = world.render_top_down()
+        img = render_scene(world.scene())
         assert img.shape == (600, 600, 3) and img.dtype == np.uint8
         assert len(world.groups()) == 1

@@ -33,6 +33,7 @@ from abm.engine.scheduler import CONTROL_STEP_MS, ControlClock
 from abm.engine.tuning import gc_tuned, message_bound
 from abm.errors import ScenarioError
 from abm.outputs.animation import Animator
+from abm.outputs.palette import robot_state_colour
 from abm.outputs.recorder import Recorder
 from abm.scenario import Scenario
 
@@ -76,7 +77,9 @@ class Simulation:
 
     Args:
         scenario: What to simulate.
-        animate: Collect frames for ``run.gif``.
+        animate: Collect frames for ``run.gif`` / ``run.mp4`` (``abm/outputs/animation.py``).
+        gui: Show the run live in PyBullet's GUI (needs a display), robots tinted
+            by state, paced to real time.
         event_driven: Let FREE / NULL_STATE pieces sleep (default). ``False``
             steps every piece every step (the reference the sleeping agents
             must match byte for byte).
@@ -93,6 +96,7 @@ class Simulation:
         scenario: Scenario,
         *,
         animate: bool = False,
+        gui: bool = False,
         event_driven: bool = True,
         strict_invariants: bool = False,
         stop_when_complete: bool = True,
@@ -126,7 +130,8 @@ class Simulation:
             _puzzle_face_pairs(self.plan),
         )
         self.world = World(
-            arena, rng=world_rng, ir_noise=scenario.faults.ir_noise, connector_rule=self.rule
+            arena, rng=world_rng, ir_noise=scenario.faults.ir_noise, connector_rule=self.rule,
+            gui=gui,
         )
         try:
             self.world.place_random(R, self.piece_types, place_rng)
@@ -153,10 +158,9 @@ class Simulation:
         self.possible = scenario.possible
         self.completion_ms: int | None = None
         self.animator = (
-            Animator(arena.circumradius, self.piece_types, piece_half=_piece_half())
-            if animate
-            else None
+            Animator(self.plan.species, self.plan.base_species) if animate else None
         )
+        self.gui = gui
         self._robot_state = [c.state.value for c in self.robots]
         self.wall_time_s = 0.0
         self.strict_invariants = strict_invariants
@@ -218,7 +222,7 @@ class Simulation:
         )
         if self.animator is not None:
             self.animator.maybe_capture(
-                k, now, self.world, self._robot_state, self._groups_for_frames()
+                k, now, self.world, self._robot_state, self.book.species_of
             )
         return self._finished(now)
 
@@ -250,6 +254,8 @@ class Simulation:
                     rec.event(now, "robot_state", robot=r, from_state=_name(a), to_state=_name(b))
                 tr.clear()
                 self._robot_state[r] = ctrl.state.value
+                if self.gui:
+                    self.world.tint_robot(r, robot_state_colour(ctrl.state.value))
             esc = ctrl.escapes if stall else None
             if esc:
                 for _step in esc:
@@ -306,9 +312,6 @@ class Simulation:
             self.clock.steps_done, [world.bar_piece(r) for r in range(self.n_robots)]
         )
 
-    def _groups_for_frames(self):
-        return {g for g in self.book.group_of if len(g) > 1}
-
     # -- running -----------------------------------------------------------
     def run(self, progress: bool = False) -> dict:
         """Run to the scenario's duration or to completion; returns the summary."""
@@ -328,6 +331,8 @@ class Simulation:
                     bar.update(100)
                 return done
 
+        if self.gui:
+            step = _paced(step)
         clock.every_step(step)
         t0 = time.perf_counter()
         try:
@@ -338,6 +343,8 @@ class Simulation:
             if bar is not None:
                 bar.close()
         self._sample(end_ms)
+        if self.animator is not None:  # the last frame shows how the run ended
+            self.animator.capture(end_ms, self.world, self._robot_state, self.book.species_of)
         return self.summary(end_ms)
 
     def summary(self, end_ms: int) -> dict:
@@ -389,17 +396,22 @@ def _mechanism_hooks(sim) -> list:
     return [h for h in hooks if h is not None]
 
 
+def _paced(step):
+    """``step`` slowed to real time: control step k returns no earlier than (k + 1) x 32 ms."""
+    start = time.perf_counter()
+
+    def paced(k: int) -> bool:
+        done = step(k)
+        wait = start + (k + 1) * CONTROL_STEP_MS / 1000.0 - time.perf_counter()
+        if wait > 0:
+            time.sleep(wait)
+        return done
+
+    return paced
+
+
 def _name(state) -> str:
     return getattr(state, "value", state)
-
-
-def _piece_half() -> float:
-    try:
-        from physics.puzzle import PIECE_SIZE
-
-        return PIECE_SIZE / 2
-    except ImportError:  # pragma: no cover
-        return 0.025
 
 
 def _puzzle_face_pairs(plan):
@@ -421,6 +433,8 @@ def run_scenario(
     animate: bool = False,
     plot: bool = True,
     progress: bool = False,
+    video: bool = False,
+    gui: bool = False,
 ) -> dict:
     """Run a scenario and write its outputs.
 
@@ -428,11 +442,14 @@ def run_scenario(
         scenario: What to simulate.
         out_dir: Existing folder for ``summary.json``, ``species.csv``,
             ``events.csv``, ``yield.png`` (unless ``plot=False``) and
-            ``run.gif`` (if ``animate``); ``None`` writes nothing and adds
+            ``run.gif`` (if ``animate``), ``run.mp4`` (if ``video``); ``None``
+            writes nothing and adds
             ``species_table`` and ``events_table`` (DataFrames) to the summary.
         animate: Also write ``run.gif``.
         plot: Write ``yield.png``.
         progress: Show a tqdm progress bar.
+        video: Also write ``run.mp4`` (H.264, needs imageio-ffmpeg or ffmpeg).
+        gui: Show the run live in PyBullet's GUI, paced to real time.
 
     Returns:
         The summary dictionary.
@@ -441,7 +458,11 @@ def run_scenario(
         ScenarioError: bodies that do not fit, or a bad arena.
         InvariantError: an invariant violated during the run.
     """
-    sim = Simulation(scenario, animate=animate and out_dir is not None)
+    if video and out_dir is not None:
+        from abm.outputs.animation import ffmpeg_path
+
+        ffmpeg_path()  # no ffmpeg: fail before the run, not after it
+    sim = Simulation(scenario, animate=(animate or video) and out_dir is not None, gui=gui)
     try:
         summary = sim.run(progress=progress)
     finally:
@@ -462,6 +483,8 @@ def run_scenario(
             out_dir / "yield.png",
             title=f"{scenario.robots} robots, {scenario.n_pieces} pieces, seed {scenario.seed}",
         )
-    if sim.animator is not None:
+    if sim.animator is not None and animate:
         sim.animator.write(out_dir / "run.gif")
+    if sim.animator is not None and video:
+        sim.animator.write_video(out_dir / "run.mp4")
     return summary
