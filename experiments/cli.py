@@ -122,6 +122,10 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--duration", type=_positive_float("--duration"), help="simulated seconds")
     run.add_argument("--seed", type=_seed)
     run.add_argument("--animate", action="store_true", help="also write run.gif")
+    run.add_argument("--video", action="store_true",
+                     help="also write run.mp4 (H.264; ffmpeg from imageio-ffmpeg)")
+    run.add_argument("--gui", action="store_true",
+                     help="show the run live in PyBullet's GUI window, paced to real time")
     run.add_argument("--no-plot", action="store_true", help="do not write yield.png")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--out", type=Path, required=True, help="output folder")
@@ -172,7 +176,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     scenario = Scenario.from_toml(args.config, **overrides)
     with atomic_output_dir(args.out) as tmp:
         summary = run_scenario(
-            scenario, tmp, animate=args.animate, plot=not args.no_plot, progress=not args.quiet
+            scenario, tmp, animate=args.animate, plot=not args.no_plot, progress=not args.quiet,
+            video=args.video, gui=args.gui,
         )
     print(
         f"completed {summary['completed']} of {summary.get('possible', '?')} "

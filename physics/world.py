@@ -16,10 +16,11 @@ import pybullet as p
 
 from physics.arena import WALL_HEIGHT, WALL_THICKNESS, HexArena
 from physics.bonds import BondBook, face_arrays
+from physics.display import require_display
 from physics.errors import PhysicsConfigError
 from physics.ir import bullet_ir_distances, ir_distances
 from physics.magnets import ConnectorRule, PuzzleConnectorRule
-from physics.palette import ROBOT_STATE_COLOURS, rgba, species_colour
+from physics.palette import ARENA_EDGE, ROBOT_STATE_COLOURS, rgba, species_colour
 from physics.placement import place_discs
 from physics.puzzle import (
     FACES,
@@ -50,6 +51,9 @@ from physics.stepping import (
 
 ROBOT_START_COLOUR = ROBOT_STATE_COLOURS["SEARCH_FOR_PIECE"]
 """A robot's colour in the GUI until its first state change (the report's first state)."""
+
+GUI_SIZE_PX = 640
+"""Side of the GUI window in pixels."""
 
 _FLAT_INERTIA = 1e3
 """Inertia about the horizontal axes (kg m^2): contacts cannot tip bodies over."""
@@ -118,12 +122,20 @@ class World(StepMixin):
         self._dist_tol = float(getattr(self.rule, "distance_tolerance", 0.02))
         self._axis_tol = float(getattr(self.rule, "axis_tolerance", 0.2))
         self.gui = bool(gui)
-        self.client_id = p.connect(p.GUI if self.gui else p.DIRECT)
+        if self.gui:
+            require_display()  # without one PyBullet would exit the process
+        self.client_id = (p.connect(p.GUI, options=f"--width={GUI_SIZE_PX} --height={GUI_SIZE_PX}")
+                          if self.gui else p.connect(p.DIRECT))  # fmt: skip
         if self.client_id < 0:
-            raise PhysicsConfigError("cannot open the PyBullet GUI (no display?); run without it")
+            raise PhysicsConfigError("cannot open the PyBullet GUI; run without it")
         c = self.client_id
         if self.gui:
-            p.configureDebugVisualizer(p.COV_ENABLE_GUI, 0, physicsClientId=c)
+            for flag in (p.COV_ENABLE_GUI, p.COV_ENABLE_SHADOWS, p.COV_ENABLE_RGB_BUFFER_PREVIEW,
+                         p.COV_ENABLE_DEPTH_BUFFER_PREVIEW,
+                         p.COV_ENABLE_SEGMENTATION_MARK_PREVIEW):  # fmt: skip
+                p.configureDebugVisualizer(flag, 0, physicsClientId=c)
+            # draw once per stepSimulation, not once per API call (each call would wait for a frame)
+            p.configureDebugVisualizer(p.COV_ENABLE_SINGLE_STEP_RENDERING, 1, physicsClientId=c)
             p.resetDebugVisualizerCamera(
                 cameraDistance=2.2 * self.arena.circumradius, cameraYaw=0.0, cameraPitch=-89.9,
                 cameraTargetPosition=[0.0, 0.0, 0.0], physicsClientId=c,
@@ -148,8 +160,13 @@ class World(StepMixin):
         self.wall_body_ids: list[int] = []
         for centre, yaw, length in self.arena.wall_segments():
             shape = wall_shape(c, length)
+            visual = -1
+            if self.gui:
+                half = [WALL_THICKNESS / 2, length / 2, WALL_HEIGHT / 2]
+                visual = p.createVisualShape(p.GEOM_BOX, halfExtents=half,
+                                             rgbaColor=rgba(ARENA_EDGE), physicsClientId=c)
             self.wall_body_ids.append(
-                p.createMultiBody(0, shape, -1, [centre[0], centre[1], 0.05], _yaw_quat(yaw),
+                p.createMultiBody(0, shape, visual, [centre[0], centre[1], 0.05], _yaw_quat(yaw),
                                   physicsClientId=c)
             )  # fmt: skip
         self.robot_body_ids: list[int] = []

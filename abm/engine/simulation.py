@@ -458,6 +458,10 @@ def run_scenario(
         ScenarioError: bodies that do not fit, or a bad arena.
         InvariantError: an invariant violated during the run.
     """
+    if gui:
+        from physics.display import require_display
+
+        require_display()  # before PyBullet loads: it prints a banner, then exits without one
     if video and out_dir is not None:
         from abm.outputs.animation import ffmpeg_path
 
