@@ -1,0 +1,51 @@
+"""The pictures of docs/img, made by the code that draws every other picture.
+
+``python -m abm.outputs.gallery docs/img`` writes the puzzle's pieces and
+products (``physics.render.render_puzzle_images``), the report's scenario at
+its start (``world_4_robots.png``) and one frame of its animation
+(``animation_frame.png``: the first frame with the most bonds and held
+pieces), each in the palette of ``abm/outputs/palette.py``.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from abm.engine.simulation import Simulation
+from abm.scenario import Scenario
+from physics.render import render_puzzle_images, render_scene
+
+FRAME_SIZE_PX = 560
+"""Side of the arena panel of the world pictures (as in the animation)."""
+
+
+def write_gallery(out_dir: str | Path, scenario: Scenario | None = None) -> list[Path]:
+    """Write the docs pictures into ``out_dir``; returns the files written."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = render_puzzle_images(out_dir)
+    sim = Simulation(scenario or Scenario(), animate=True)
+    try:
+        plan = sim.plan
+        legend = {"legend": True, "species": plan.species, "base": plan.base_species,
+                  "states": sim.animator.states}  # fmt: skip
+        start = replace(sim.world.scene(), robot_states=tuple(c.state.value for c in sim.robots),
+                        piece_species=tuple(sim.book.species_of), time_s=0.0)  # fmt: skip
+        written.append(out_dir / "world_4_robots.png")
+        render_scene(start, written[-1], FRAME_SIZE_PX, **legend)
+        sim.run()
+        frames = sim.animator.frames
+        best = max(frames, key=lambda f: (len(f.side_links), int((f.bar_piece >= 0).sum()),
+                                          -(f.time_s or 0.0)))  # fmt: skip
+        written.append(out_dir / "animation_frame.png")
+        render_scene(best, written[-1], FRAME_SIZE_PX, **legend)
+    finally:
+        sim.close()
+    return written
+
+
+if __name__ == "__main__":  # pragma: no cover
+    for path in write_gallery(sys.argv[1] if len(sys.argv) > 1 else "docs/img"):
+        print(path)
