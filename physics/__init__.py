@@ -15,6 +15,7 @@ _EXPORTS = {
     "PhysicsConfigError": "physics.errors",
     "PhysicsError": "physics.errors",
     "PuzzleConnectorRule": "physics.magnets",
+    "Scene": "physics.scene",
     "StepEvents": "physics.stepping",
     "World": "physics.world",
 }

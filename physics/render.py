@@ -10,8 +10,9 @@ products (docs/img) and each frame of the run animation
   on a halo in its species' colour, the bond between two pieces a black line;
 - side magnets as short bars on the faces: off (grey), armed (gold) or locked
   (black); the top magnet as a dot, black while a bar holds it;
-- robots as discs filled in their state's colour, the bar from the centre to
-  its magnet (thick while it holds a piece), the bar magnet off, armed or
+- robots as discs filled in their state's colour (under the pieces, so a
+  held piece stays visible), the bar from the centre to its magnet (thick
+  while it holds a piece), the bar magnet off, armed or
   locked;
 - the arena's walls, a scale bar, the simulated time and (optionally) a
   legend panel of states, pieces, assemblies and magnets.
@@ -164,7 +165,7 @@ def draw_scene(ax: Axes, scene: Scene, *, species: Sequence[str] = (),
         add(EllipseCollection(d, d, 0.0, units="xy", offsets=robots[:, :2],
                               offset_transform=ax.transData, facecolors=fill,
                               edgecolors=ROBOT_EDGE, linewidths=_width(k, 0.002, 0.5, 1.5),
-                              zorder=6))  # fmt: skip
+                              zorder=0.5))  # fmt: skip  # under the pieces: a held piece shows
         heading = np.stack([np.cos(robots[:, 2]), np.sin(robots[:, 2])], axis=1)
         tips = robots[:, :2] + heading * BAR_LENGTH
         holding = np.asarray(scene.bar_piece) >= 0

@@ -3,8 +3,8 @@
 ``python -m abm.outputs.gallery docs/img`` writes the puzzle's pieces and
 products (``physics.render.render_puzzle_images``), the report's scenario at
 its start (``world_4_robots.png``) and one frame of its animation
-(``animation_frame.png``: the first frame with the most bonds and held
-pieces), each in the palette of ``abm/outputs/palette.py``.
+(``animation_frame.png``: the first of the busiest frames, see :func:`_busy`),
+each in the palette of ``abm/outputs/palette.py``.
 """
 
 from __future__ import annotations
@@ -16,9 +16,17 @@ from pathlib import Path
 from abm.engine.simulation import Simulation
 from abm.scenario import Scenario
 from physics.render import render_puzzle_images, render_scene
+from physics.scene import Scene
 
 FRAME_SIZE_PX = 560
 """Side of the arena panel of the world pictures (as in the animation)."""
+
+
+def _busy(frame: Scene) -> tuple:
+    """How much a frame shows: held pieces, assembly species, robot states, bonds; earliest."""
+    species = {s for s, t in zip(frame.piece_species, frame.piece_types, strict=True) if s != t}
+    return (int((frame.bar_piece >= 0).sum()), len(species), len(set(frame.robot_states)),
+            len(frame.side_links), -(frame.time_s or 0.0))  # fmt: skip
 
 
 def write_gallery(out_dir: str | Path, scenario: Scenario | None = None) -> list[Path]:
@@ -37,8 +45,7 @@ def write_gallery(out_dir: str | Path, scenario: Scenario | None = None) -> list
         render_scene(start, written[-1], FRAME_SIZE_PX, **legend)
         sim.run()
         frames = sim.animator.frames
-        best = max(frames, key=lambda f: (len(f.side_links), int((f.bar_piece >= 0).sum()),
-                                          -(f.time_s or 0.0)))  # fmt: skip
+        best = max(frames, key=_busy)
         written.append(out_dir / "animation_frame.png")
         render_scene(best, written[-1], FRAME_SIZE_PX, **legend)
     finally:
