@@ -42,11 +42,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 
+from abm.controllers.registry import STRATEGY_NAMES
 from abm.errors import ScenarioError
+from physics.puzzle import Puzzle, PuzzleError
 from reactions.errors import PlanError
 from reactions.plan import AssemblyPlan, load_plan, report_plan
 
-STRATEGIES = ("planned", "stochastic")
+STRATEGIES = STRATEGY_NAMES
 _REPORT_PIECES = {"1": 1, "2": 2, "3": 1, "4": 1}
 
 
@@ -169,9 +171,30 @@ class Scenario:
             )
         if not isinstance(self.stall_escape, bool):
             raise ScenarioError(f"stall_escape={self.stall_escape!r} is invalid; valid: true/false")
+        try:
+            puzzle = _puzzle_of(self.plan)
+        except PuzzleError as err:
+            raise ScenarioError(f"plan cannot be assembled by robots: {err}") from err
+        object.__setattr__(self, "_puzzle", puzzle)
         from abm.mechanisms.collision_bonding import strategy_params
 
         strategy_params(self)  # validates the stochastic parameters (ScenarioError)
+        missing = [t for t in self.plan.base_species if self.pieces[t] == 0]
+        if self.n_pieces and self.possible == 0:
+            raise ScenarioError(
+                f"pieces {dict(self.pieces)} make no final product: no pieces of {missing}; "
+                f"valid: at least {dict(self.plan.puzzles_worth(1))} (one puzzle's worth)"
+            )
+        if self.strategy == "planned" and self.robots < 2 and self.possible > 0:
+            raise ScenarioError(
+                f"robots={self.robots} can only deadlock with the planned strategy: every bond "
+                f"needs two robots to pair; valid: robots >= 2"
+            )
+
+    @property
+    def puzzle(self) -> Puzzle:
+        """The puzzle (plan and geometry) the robots assemble."""
+        return self._puzzle
 
     @property
     def n_pieces(self) -> int:
@@ -308,6 +331,21 @@ _KEYS = {*_SIMPLE, "puzzles", "pieces", "plan", "faults"}
 SCENARIO_KEYS = frozenset(_KEYS)
 """Every top-level key of the TOML layout."""
 _FAULT_KEYS = {f.name for f in dataclasses.fields(Faults)}
+
+
+_PUZZLES: dict[int, tuple[AssemblyPlan, Puzzle]] = {}
+
+
+def _puzzle_of(plan: AssemblyPlan) -> Puzzle:
+    """The plan's puzzle, derived once per plan object (scenarios are built often)."""
+    hit = _PUZZLES.get(id(plan))
+    if hit is not None and hit[0] is plan:
+        return hit[1]
+    puzzle = Puzzle(plan)
+    if len(_PUZZLES) > 64:
+        _PUZZLES.clear()
+    _PUZZLES[id(plan)] = (plan, puzzle)
+    return puzzle
 
 
 def _load_plan(value, base_dir: Path) -> AssemblyPlan:

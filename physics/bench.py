@@ -23,7 +23,6 @@ import numpy as np
 import pybullet as p
 
 from physics.arena import HexArena
-from physics.puzzle import default_outward_face
 from physics.robot import MAX_WHEEL_SPEED, wheel_twist
 from physics.stepping import CONTROL_STEP
 from physics.world import World
@@ -81,7 +80,7 @@ class _Backend:
         events = self.world.step()
         for kind, _, q in events.locks:  # a held piece arms its outward face (CARRIED)
             if kind == "bar":
-                self.world.set_outward_face(q, default_outward_face(self.world.piece_type(q)))
+                self.world.set_outward_face(q, self.world.puzzle.default_outward_face(self.world.piece_type(q)))
         self.ir = self.world.read_ir()
 
 

@@ -55,19 +55,19 @@ class PuzzleConnectorRule(ConnectorRule):
     """The default rule: a pair locks if its (type, face) pair is one of the puzzle's bonds.
 
     Args:
-        piece_type: maps a piece index to its base type ("1".."4").
+        piece_type: maps a piece index to its base type.
+        puzzle: the :class:`physics.puzzle.Puzzle` whose bonds' faces may lock.
         **tolerances: passed to :class:`ConnectorRule`.
     """
 
-    def __init__(self, piece_type: Callable[[int], str], **tolerances: float) -> None:
+    def __init__(self, piece_type: Callable[[int], str], puzzle, **tolerances: float) -> None:
         super().__init__(**tolerances)
         self._piece_type = piece_type
+        self._puzzle = puzzle
 
     def compatible(self, piece_a: int, face_a: str, piece_b: int, face_b: str) -> bool:
-        """True when the two faces make one of the bonds of ``physics.puzzle.BOND_FACES``."""
-        from physics.puzzle import puzzle_compatible
-
-        return puzzle_compatible(
+        """True when the two faces make one of the puzzle's bonds (``Puzzle.compatible``)."""
+        return self._puzzle.compatible(
             self._piece_type(piece_a), face_a, self._piece_type(piece_b), face_b
         )
 

@@ -12,14 +12,23 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
-from physics.puzzle import FACES, PIECE_SIZE, PRODUCTS, face_frame
+from physics.puzzle import PIECE_SIZE, Puzzle, face_frame, report_puzzle
 from physics.robot import BAR_LENGTH, BODY_RADIUS
 
 if TYPE_CHECKING:
     from physics.world import World
 
 PIECE_COLOURS = {"1": "#e41a1c", "2": "#377eb8", "3": "#4daf4a", "4": "#984ea3"}
-"""Fill colour per piece type."""
+"""Fill colour per piece type of the report's puzzle."""
+
+_CYCLE = ("#e41a1c", "#377eb8", "#4daf4a", "#984ea3", "#ff7f00", "#a65628", "#f781bf", "#999999")
+
+
+def piece_colour(piece_type: str, puzzle: Puzzle) -> str:
+    """Fill colour of a base type: the report's, else a cycle in plan order."""
+    if piece_type in PIECE_COLOURS and puzzle.plan.base_species == ("1", "2", "3", "4"):
+        return PIECE_COLOURS[piece_type]
+    return _CYCLE[puzzle.plan.base_species.index(piece_type) % len(_CYCLE)]
 
 
 def _rot(yaw: float) -> np.ndarray:
@@ -28,7 +37,7 @@ def _rot(yaw: float) -> np.ndarray:
 
 
 def draw_piece(ax: Axes, piece_type: str, pose: np.ndarray, labels: bool = False,
-               armed: str | None = None) -> None:  # fmt: skip
+               armed: str | None = None, puzzle: Puzzle | None = None) -> None:  # fmt: skip
     """Draw one square piece with its top magnet and side magnets.
 
     Args:
@@ -37,13 +46,15 @@ def draw_piece(ax: Axes, piece_type: str, pose: np.ndarray, labels: bool = False
         pose: (x, y, yaw).
         labels: write the type and face names.
         armed: the armed face, drawn in black.
+        puzzle: whose faces to draw (default: the report's).
     """
+    puzzle = puzzle if puzzle is not None else report_puzzle()
     h = PIECE_SIZE / 2
     rot = _rot(pose[2])
     corners = np.array([[-h, -h], [h, -h], [h, h], [-h, h]]) @ rot.T + pose[:2]
-    ax.add_patch(Polygon(corners, closed=True, fc=PIECE_COLOURS[piece_type], ec="k", lw=0.6))
+    ax.add_patch(Polygon(corners, closed=True, fc=piece_colour(piece_type, puzzle), ec="k", lw=0.6))
     ax.add_patch(Circle(tuple(pose[:2]), PIECE_SIZE * 0.12, fc="#dddddd", ec="k", lw=0.5))
-    for face in FACES[piece_type]:
+    for face in puzzle.faces[piece_type]:
         pos, axis = face_frame(face)
         mid = rot @ (pos - axis * PIECE_SIZE * 0.06) + pose[:2]
         tang = rot @ np.array([-axis[1], axis[0]]) * PIECE_SIZE * 0.18
@@ -89,7 +100,7 @@ def render_world(world: World, path: str | Path | None = None, size_px: int = 60
     corners = world.arena.corners
     ax.add_patch(Polygon(corners, closed=True, fc="#fafaf5", ec="#444444", lw=3))
     for q, pose in enumerate(world.piece_poses()):
-        draw_piece(ax, world.piece_type(q), pose, armed=world.outward_face(q))
+        draw_piece(ax, world.piece_type(q), pose, armed=world.outward_face(q), puzzle=world.puzzle)
     for r, pose in enumerate(world.robot_poses()):
         draw_robot(ax, pose, world.bar_magnet_locked(r))
     lim = world.arena.circumradius * 1.05
@@ -98,34 +109,42 @@ def render_world(world: World, path: str | Path | None = None, size_px: int = 60
     return _finish(fig, path)
 
 
-def product_poses(species: str) -> list[tuple[str, np.ndarray]]:
-    """The (type, pose) of each piece of a product in the product frame (x along the chain)."""
-    return [(t, np.array([slot * PIECE_SIZE, 0.0, yaw])) for t, slot, yaw in PRODUCTS[species]]
-
-
-def render_puzzle_images(out_dir: str | Path) -> list[Path]:
-    """Write piece_1..4.png, product_5..8.png and puzzle.png into ``out_dir``.
+def render_puzzle_images(out_dir: str | Path, puzzle: Puzzle | None = None) -> list[Path]:
+    """Write piece_<type>.png for each base type, product_<species>.png for each
+    product and ``puzzle.png`` (the first final) into ``out_dir``.
 
     Returns:
         The files written.
     """
+    puzzle = puzzle if puzzle is not None else report_puzzle()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
-    for t in ("1", "2", "3", "4"):
+    for t in puzzle.plan.base_species:
         fig, ax = _figure(200)
-        draw_piece(ax, t, np.zeros(3), labels=True)
+        draw_piece(ax, t, np.zeros(3), labels=True, puzzle=puzzle)
         ax.set_xlim(-0.04, 0.04)
         ax.set_ylim(-0.04, 0.04)
         written.append(out_dir / f"piece_{t}.png")
         _finish(fig, written[-1])
-    for s in ("5", "6", "7", "8"):
-        parts = product_poses(s)
-        fig, ax = _figure(120 * len(parts), aspect=len(parts))
-        for t, pose in parts:
-            draw_piece(ax, t, pose, labels=True)
-        ax.set_xlim(-0.035, (len(parts) - 1) * PIECE_SIZE + 0.035)
-        ax.set_ylim(-0.035, 0.035)
+    products = [s for s in puzzle.plan.species if s not in puzzle.plan.base_species]
+    for s in products:
         written.append(out_dir / f"product_{s}.png")
-        _finish(fig, written[-1])
+        _draw_species(puzzle, s, written[-1])
+    written.append(out_dir / "puzzle.png")
+    _draw_species(puzzle, puzzle.plan.finals[0], written[-1])
     return written
+
+
+def _draw_species(puzzle: Puzzle, species: str, path: Path) -> None:
+    parts = puzzle.layout(species)
+    xs = [pose[0] for _, pose in parts]
+    ys = [pose[1] for _, pose in parts]
+    m = 0.035
+    w, h = max(xs) - min(xs) + 2 * m, max(ys) - min(ys) + 2 * m
+    fig, ax = _figure(int(2400 * w), aspect=w / h)
+    for t, pose in parts:
+        draw_piece(ax, t, pose, labels=True, puzzle=puzzle)
+    ax.set_xlim(min(xs) - m, max(xs) + m)
+    ax.set_ylim(min(ys) - m, max(ys) + m)
+    _finish(fig, path)

@@ -21,14 +21,7 @@ from physics.errors import PhysicsConfigError
 from physics.ir import bullet_ir_distances, ir_distances
 from physics.magnets import ConnectorRule, PuzzleConnectorRule
 from physics.placement import place_discs
-from physics.puzzle import (
-    FACES,
-    PIECE_BOUND,
-    PIECE_MASS,
-    PIECE_SIZE,
-    PIECE_TYPES,
-    default_outward_face,
-)
+from physics.puzzle import PIECE_BOUND, PIECE_MASS, PIECE_SIZE, Puzzle, report_puzzle
 from physics.radio_geometry import report_directions
 from physics.robot import (
     BAR_LENGTH,
@@ -83,6 +76,7 @@ class World(StepMixin):
         physics_substeps: Bullet steps per 32 ms control step (>= 1).
         connector_rule: decides which side-magnet pairs may lock (default: the
             puzzle's face pairs, :class:`physics.magnets.PuzzleConnectorRule`).
+        puzzle: the pieces' types and side magnets (default: the report's).
 
     Raises:
         PhysicsConfigError: for a non-positive or non-integer substep count.
@@ -95,6 +89,7 @@ class World(StepMixin):
         ir_noise: bool = False,
         physics_substeps: int = 1,
         connector_rule: ConnectorRule | None = None,
+        puzzle: Puzzle | None = None,
     ) -> None:
         if not isinstance(physics_substeps, int) or physics_substeps < 1:
             raise PhysicsConfigError(
@@ -104,8 +99,12 @@ class World(StepMixin):
         self.rng = rng if rng is not None else np.random.default_rng(0)
         self.ir_noise = bool(ir_noise)
         self.physics_substeps = physics_substeps
+        self.puzzle = puzzle if puzzle is not None else report_puzzle()
+        self._faces = self.puzzle.faces
         self.rule = (
-            connector_rule if connector_rule is not None else PuzzleConnectorRule(self.piece_type)
+            connector_rule
+            if connector_rule is not None
+            else PuzzleConnectorRule(self.piece_type, self.puzzle)
         )
         self._dist_tol = float(getattr(self.rule, "distance_tolerance", 0.02))
         self._axis_tol = float(getattr(self.rule, "axis_tolerance", 0.2))
@@ -224,9 +223,9 @@ class World(StepMixin):
 
     def add_piece(self, piece_type: str, x: float, y: float, heading: float) -> int:
         """Add a piece of type "1".."4" at (x, y) with yaw ``heading``; returns its index."""
-        if piece_type not in PIECE_TYPES:
+        if piece_type not in self._faces:
             raise PhysicsConfigError(
-                f"unknown piece type {piece_type!r}; valid types are {', '.join(PIECE_TYPES)}"
+                f"unknown piece type {piece_type!r}; valid types are {', '.join(self._faces)}"
             )
         self._check_spot(f"piece {self.n_pieces}", x, y, heading, PIECE_BOUND)
         izz = PIECE_MASS * PIECE_SIZE**2 / 6
@@ -265,9 +264,9 @@ class World(StepMixin):
         if not isinstance(n_robots, int) or n_robots < 0:
             raise PhysicsConfigError(f"n_robots must be a non-negative integer, got {n_robots!r}")
         for t in piece_types:
-            if t not in PIECE_TYPES:
+            if t not in self._faces:
                 raise PhysicsConfigError(
-                    f"unknown piece type {t!r}; valid types are {', '.join(PIECE_TYPES)}"
+                    f"unknown piece type {t!r}; valid types are {', '.join(self._faces)}"
                 )
         rng = rng if rng is not None else self.rng
         radii = [BODY_RADIUS] * n_robots + [PIECE_BOUND] * len(piece_types)
@@ -347,10 +346,10 @@ class World(StepMixin):
     def set_outward_face(self, q: int, face: str | None) -> None:
         """Arm side magnet ``face`` of piece q (autoLock), or none with ``None``."""
         q = self._piece(q)
-        if face is not None and face not in FACES[self._types[q]]:
+        if face is not None and face not in self._faces[self._types[q]]:
             raise PhysicsConfigError(
                 f"piece {q} (type {self._types[q]}) has no side magnet {face!r}; "
-                f"its faces are {', '.join(FACES[self._types[q]])}"
+                f"its faces are {', '.join(self._faces[self._types[q]])}"
             )
         self._outward[q] = face
         self._faces_version += 1
@@ -404,10 +403,10 @@ class World(StepMixin):
         """
         a, b = self._piece(a), self._piece(b)
         for q, f in ((a, fa), (b, fb)):
-            if f not in FACES[self._types[q]]:
+            if f not in self._faces[self._types[q]]:
                 raise PhysicsConfigError(
                     f"piece {q} (type {self._types[q]}) has no face {f!r}; "
-                    f"valid: {list(FACES[self._types[q]])}"
+                    f"valid: {list(self._faces[self._types[q]])}"
                 )
             if (q, f) in self.bonds.side:
                 raise PhysicsConfigError(f"face {f!r} of piece {q} is already locked")
@@ -510,7 +509,7 @@ class World(StepMixin):
         The face is ``face``, else the armed face, else the type's carried outward face.
         """
         q = self._piece(q)
-        face = face or self._outward[q] or default_outward_face(self._types[q])
+        face = face or self._outward[q] or self.puzzle.default_outward_face(self._types[q])
         _, axis = face_arrays([face])
         return float(self._ppose[q, 2] + math.atan2(axis[0, 1], axis[0, 0]))
 

@@ -18,6 +18,15 @@ Other plans (other trees, several final products) load from TOML::
     [composition]          # optional; checked against the bonds
     "8" = { "1" = 1, "2" = 2, "3" = 1, "4" = 1 }
 
+    [layout]               # optional; each final product as a grid of base types
+    "8" = ["1 2 3 4",
+           ". 2 . ."]
+
+The layout is geometry: reactions only parses it (rows of whitespace-separated
+base types, ``.`` for an empty cell; rows without whitespace are read one
+character per cell) and checks that each final's grid holds its composition.
+``physics.puzzle.Puzzle`` derives faces, keepers and turns from it.
+
 Validation rejects unknown species, products whose stated composition does
 not add up, cycles, products made by two bonds, non-binary bonds and
 duplicate names, each with a one-line :class:`~reactions.errors.PlanError`.
@@ -39,6 +48,11 @@ _BOND_RE = re.compile(r"^\s*([A-Za-z0-9_]+)\s*\+\s*([A-Za-z0-9_]+)\s*->\s*([A-Za
 
 REPORT_BASE = ("1", "2", "3", "4")
 REPORT_BONDS = ("1 + 2 -> 5", "3 + 4 -> 6", "5 + 6 -> 7", "7 + 2 -> 8")
+REPORT_LAYOUT = {"8": ("1 2 3 4", ". 2 . .")}
+"""The report's puzzle as a grid (docs/puzzle.md): the chain 1 2 3 4 with the
+second 2 below the first, so that 7 + 2 bonds at piece 2 (report 3.2.7)."""
+
+EMPTY_CELL = "."
 
 
 @dataclass(frozen=True)
@@ -74,6 +88,8 @@ class AssemblyPlan:
         composition: For every species, its content in base pieces.
         species: Every species, base first then products in plan order.
         finals: Species that no bond consumes (the final products).
+        layout: For some finals, the grid of base types (rows, top first;
+            :data:`EMPTY_CELL` empty); finals without one are chains.
     """
 
     base_species: tuple[str, ...]
@@ -81,6 +97,9 @@ class AssemblyPlan:
     composition: Mapping[str, Mapping[str, int]] = field(repr=False)
     species: tuple[str, ...] = field(repr=False)
     finals: tuple[str, ...] = field(repr=False)
+    layout: Mapping[str, tuple[tuple[str, ...], ...]] = field(
+        repr=False, default_factory=lambda: MappingProxyType({})
+    )
 
     def bond_for(self, a: str, b: str) -> Bond | None:
         """The bond joining species ``a`` and ``b`` (in either order), or None."""
@@ -147,7 +166,14 @@ class AssemblyPlan:
     def to_dict(self) -> dict:
         """A TOML-ready description of the plan."""
         bonds = [b.equation for b in self.bonds]
-        return {"plan": {"base": list(self.base_species), "bonds": bonds}}
+        out: dict = {"plan": {"base": list(self.base_species), "bonds": bonds}}
+        if self.layout:
+            out["layout"] = {f: [" ".join(row) for row in g] for f, g in self.layout.items()}
+        return out
+
+    def consumers(self, species: str) -> tuple[Bond, ...]:
+        """The bonds that consume ``species``, in plan order."""
+        return tuple(b for b in self.bonds if species in b.reactants)
 
 
 def per_bond(plan: AssemblyPlan, value: float | Mapping[str, float], what: str) -> dict[str, float]:
@@ -216,6 +242,7 @@ def make_plan(
     base: list[str] | tuple[str, ...],
     bonds: list[str | Bond] | tuple[str | Bond, ...],
     composition: Mapping[str, Mapping[str, int]] | None = None,
+    layout: Mapping[str, object] | None = None,
 ) -> AssemblyPlan:
     """Build and validate a plan.
 
@@ -224,6 +251,7 @@ def make_plan(
         bonds: Bonds as ``"A + B -> C"`` strings or :class:`Bond` objects.
         composition: Optional stated composition of products, checked
             against the one the bonds imply.
+        layout: Optional grid per final product (see the module docstring).
 
     Raises:
         PlanError: on any inconsistency, naming the bad value.
@@ -298,7 +326,44 @@ def make_plan(
         raise PlanError("plan has no final product (every product is consumed again)")
     species = base + products
     frozen = MappingProxyType({s: MappingProxyType(dict(comp[s])) for s in species})
-    return AssemblyPlan(base, parsed, frozen, species, finals)
+    grids = _parse_layout(layout or {}, base, finals, comp)
+    return AssemblyPlan(base, parsed, frozen, species, finals, MappingProxyType(grids))
+
+
+def _parse_layout(layout, base, finals, comp) -> dict[str, tuple[tuple[str, ...], ...]]:
+    """Grids of the ``[layout]`` table, checked against the finals' compositions."""
+    if not isinstance(layout, Mapping):
+        raise PlanError("[layout] must be a table of final product -> list of rows")
+    grids: dict[str, tuple[tuple[str, ...], ...]] = {}
+    for final, rows in layout.items():
+        if final not in finals:
+            raise PlanError(f"[layout] {final!r} is not a final product; valid: {list(finals)}")
+        if (
+            not isinstance(rows, list | tuple)
+            or not rows
+            or not all(isinstance(r, str) and r.strip() for r in rows)
+        ):
+            raise PlanError(f"[layout] {final!r} must be a list of non-empty row strings")
+        grid = tuple(tuple(r.split()) if len(r.split()) > 1 else tuple(r.strip()) for r in rows)
+        width = max(len(r) for r in grid)
+        grid = tuple(r + (EMPTY_CELL,) * (width - len(r)) for r in grid)
+        counts: dict[str, int] = {}
+        for row in grid:
+            for cell in row:
+                if cell == EMPTY_CELL:
+                    continue
+                if cell not in base:
+                    raise PlanError(
+                        f"[layout] {final!r}: cell {cell!r} is not a base species; "
+                        f"valid: {list(base)} or {EMPTY_CELL!r}"
+                    )
+                counts[cell] = counts.get(cell, 0) + 1
+        if counts != dict(comp[final]):
+            raise PlanError(
+                f"[layout] {final!r} holds {counts} but the bonds give {dict(comp[final])}"
+            )
+        grids[final] = grid
+    return grids
 
 
 def _species_key(s: str) -> tuple[int, str]:
@@ -306,11 +371,11 @@ def _species_key(s: str) -> tuple[int, str]:
 
 
 def report_plan() -> AssemblyPlan:
-    """The report's plan: 1+2->5, 3+4->6, 5+6->7, 7+2->8."""
-    return make_plan(REPORT_BASE, REPORT_BONDS)
+    """The report's plan: 1+2->5, 3+4->6, 5+6->7, 7+2->8, laid out as :data:`REPORT_LAYOUT`."""
+    return make_plan(REPORT_BASE, REPORT_BONDS, layout=REPORT_LAYOUT)
 
 
-_PLAN_KEYS = {"plan", "composition"}
+_PLAN_KEYS = {"plan", "composition", "layout"}
 _PLAN_TABLE_KEYS = {"base", "bonds"}
 
 
@@ -337,7 +402,7 @@ def plan_from_dict(data: Mapping) -> AssemblyPlan:
     composition = data.get("composition")
     if composition is not None and not isinstance(composition, Mapping):
         raise PlanError("[composition] must be a table of species -> {base: count}")
-    return make_plan(table["base"], table["bonds"], composition)
+    return make_plan(table["base"], table["bonds"], composition, data.get("layout"))
 
 
 def load_plan(path: str | Path) -> AssemblyPlan:

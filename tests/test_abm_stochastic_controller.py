@@ -14,9 +14,9 @@ from abm.controllers.states import (
     RobotState,
 )
 from abm.controllers.stochastic import (
+    CONTROL_STEP_S,
     DEFAULT_BOND_PROB,
     DEFAULT_DETACH_RATE,
-    STEP_S,
     StochasticPieceController,
     StochasticRobotController,
     StochasticStrategy,
@@ -38,7 +38,7 @@ def test_defaults_and_final_bond_never_breaks():
     s = StochasticStrategy(PLAN)
     assert s.name == "stochastic" and not s.pairs_robots
     assert s.bond_probability(BOND["1+2->5"]) == DEFAULT_BOND_PROB
-    assert s.detach_probability(BOND["5+6->7"]) == pytest.approx(DEFAULT_DETACH_RATE * STEP_S)
+    assert s.detach_probability(BOND["5+6->7"]) == pytest.approx(DEFAULT_DETACH_RATE * CONTROL_STEP_S)
     assert s.detach_probability(BOND["7+2->8"]) == 0.0
     assert s.pairing_bond("1", "2") is None
     assert s.accepts_piece("5") and not s.accepts_piece("8")
@@ -51,14 +51,14 @@ def test_per_bond_parameters_map_onto_the_reaction_network():
     params = s.network_parameters()
     assert params["bond_probability"]["3+4->6"] == 0.8
     assert params["detachment_rate"] == pytest.approx(rates)
-    assert s.detach_probability(BOND["7+2->8"]) == pytest.approx(0.04 * STEP_S)
+    assert s.detach_probability(BOND["7+2->8"]) == pytest.approx(0.04 * CONTROL_STEP_S)
     net = stochastic_network(PLAN, 1, encounter_rate=0.1, **params)
     assert len(net.reactions) == 2 * len(PLAN.bonds)
 
 
 def test_detach_prob_per_step_instead_of_rate():
     s = StochasticStrategy(PLAN, detach_prob=0.01)
-    assert s.detachment_rate(BOND["1+2->5"]) == pytest.approx(0.01 / STEP_S)
+    assert s.detachment_rate(BOND["1+2->5"]) == pytest.approx(0.01 / CONTROL_STEP_S)
 
 
 @pytest.mark.parametrize(

@@ -1,14 +1,21 @@
-"""The piece controller of report section 3.2: a nine-state machine.
+"""The piece controller of report section 3.2, for any plan.
 
 One handler per state, named as the report (``_free`` is 3.2.1, ...
-``_null_state`` is 3.2.9). The mapping to the report and every
-interpretation are in ``docs/controllers.md``.
+``_null_state`` is 3.2.9); the report's PIECE_5 ... PIECE_8 (3.2.5 - 3.2.8)
+are one handler, ``_piece_n``, for every product state ``PIECE_<p>``. The
+mapping to the report and every interpretation are in ``docs/controllers.md``.
 
-Faces follow the lead's puzzle decision (docs/CONTRACTS.md): the final 8 is
-the chain ``1 | 2a | 3 | 4 | 2b``; a carried piece arms one outward face
-(1: E, 2: A, or B once its robot has turned it by pi, 3: E, 4: W); after a
-bond the piece that holds the product's outward face arms it (5: 2.B,
-6: 3.W, 7: 4.E). A piece's "outward-facing magnet locks" is a change of
+The faces come from the puzzle object (``docs/puzzle.md``). A carried base
+piece arms the face of its bond with its robot's partner once the robot has
+turned it for that partner (report 3.1.5), else the face of its first bond.
+When the armed face locks, a CARRIED piece enters ``PIECE_<q>`` of the new
+product ``q`` if it bonds again later or ``q`` is final, else NULL_STATE
+(3.2.4: 1 and 4 sleep, 3 enters PIECE_6, 2 enters PIECE_5 or PIECE_8); a
+piece in ``PIECE_<p>`` enters ``PIECE_<q>`` when the face of its bond to
+``q`` locks (3.2.5 - 3.2.7). On entering a state a piece arms the face of its
+next bond, if it has one.
+
+A piece's "outward-facing magnet locks" is a change of
 ``PieceSensors.side_locked`` to True: a reading True right after a fresh
 face is armed (readings describe the face last armed), or after a reading
 False; a face that stays locked from one state into the next does not lock
@@ -27,11 +34,18 @@ from typing import TYPE_CHECKING, ClassVar
 
 from abm.controllers.io import PieceCommand, PieceSensors, Received
 from abm.controllers.messages import NO_ID, PIECE, ROBOT, Message
-from abm.controllers.states import CLAIMED_TIMEOUT_STEPS, PIECE_ALIGN_Z_TOL, PieceState, RobotState
+from abm.controllers.states import (
+    CLAIMED_TIMEOUT_STEPS,
+    PIECE_ALIGN_Z_TOL,
+    AnyPieceState,
+    PieceState,
+    ProductState,
+    RobotState,
+)
 from abm.errors import ScenarioError
 
 if TYPE_CHECKING:
-    from reactions.plan import AssemblyPlan
+    from abm.controllers.strategy import PuzzleView
 
 PS = PieceState
 CLAIMING_ROBOT_STATES = frozenset(
@@ -40,70 +54,41 @@ CLAIMING_ROBOT_STATES = frozenset(
 )
 """A FREE piece is claimed by a robot in one of these states naming its id (3.2.1)."""
 
-CARRIED_OUTWARD = {"1": "E", "2": "A", "3": "E", "4": "W"}
-"""Outward face of a carried base piece."""
-
-FLIPPED_OUTWARD = {"2": "B"}
-"""Outward face of a carried piece its robot has turned by pi."""
-
-PRODUCT_OUTWARD = {PS.PIECE_5: {"2": "B"}, PS.PIECE_6: {"3": "W"}}
-"""Outward face of a product, armed by the piece (by type) that carries it."""
-
-NULL_OUTWARD = {"4": "E"}
-"""Piece 4 enters NULL_STATE at 3 + 4 -> 6 but its E face is the outward face
-of 7: it arms it as it goes to sleep."""
-
-CARRIED_NEXT = {"1": PS.NULL_STATE, "4": PS.NULL_STATE, "3": PS.PIECE_6}
-"""State after the outward magnet of a CARRIED piece locks (3.2.4); piece 2 by partner."""
-
-PIECE2_NEXT = {"1": PS.PIECE_5, "7": PS.PIECE_8}
-"""A carried piece 2 enters PIECE_5 beside a 1 and PIECE_8 beside a 7 (3.2.4)."""
-
-SIDE_LOCK_NEXT = {
-    PS.PIECE_5: ("2", PS.PIECE_7),
-    PS.PIECE_6: ("3", PS.PIECE_7),
-    PS.PIECE_7: ("2", PS.PIECE_8),
-}
-"""(type, next state): 'if the piece is type t and its outward magnet locks' (3.2.5-3.2.7)."""
-
-PRODUCT_OF = {PS.PIECE_5: "5", PS.PIECE_6: "6", PS.PIECE_7: "7", PS.PIECE_8: "8"}
-
-
 class PieceController:
     """Finite state machine of one piece (report 3.2).
 
     Args:
         piece_id: The piece's unique id (pieces are ``R..R+P-1``).
-        piece_type: Its base type, ``"1"`` .. ``"4"``.
-        plan: The assembly plan (the report's: its products are 5..8).
+        piece_type: Its base type.
+        puzzle: The puzzle (plan and faces), see
+            :class:`~abm.controllers.strategy.PuzzleView`.
 
     Raises:
-        ScenarioError: if the type is not a base species of the plan, or
-            the plan lacks a product of PIECE_5 .. PIECE_8.
+        ScenarioError: if the type is not a base species of the plan.
 
     Attributes:
-        state: The current :class:`PieceState`.
+        state: The current :class:`PieceState` or :class:`ProductState`.
         transitions: ``(step, from, to)`` since last drained.
         claimed_by: Robot that claimed and carries the piece (-1 none).
         outward_face: The face last armed (None before the first).
+        species: The species the piece belongs to (its type until it bonds).
+        cell: Its index among that species' pieces (``puzzle.cells``).
     """
 
-    def __init__(self, piece_id: int, piece_type: str, plan: AssemblyPlan) -> None:
+    def __init__(self, piece_id: int, piece_type: str, puzzle: PuzzleView) -> None:
+        plan = puzzle.plan
         if piece_type not in plan.base_species:
             raise ScenarioError(
                 f"piece type {piece_type!r} is not a base species; valid: {plan.base_species}"
             )
-        self._reactants: dict[PieceState, frozenset[str]] = {}
-        for state, product in PRODUCT_OF.items():
-            bond = plan.bond_producing(product)
-            if bond is None:
-                raise ScenarioError(f"plan has no bond producing {product!r} (state {state.name})")
-            self._reactants[state] = frozenset(bond.reactants)
         self.piece_id = piece_id
         self.piece_type = piece_type
+        self.puzzle = puzzle
         self.plan = plan
-        self.state = PS.FREE
-        self.transitions: list[tuple[int, PieceState, PieceState]] = []
+        self.species = piece_type
+        self.cell = 0
+        self.state: AnyPieceState = PS.FREE
+        self.transitions: list[tuple[int, AnyPieceState, AnyPieceState]] = []
         self.claimed_by = NO_ID
         self.outward_face: str | None = None
         self._now = 0
@@ -115,6 +100,7 @@ class PieceController:
         self._pair: set[int] = set()
         self._done: set[int] = set()  # robots of the bond that no longer need a Lock
         self._lock_turn = 0
+        self._next = None  # (bond, face) of the piece's next bond while in a product
         self._free_msg = Message(piece_id, PIECE, PS.FREE.value, piece_type, piece_id)
 
     # --- the step -------------------------------------------------------------
@@ -130,9 +116,12 @@ class PieceController:
         self._now = sensors.step
         if not sensors.side_locked:
             self._side_ready = True
-        return self._HANDLERS[self.state](self, sensors)
+        handler = self._HANDLERS.get(self.state)
+        if handler is None:  # PIECE_<p>
+            return self._PRODUCT_HANDLER(sensors)
+        return handler(self, sensors)
 
-    def drain_transitions(self) -> list[tuple[int, PieceState, PieceState]]:
+    def drain_transitions(self) -> list[tuple[int, AnyPieceState, AnyPieceState]]:
         """Return and clear the transitions recorded since the last call."""
         out, self.transitions = self.transitions, []
         return out
@@ -205,14 +194,16 @@ class PieceController:
     # --- 3.2.5 - 3.2.8 --------------------------------------------------------
     def _piece_n(self, s: PieceSensors) -> PieceCommand:
         due = self._lock_due(s)
-        rule = SIDE_LOCK_NEXT.get(self.state)
-        if rule is not None and rule[0] == self.piece_type and s.side_locked and self._side_ready:
-            return self._bonded(rule[1])
+        if self._next is not None and s.side_locked and self._side_ready:
+            bond, face = self._next  # "if the piece is type t and its outward magnet locks"
+            self.cell = self._cell_after(bond, face)
+            self.species = bond.product
+            return self._bonded(ProductState(bond.product))
         if not due:
             return PieceCommand()
         robot = due[self._lock_turn % len(due)]
         self._lock_turn += 1
-        product = PRODUCT_OF[self.state]
+        product = self.state.product
         return PieceCommand(emit=self._message(lock_type=product, lock_robot=robot))
 
     # --- 3.2.9 ----------------------------------------------------------------
@@ -224,15 +215,13 @@ class PieceController:
         PS.CLAIMED: _claimed,
         PS.ROTATING: _rotating,
         PS.CARRIED: _carried,
-        PS.PIECE_5: _piece_n,
-        PS.PIECE_6: _piece_n,
-        PS.PIECE_7: _piece_n,
-        PS.PIECE_8: _piece_n,
         PS.NULL_STATE: _null_state,
     }
+    _PRODUCT_HANDLER = _piece_n
+    """Handler of every ``PIECE_<p>`` state."""
 
     # --- helpers ----------------------------------------------------------------
-    def _enter(self, new: PieceState) -> None:
+    def _enter(self, new: AnyPieceState) -> None:
         self.transitions.append((self._now, self.state, new))
         self.state = new
         self._entered = self._now
@@ -245,6 +234,7 @@ class PieceController:
 
     def _back_to_free(self) -> PieceCommand:
         self.claimed_by = NO_ID
+        self.species, self.cell, self._next = self.piece_type, 0, None
         self._carrier_msg = None
         self._enter(PS.FREE)
         disarm = self.outward_face is not None
@@ -261,22 +251,43 @@ class PieceController:
         return found
 
     def _carried_face(self) -> str:
+        """The face aimed at the robot's partner once it turned the piece, else the first."""
         m = self._carrier_msg
-        if m is not None and m.piece_flipped and self.piece_type in FLIPPED_OUTWARD:
-            return FLIPPED_OUTWARD[self.piece_type]
-        return CARRIED_OUTWARD.get(self.piece_type, "E")
+        if m is not None and m.piece_flipped:
+            if self.plan.bond_for(self.piece_type, m.partner_type) is not None:
+                return self.puzzle.outward_face(self.piece_type, m.partner_type)
+            if self.outward_face is not None:
+                return self.outward_face
+        return self.puzzle.outward_face(self.piece_type)
 
-    def _carried_next(self) -> PieceState:
-        nxt = CARRIED_NEXT.get(self.piece_type)
-        if nxt is not None:
-            return nxt
+    def _carried_bond(self):
+        """The bond the locked face belongs to: with the robot's partner, else by face."""
         m = self._carrier_msg
         partner = m.partner_type if m is not None else "0"
-        if partner in PIECE2_NEXT:
-            return PIECE2_NEXT[partner]
-        return PS.PIECE_8 if m is not None and m.piece_flipped else PS.PIECE_5
+        bond = self.plan.bond_for(self.piece_type, partner)
+        if bond is not None:
+            return bond
+        for bond in self.plan.consumers(self.piece_type):
+            other = bond.reactants[1] if bond.reactants[0] == self.piece_type else bond.reactants[0]
+            if self.puzzle.outward_face(self.piece_type, other) == self.outward_face:
+                return bond
+        return self.plan.consumers(self.piece_type)[0]
 
-    def _bonded(self, new: PieceState) -> PieceCommand:
+    def _carried_next(self) -> AnyPieceState:
+        """3.2.4: PIECE_<q> if the piece bonds again later or q is final, else NULL_STATE."""
+        bond = self._carried_bond()
+        self.cell = self._cell_after(bond, self.outward_face)
+        self.species = bond.product
+        if bond.product in self.plan.finals:
+            return ProductState(bond.product)
+        if self.puzzle.next_face(self.species, self.cell) is None:
+            return PS.NULL_STATE
+        return ProductState(bond.product)
+
+    def _cell_after(self, bond, face: str | None) -> int:
+        return self.puzzle.enter(self.species, self.cell, bond, face)
+
+    def _bonded(self, new: AnyPieceState) -> PieceCommand:
         """The outward magnet locked: note the bond's robots, enter ``new``, arm the next face."""
         if self.state is PS.CARRIED:
             lead = self.claimed_by
@@ -289,16 +300,15 @@ class PieceController:
         self._holder, self._holder_msg, self._lock_turn = NO_ID, None, 0
         self._done = set()
         self._enter(new)
-        if new is PS.NULL_STATE:
-            return PieceCommand(outward_face=self._arm(NULL_OUTWARD.get(self.piece_type)))
-        face = PRODUCT_OUTWARD.get(new, {}).get(self.piece_type)
+        self._next = None if new is PS.NULL_STATE else self.puzzle.next_face(self.species, self.cell)
+        face = None if self._next is None else self._next[1]
         self._side_ready = False  # the face that just locked is still armed ...
         return PieceCommand(outward_face=self._arm(face))  # ... unless a fresh one is
 
     def _lock_due(self, s: PieceSensors) -> list[int]:
         """Robots of the bond, approaching and still reporting a reactant type."""
-        reactants = self._reactants[self.state]
-        product = PRODUCT_OF[self.state]
+        product = self.state.product
+        reactants = self._reactants(product)
         approaching = RobotState.APPROACH_ROBOT.value
         due: set[int] = set()
         for r in s.inbox:
@@ -323,6 +333,10 @@ class PieceController:
             elif m.state == approaching and m.sender not in self._done:
                 due.add(m.sender)
         return sorted(due)
+
+    def _reactants(self, product: str) -> frozenset[str]:
+        bond = self.plan.bond_producing(product)
+        return frozenset(bond.reactants) if bond is not None else frozenset()
 
     def _message(self, **extra) -> Message:
         return Message(

@@ -66,9 +66,27 @@ PAIRING_GRACE_STEPS = 5
 as having left the pairing (it gave up, backs up or searches again)."""
 
 
-def is_aligned(direction: tuple[float, float, float]) -> bool:
-    """``|x| < 0.04`` and ``|z + 1| < 0.03``: the emitter is dead ahead (3.1.2)."""
-    return abs(direction[0]) < ALIGN_X_TOL and abs(direction[2] + 1.0) < ALIGN_Z_TOL
+def is_aligned(direction: tuple[float, float, float], x_target: float = 0.0) -> bool:
+    """``|x| < 0.04`` and ``|z + 1| < 0.03``: the emitter is dead ahead (3.1.2).
+
+    With ``x_target`` (pairing robots whose bonding faces are off their bar
+    lines, docs/puzzle.md) the emitter must read ``x = x_target`` instead:
+    ``|x - x_target| < 0.04`` and ``|z + sqrt(1 - x_target^2)| < 0.03``.
+    """
+    z_target = math.sqrt(1.0 - x_target * x_target)
+    return abs(direction[0] - x_target) < ALIGN_X_TOL and abs(direction[2] + z_target) < ALIGN_Z_TOL
+
+
+MAX_X_TARGET = 0.9
+"""Largest |x| an offset alignment aims at (partner nearer than the offset allows)."""
+
+
+def offset_target(offset: float, distance: float) -> float:
+    """Emitter x reading at which a partner at ``distance`` lies ``offset`` m to the
+    left of the bar line (report frame: x positive to the right)."""
+    if offset == 0.0 or distance <= 0.0:
+        return 0.0
+    return max(-MAX_X_TARGET, min(MAX_X_TARGET, -offset / distance))
 
 
 def spin_command(direction: tuple[float, float, float] | None, sign: int = 1) -> RobotCommand:
@@ -83,9 +101,10 @@ def spin_command(direction: tuple[float, float, float] | None, sign: int = 1) ->
     return RobotCommand(-w, w)
 
 
-def turn_sign(direction: tuple[float, float, float] | None) -> int:
-    """The shorter way round to an emitter: clockwise (-1) when it is to the right (x > 0)."""
-    return -1 if direction is not None and direction[0] > 0 else 1
+def turn_sign(direction: tuple[float, float, float] | None, x_target: float = 0.0) -> int:
+    """The shorter way round to an emitter: clockwise (-1) when it is to the right
+    of where it should read (x > x_target)."""
+    return -1 if direction is not None and direction[0] > x_target else 1
 
 
 def _stop() -> RobotCommand:
@@ -109,7 +128,9 @@ class RobotController:
             APPROACH_PIECE and ROTATE_PIECE the type of the target piece.
         carried_id: Id of the piece under the magnet or targeted (-1 none).
         partner_id: Robot paired with (-1 none); ``partner_type`` its species.
-        flipped: The carried piece 2 is turned by pi (report 3.1.5).
+        flipped: The carried species is turned away from its carried orientation
+            to meet its partner (report 3.1.5: a 2 turned by pi for a 7).
+        aim: That turn (rad; 0 in the carried orientation).
         escapes: Steps at which a stall escape began, since last drained
             (always empty with ``stall_escape`` off).
         n_escapes: Stall escapes in the run so far.
@@ -136,6 +157,8 @@ class RobotController:
         self.partner_id = NO_ID
         self.partner_type = NO_TYPE
         self.flipped = False
+        self.aim = 0.0
+        self._x_target = 0.0
         self.lock_type: str | None = None
         self.is_robot1 = False
         self._reentered = False  # robot 2 is back in ALIGN_WITH_ROBOT from WAIT
@@ -261,11 +284,10 @@ class RobotController:
         self._paired_at = self._now
         self._direction = rec.direction
         command = _stop()
-        want_flip = self.strategy.flip_for(self.carried_type, m.piece_type)
-        if want_flip is not None and want_flip != self.flipped:
-            turn = self.strategy.flip_angle if want_flip else -self.strategy.flip_angle
-            self._servo_hold = self._held_servo(s) + turn
-            self.flipped = want_flip
+        aim = self.strategy.aim_turn(self.carried_type, m.piece_type)
+        if aim is not None and aim != self.aim:
+            self._servo_hold = self._held_servo(s) + (aim - self.aim)
+            self.aim, self.flipped = aim, aim != 0.0
             command.servo_target = self._servo_hold
         self._enter(RS.ALIGN_WITH_ROBOT)
         return command
@@ -275,8 +297,10 @@ class RobotController:
         rec = self._heard(s, self.partner_id)
         if rec is not None and self._partner_left(rec):
             return self._leave_pairing()
+        if rec is not None:
+            self._x_target = self._pair_target(rec)
         if self.is_robot1:
-            if rec is not None and is_aligned(rec.direction):
+            if rec is not None and is_aligned(rec.direction, self._x_target):
                 self._enter(RS.WAIT)
                 return _stop()
             command = self._spin()
@@ -286,7 +310,8 @@ class RobotController:
                 return _stop()
             command = _stop()
         else:
-            if rec is not None and rec.message.state == RS.WAIT.value and is_aligned(rec.direction):
+            waiting = rec is not None and rec.message.state == RS.WAIT.value
+            if waiting and is_aligned(rec.direction, self._x_target):
                 self._enter(RS.APPROACH_ROBOT)
                 return _stop()
             command = self._spin()
@@ -318,7 +343,10 @@ class RobotController:
                 return _stop()
         if self.elapsed > STATE_TIMEOUT_STEPS:
             return self._back_up(APPROACH_ROBOT_BACKUP_STEPS, RS.SEARCH_FOR_ROBOT)
-        return self._forward(self._heard(s, self.partner_id))
+        rec = self._heard(s, self.partner_id)
+        if rec is not None:
+            self._x_target = self._pair_target(rec)
+        return self._forward(rec, self._x_target)
 
     # --- 3.1.9 ----------------------------------------------------------------
     def _separate_robots(self, s: RobotSensors) -> RobotCommand:
@@ -340,7 +368,7 @@ class RobotController:
         keeps = bond is not None and self.strategy.keeps_product(self.carried_type, bond)
         if not keeps:
             return self.detach_and_leave()
-        self.carried_type, self.flipped = new_type, False
+        self.carried_type, self.flipped, self.aim = new_type, False, 0.0
         command = _stop()
         turn = self.strategy.turn_after_bond(new_type)
         if turn:
@@ -422,16 +450,21 @@ class RobotController:
             elif self._now - ref[1] > SPIN_STALL_STEPS:
                 self._spin_flip = -self._spin_flip
                 self._stall_ref = (bearing, self._now)
-        return spin_command(d, turn_sign(d) * self._spin_flip)
+        return spin_command(d, turn_sign(d, self._x_target) * self._spin_flip)
 
     @staticmethod
-    def _forward(rec: Received | None) -> RobotCommand:
-        """Move forward, steering to keep the target's emitter dead ahead.
+    def _forward(rec: Received | None, x_target: float = 0.0) -> RobotCommand:
+        """Move forward, steering to keep the target's emitter dead ahead (at ``x_target``).
 
         Without a message from the target this step it drives straight.
         """
-        steer = 0.0 if rec is None else APPROACH_STEER_GAIN * rec.direction[0]
+        steer = 0.0 if rec is None else APPROACH_STEER_GAIN * (rec.direction[0] - x_target)
         return RobotCommand(APPROACH_SPEED + steer, APPROACH_SPEED - steer)
+
+    def _pair_target(self, rec: Received) -> float:
+        """Emitter x at which the two robots' bonding faces meet head-on (docs/puzzle.md)."""
+        offset = self.strategy.pair_offset(self.carried_type, self.partner_type)
+        return offset_target(offset, rec.distance)
 
     def _heard(self, s: RobotSensors, sender: int) -> Received | None:
         """The last message of ``sender`` in this step's inbox (updates silence)."""
@@ -512,10 +545,11 @@ class RobotController:
 
     def _forget_piece(self) -> None:
         self.carried_type, self.carried_id = NO_TYPE, NO_ID
-        self.flipped, self.lock_type, self._servo_hold = False, None, None
+        self.flipped, self.lock_type, self._servo_hold, self.aim = False, None, None, 0.0
 
     def _clear_partner(self) -> None:
         self.partner_id, self.partner_type = NO_ID, NO_TYPE
+        self._x_target = 0.0
         self._reentered = False
 
     def _held_servo(self, s: RobotSensors) -> float:

@@ -14,7 +14,7 @@ robot at ``0.463 w`` rad/s, and a straight drive at ``w`` rad/s moves it at
 from __future__ import annotations
 
 import enum
-import math
+from dataclasses import dataclass
 
 
 class RobotState(enum.Enum):
@@ -32,18 +32,49 @@ class RobotState(enum.Enum):
 
 
 class PieceState(enum.Enum):
-    """The nine piece states of report section 3.2 (3.2.1 ... 3.2.9)."""
+    """The piece states of report section 3.2 that every plan has (3.2.1 - 3.2.4, 3.2.9).
+
+    The report's PIECE_5 ... PIECE_8 (3.2.5 - 3.2.8) are :class:`ProductState`
+    values: one ``PIECE_<p>`` per product ``p`` of the plan.
+    """
 
     FREE = "FREE"
     CLAIMED = "CLAIMED"
     ROTATING = "ROTATING"
     CARRIED = "CARRIED"
-    PIECE_5 = "PIECE_5"
-    PIECE_6 = "PIECE_6"
-    PIECE_7 = "PIECE_7"
-    PIECE_8 = "PIECE_8"
     NULL_STATE = "NULL_STATE"
 
+
+@dataclass(frozen=True)
+class ProductState:
+    """``PIECE_<product>``: the piece is part of ``product`` (report 3.2.5 - 3.2.8).
+
+    Attributes:
+        product: The plan's product species.
+    """
+
+    product: str
+
+    @property
+    def value(self) -> str:
+        """The state's name, e.g. ``"PIECE_5"``."""
+        return f"PIECE_{self.product}"
+
+    @property
+    def name(self) -> str:
+        """Same as :attr:`value` (as for :class:`PieceState`)."""
+        return self.value
+
+
+AnyPieceState = PieceState | ProductState
+
+
+# --- Time step (report 3.1, 3.2) -----------------------------------------------
+CONTROL_STEP_MS = 32
+"""The report's time step, 32 ms: every controller, the scheduler and the radio use it."""
+
+CONTROL_STEP_S = CONTROL_STEP_MS / 1000.0
+"""The time step in seconds (0.032)."""
 
 # --- Robot error checks (report 3.1.2 - 3.1.8) --------------------------------
 STATE_TIMEOUT_STEPS = 700
@@ -131,11 +162,10 @@ SERVO_REST_STEPS = 15
 settled this long (0.48 s): the piece follows the servo with a lag, and an
 angle measured while it catches up would make the servo overshoot."""
 
-PI_TURN = math.pi
-"""Turn of piece 2 on meeting a 7 (undone on meeting a 1), report 3.1.5."""
-
-SEVEN_TURN = -math.pi
-"""Turn of a newly formed 7 by its robot, report 3.1.9."""
 
 ROBOT_STATE_NAMES: tuple[str, ...] = tuple(s.value for s in RobotState)
-PIECE_STATE_NAMES: tuple[str, ...] = tuple(s.value for s in PieceState)
+PIECE_STATE_NAMES: tuple[str, ...] = (
+    "FREE", "CLAIMED", "ROTATING", "CARRIED",
+    "PIECE_5", "PIECE_6", "PIECE_7", "PIECE_8", "NULL_STATE",
+)  # fmt: skip
+"""The report's nine piece state names, in its order (the radio's compact state codes)."""

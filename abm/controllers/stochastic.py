@@ -51,17 +51,22 @@ from abm.controllers.io import PieceCommand, PieceSensors
 from abm.controllers.messages import PIECE, Message
 from abm.controllers.piece import PieceController
 from abm.controllers.robot import RobotController
-from abm.controllers.states import PieceState, RobotState
+from abm.controllers.states import (
+    CONTROL_STEP_S,
+    AnyPieceState,
+    PieceState,
+    ProductState,
+    RobotState,
+)
 from abm.controllers.strategy import Strategy
 from abm.errors import AbmError, ScenarioError
 from reactions.errors import PlanError
 from reactions.plan import per_bond
 
 if TYPE_CHECKING:
+    from abm.controllers.strategy import PuzzleView
     from reactions.plan import AssemblyPlan, Bond
 
-STEP_S = 0.032
-"""Control step (s): converts detachment rates to per-step probabilities."""
 
 DEFAULT_BOND_PROB = 0.5
 """Probability that a plan bond between touching carried assemblies holds."""
@@ -85,12 +90,11 @@ class StochasticStrategy(Strategy):
     """Random bonding by collision, per-reaction probabilities, per-bond detachment.
 
     Args:
-        plan: The assembly plan.
+        puzzle: The puzzle (plan and geometry).
         bond_prob: Bond probability on contact, one for all or per bond name.
         detach_rate: Detachment rate (1/s), one or per bond name.
         detach_prob: Instead of ``detach_rate``: probability per step.
         release_final: Final assemblies are released and leave circulation.
-        keepers: As :class:`~abm.controllers.strategy.Strategy`.
 
     Raises:
         ScenarioError: for a probability outside [0, 1], a negative rate, an
@@ -99,17 +103,18 @@ class StochasticStrategy(Strategy):
 
     name = "stochastic"
     pairs_robots = False
+    bonds_on_contact = True
 
     def __init__(
         self,
-        plan: AssemblyPlan,
+        puzzle: PuzzleView,
         bond_prob: float | Mapping[str, float] = DEFAULT_BOND_PROB,
         detach_rate: float | Mapping[str, float] | None = None,
         detach_prob: float | Mapping[str, float] | None = None,
         release_final: bool = True,
-        keepers: Mapping[str, str] | None = None,
     ) -> None:
-        super().__init__(plan, keepers)
+        super().__init__(puzzle)
+        plan = self.plan
         self.release_final = bool(release_final)
         self._bond = _per_bond(plan, bond_prob, "bond_prob")
         if detach_rate is not None and detach_prob is not None:
@@ -122,7 +127,7 @@ class StochasticStrategy(Strategy):
             for name, k in rates.items():
                 if k < 0:
                     raise ScenarioError(f"detach_rate of {name} = {k!r} is invalid; valid: >= 0")
-            self._detach = {name: k * STEP_S for name, k in rates.items()}
+            self._detach = {name: k * CONTROL_STEP_S for name, k in rates.items()}
         for what, table in (("bond_prob", self._bond), ("detach_prob", self._detach)):
             for name, p in table.items():
                 if not 0.0 <= p <= 1.0:
@@ -150,7 +155,7 @@ class StochasticStrategy(Strategy):
 
     def detachment_rate(self, bond: Bond) -> float:
         """The bond's detachment rate (1/s) in the reaction network."""
-        return self._detach[bond.name] / STEP_S
+        return self._detach[bond.name] / CONTROL_STEP_S
 
     def draw_bond(self, bond: Bond, rng: np.random.Generator) -> bool:
         """One draw from the run's generator: does this contact bond?"""
@@ -165,15 +170,15 @@ class StochasticStrategy(Strategy):
         """No turn: the magnets snap the pair into the plan's configuration."""
         return 0.0
 
-    def flip_for(self, my_type: str, other_type: str) -> bool | None:
-        """No pi turn: a stochastic robot does not know what it will meet."""
+    def aim_turn(self, my_type: str, other_type: str) -> float | None:
+        """No aiming turn: a stochastic robot does not know what it will meet."""
         return None
 
     def network_parameters(self) -> dict[str, dict[str, float]]:
         """``bond_probability`` and ``detachment_rate`` (1/s) for ``stochastic_network``."""
         return {
             "bond_probability": dict(self._bond),
-            "detachment_rate": {n: q / STEP_S for n, q in self._detach.items()},
+            "detachment_rate": {n: q / CONTROL_STEP_S for n, q in self._detach.items()},
         }
 
 
@@ -194,7 +199,9 @@ class StochasticRobotController(RobotController):
         strategy: StochasticStrategy | None = None,
         stall_escape: bool = False,
     ) -> None:
-        super().__init__(robot_id, plan, strategy or StochasticStrategy(plan), stall_escape)
+        if strategy is None:
+            raise AbmError("a stochastic robot needs its StochasticStrategy (built from the puzzle)")
+        super().__init__(robot_id, plan, strategy, stall_escape)
 
     def bonded(self, step: int, bond: Bond, partner_id: int = -1) -> None:
         """The assembly this robot carries has bonded by ``bond`` (the draw succeeded).
@@ -235,14 +242,18 @@ class StochasticPieceController(PieceController):
     part's species.
     """
 
-    def __init__(self, piece_id: int, piece_type: str, plan: AssemblyPlan) -> None:
-        super().__init__(piece_id, piece_type, plan)
-        self.species = piece_type
+    def __init__(self, piece_id: int, piece_type: str, puzzle: PuzzleView) -> None:
+        super().__init__(piece_id, piece_type, puzzle)
 
     @property
     def sleeping(self) -> bool:
         """FREE, NULL_STATE and every PIECE_n state wait for an event."""
         return self.state not in (PS.CLAIMED, PS.ROTATING, PS.CARRIED)
+
+    @property
+    def product_state(self) -> ProductState | None:
+        """``PIECE_<species>`` when the piece is part of a product, else None."""
+        return None if self.species == self.piece_type else ProductState(self.species)
 
     def joined(self, step: int, species: str) -> None:
         """This piece is part of a new assembly of ``species``."""
@@ -272,13 +283,13 @@ class StochasticPieceController(PieceController):
         else:
             self._to(self._assembly_state(species))
 
-    def _assembly_state(self, species: str) -> PieceState:
+    def _assembly_state(self, species: str) -> AnyPieceState:
         if species == self.piece_type:
             return PS.NULL_STATE
-        return PieceState.__members__.get(f"PIECE_{species}", PS.NULL_STATE)
+        return ProductState(species)
 
-    def _to(self, new: PieceState) -> None:
-        if new is not self.state:
+    def _to(self, new: AnyPieceState) -> None:
+        if new != self.state:
             self._enter(new)
 
     def _carried(self, s: PieceSensors) -> PieceCommand:
@@ -300,11 +311,5 @@ class StochasticPieceController(PieceController):
             return msg
         return dataclasses.replace(msg, piece_type=self.species)
 
-    _HANDLERS: ClassVar[dict] = {
-        **PieceController._HANDLERS,
-        PS.CARRIED: _carried,
-        PS.PIECE_5: _assembled,
-        PS.PIECE_6: _assembled,
-        PS.PIECE_7: _assembled,
-        PS.PIECE_8: _assembled,
-    }
+    _HANDLERS: ClassVar[dict] = {**PieceController._HANDLERS, PS.CARRIED: _carried}
+    _PRODUCT_HANDLER = _assembled

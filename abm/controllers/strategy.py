@@ -17,59 +17,66 @@ Both strategies share the pick-up half of the robot controller (report
 - ``keeps_product``: which robot carries on after a bond (the same roles in
   both strategies, report 3.1.9).
 
-The puzzle-specific turns (report 3.1.5, 3.1.9) are data of
-:class:`PlannedStrategy`: piece 2 is turned by pi to meet a 7 (and back to
-meet a 1); a new 7 is turned by -pi.
+The puzzle-specific facts (keepers, the servo turn after a bond, the turns
+that aim a carried species at a partner, report 3.1.5 and 3.1.9, and the
+lateral offsets of bonding faces) come from the puzzle object
+(``physics.puzzle.Puzzle``), which the engine builds and injects: the
+controllers never import physics. :class:`PuzzleView` is what they ask of it.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
-from abm.controllers.states import PI_TURN, SEVEN_TURN, RobotState
-from abm.errors import ScenarioError
+from abm.controllers.states import RobotState
 
 if TYPE_CHECKING:
     from reactions.plan import AssemblyPlan, Bond
 
-REPORT_KEEPERS: Mapping[str, str] = {"1+2->5": "1", "3+4->6": "4", "5+6->7": "6"}
-"""Report 3.1.9: the robot carrying 1, 4 or 6 carries the new piece on; the
-robot carrying 2, 3 or 5 detaches; after 7 + 2 -> 8 both detach."""
 
-FLIP_TYPE = "2"
-"""The piece that is turned by pi before it meets a 7 (report 3.1.5)."""
+class PuzzleView(Protocol):
+    """What the controllers ask of the puzzle object (``physics.puzzle.Puzzle``)."""
 
-FLIP_FOR = "7"
-"""Meeting a robot carrying this species turns FLIP_TYPE by pi ..."""
+    plan: AssemblyPlan
 
-UNFLIP_FOR = "1"
-"""... and meeting this species turns it back."""
+    def keeps(self, carried: str, bond: Bond) -> bool:
+        """Whether the robot carrying ``carried`` keeps the product of ``bond``."""
 
-TURN_AFTER_BOND: Mapping[str, float] = {"7": SEVEN_TURN}
-"""A keeper that now carries this species turns it by the angle (3.1.9)."""
+    def bond_geometry(self, bond: Bond | str):
+        """The bond's geometry: ``.turn`` (keeper's servo turn), ``.sides``."""
+
+    def side(self, species: str, partner: str):
+        """``species``' side of its bond with ``partner`` (``.turn``, ``.offset``, ``.face``)."""
+
+    def outward_face(self, base_type: str, partner: str | None = None) -> str:
+        """The face a carried base piece arms (for ``partner``, else its first bond)."""
+
+    def next_face(self, species: str, cell: int):
+        """(bond, face) of the next bond in which a piece of ``species`` bonds, or None."""
+
+    def enter(self, species: str, cell: int, bond: Bond, face: str | None = None) -> int:
+        """Cell in ``bond``'s product of ``species``' cell ``cell``."""
 
 
 class Strategy(ABC):
     """What a robot's controller asks its strategy.
 
     Args:
-        plan: The assembly plan.
-        keepers: For each bond name, the reactant whose robot carries the
-            product on. Default: :data:`REPORT_KEEPERS` for the report's
-            bonds, otherwise the larger reactant (ties: the first written).
+        puzzle: The puzzle (plan and geometry), see :class:`PuzzleView`.
     """
 
     name: str = "abstract"
     pairs_robots: bool = True
+    bonds_on_contact: bool = False
+    """The engine adds collision bonding (``abm.mechanisms.collision_bonding``)."""
     state_after_pickup: RobotState = RobotState.SEARCH_FOR_ROBOT
 
-    def __init__(self, plan: AssemblyPlan, keepers: Mapping[str, str] | None = None) -> None:
-        self.plan = plan
-        self._keepers = dict(REPORT_KEEPERS if keepers is None else keepers)
-        self._base = frozenset(plan.base_species)
-        self._finals = frozenset(plan.finals)
+    def __init__(self, puzzle: PuzzleView) -> None:
+        self.puzzle = puzzle
+        self.plan = puzzle.plan
+        self._base = frozenset(self.plan.base_species)
+        self._finals = frozenset(self.plan.finals)
 
     def accepts_piece(self, piece_type: str) -> bool:
         """Whether a searching robot goes for a FREE piece of this type."""
@@ -89,15 +96,12 @@ class Strategy(ABC):
         """
         if bond.product in self._finals:
             return False
-        keeper = self._keepers.get(bond.name)
-        if keeper is None:
-            a, b = bond.reactants
-            keeper = b if self.plan.size(b) > self.plan.size(a) else a
-        return carried == keeper
+        return self.puzzle.keeps(carried, bond)
 
     def turn_after_bond(self, product: str) -> float:
-        """Servo turn (rad) a keeper gives its new product (0.0 for none)."""
-        return TURN_AFTER_BOND.get(product, 0.0)
+        """Servo turn (rad) a keeper gives its new product (0.0 for none, report 3.1.9)."""
+        bond = self.plan.bond_producing(product)
+        return 0.0 if bond is None else self.puzzle.bond_geometry(bond).turn
 
     @abstractmethod
     def pairing_bond(self, my_type: str, other_type: str) -> Bond | None:
@@ -111,25 +115,22 @@ class Strategy(ABC):
     def detach_probability(self, bond: Bond) -> float:
         """Probability per step that an assembly made by ``bond`` breaks."""
 
-    def flip_for(self, my_type: str, other_type: str) -> bool | None:
-        """Whether the carried piece must be turned by pi before this bond.
+    def aim_turn(self, my_type: str, other_type: str) -> float | None:
+        """Servo angle, relative to the carried orientation, that aims ``my_type``
+        at a bond with ``other_type`` (report 3.1.5: pi for a 2 meeting a 7, back
+        to 0 for a 2 meeting a 1); None when the two do not bond."""
+        side = self.puzzle.side(my_type, other_type)
+        return None if side is None else side.turn
 
-        Returns:
-            True: turned (a 2 meeting a 7); False: not turned (a 2 meeting a
-            1); None: leave it as it is.
-        """
-        if my_type != FLIP_TYPE:
-            return None
-        if other_type == FLIP_FOR:
-            return True
-        if other_type == UNFLIP_FOR:
-            return False
-        return None
-
-    @property
-    def flip_angle(self) -> float:
-        """The turn of report 3.1.5 (pi)."""
-        return PI_TURN
+    def pair_offset(self, my_type: str, other_type: str) -> float:
+        """Lateral position (m, left positive) of the partner's emitter, relative to
+        this robot's bar line, at which the two bonding faces meet head-on: the sum
+        of both faces' offsets from their bar lines (0 for faces on the bar lines)."""
+        mine = self.puzzle.side(my_type, other_type)
+        theirs = self.puzzle.side(other_type, my_type)
+        if mine is None or theirs is None:
+            return 0.0
+        return mine.offset + theirs.offset
 
 
 class PlannedStrategy(Strategy):
@@ -149,27 +150,3 @@ class PlannedStrategy(Strategy):
     def detach_probability(self, bond: Bond) -> float:
         """Planned assemblies never break on purpose: 0.0."""
         return 0.0
-
-
-def make_strategy(name: str, plan: AssemblyPlan, **params) -> Strategy:
-    """Build a strategy by name.
-
-    Args:
-        name: ``"planned"`` or ``"stochastic"``.
-        plan: The assembly plan.
-        **params: Strategy parameters (stochastic: ``bond_prob``,
-            ``detach_prob``, see :mod:`abm.controllers.stochastic`).
-
-    Returns:
-        The strategy.
-
-    Raises:
-        ScenarioError: for an unknown name.
-    """
-    if name == "planned":
-        return PlannedStrategy(plan, **params)
-    if name == "stochastic":
-        from abm.controllers.stochastic import StochasticStrategy
-
-        return StochasticStrategy(plan, **params)
-    raise ScenarioError(f"unknown strategy {name!r}; valid: planned, stochastic")

@@ -28,9 +28,9 @@ import numpy as np
 
 from abm.controllers.braitenberg import braitenberg_speeds
 from abm.controllers.io import PieceCommand, PieceSensors, Received, RobotCommand, RobotSensors
-from abm.controllers.states import STALL_FRACTION, STALL_MIN_SPEED
+from abm.controllers.states import CONTROL_STEP_S, STALL_FRACTION, STALL_MIN_SPEED
 from physics.magnets import ConnectorRule
-from physics.puzzle import FACE_AXES, default_outward_face
+from physics.puzzle import FACE_AXES
 from physics.radio_geometry import report_directions
 from physics.robot import MAX_WHEEL_SPEED, WHEEL_RADIUS
 from reactions.plan import AssemblyPlan
@@ -51,8 +51,6 @@ class RobotSensorsWithAvoidance(RobotSensors):
     braitenberg: tuple[float, float] | None = None
 
 
-STEP_S = 0.032
-"""Control step (s): the commanded distance of a step is ``speed * WHEEL_RADIUS * STEP_S``."""
 
 FACE_ANGLE = {f: math.atan2(a[1], a[0]) for f, a in FACE_AXES.items()}
 """Angle of each face's outward axis in the piece frame (rad)."""
@@ -135,7 +133,7 @@ class BodyInterface:
         self._pposes = np.zeros((n_pieces, 3))
         types = [world.piece_type(q) for q in range(n_pieces)]
         self._face_angle = np.array(
-            [FACE_ANGLE[default_outward_face(t)] for t in types], dtype=float
+            [FACE_ANGLE[world.puzzle.default_outward_face(t)] for t in types], dtype=float
         )
 
     # -- sensors -----------------------------------------------------------
@@ -193,7 +191,7 @@ class BodyInterface:
         left = np.clip(self._left, -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED)
         right = np.clip(self._right, -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED)
         forward = 0.5 * (left + right)
-        expected = forward * WHEEL_RADIUS * STEP_S
+        expected = forward * WHEEL_RADIUS * CONTROL_STEP_S
         moved = np.hypot(*(xy - prev).T)
         return (forward >= STALL_MIN_SPEED) & (moved < STALL_FRACTION * expected)
 

@@ -35,12 +35,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from abm.controllers.states import CONTROL_STEP_S
 from abm.errors import AbmError
 
 RADIO_RANGE_M = 0.40
 BAUD_BIT_S = 57600
-STEP_S = 0.032
-BYTES_PER_STEP = int(BAUD_BIT_S * STEP_S / 8)  # 230
+BYTES_PER_STEP = int(BAUD_BIT_S * CONTROL_STEP_S / 8)  # 230
 QUEUE_LIMIT_BYTES = 4096
 SMALL_PAIRS = 256
 """Up to this many (receiver, sender) candidates, routing runs in plain Python."""

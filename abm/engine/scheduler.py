@@ -17,10 +17,10 @@ from collections.abc import Callable
 
 import simpy
 
+from abm.controllers.states import CONTROL_STEP_MS
 from abm.errors import AbmError
 
-CONTROL_STEP_MS = 32
-"""The report's control step: 32 ms."""
+__all__ = ["CONTROL_STEP_MS", "ControlClock"]
 
 
 class ControlClock:

@@ -35,6 +35,7 @@ from abm.errors import ScenarioError
 from abm.outputs.animation import Animator
 from abm.outputs.recorder import Recorder
 from abm.scenario import Scenario
+from physics.puzzle import PIECE_SIZE
 
 try:
     VERSION = metadata.version("swarm-assembly")
@@ -48,27 +49,22 @@ RELEASE_GRACE_MS = 10_000
 
 
 def _controller_factories(scenario: Scenario):
-    """Robot and piece controller constructors for the scenario's strategy."""
-    from abm.controllers.piece import PieceController
-    from abm.controllers.robot import RobotController
-    from abm.controllers.strategy import make_strategy
+    """The strategy and the robot and piece controller constructors (``abm.controllers.registry``)."""
+    from abm.controllers.registry import entry
+    from abm.mechanisms.collision_bonding import strategy_params
 
-    if scenario.strategy == "stochastic":
-        from abm.controllers.stochastic import StochasticPieceController as PieceController
-        from abm.controllers.stochastic import StochasticRobotController as RobotController
-        from abm.mechanisms.collision_bonding import strategy_params
-
-        strategy = make_strategy("stochastic", scenario.plan, **strategy_params(scenario))
-    else:
-        strategy = make_strategy(scenario.strategy, scenario.plan)
+    parts = entry(scenario.strategy)
+    puzzle = scenario.puzzle
+    params = strategy_params(scenario) if parts.strategy.bonds_on_contact else {}
+    strategy = parts.strategy(puzzle, **params)
 
     def robot(r: int):
-        return RobotController(r, scenario.plan, strategy, stall_escape=scenario.stall_escape)
+        return parts.robot(r, scenario.plan, strategy, stall_escape=scenario.stall_escape)
 
     def piece(agent_id: int, piece_type: str):
-        return PieceController(agent_id, piece_type, scenario.plan)
+        return parts.piece(agent_id, piece_type, puzzle)
 
-    return robot, piece
+    return strategy, robot, piece
 
 
 class Simulation:
@@ -101,7 +97,8 @@ class Simulation:
         from physics.errors import PhysicsConfigError
 
         self.scenario = scenario
-        make_robot, make_piece = _controller_factories(scenario)
+        self.strategy, make_robot, make_piece = _controller_factories(scenario)
+        self.puzzle = scenario.puzzle
         seeds = np.random.SeedSequence(scenario.seed).spawn(4)
         world_rng, place_rng, radio_rng, self.agent_rng = (np.random.default_rng(s) for s in seeds)
         R, P = scenario.robots, scenario.n_pieces
@@ -123,10 +120,14 @@ class Simulation:
             self.piece_types,
             lambda p: self.book.species_of[p],
             lambda p: self.book.group_of[p],
-            _puzzle_face_pairs(self.plan),
+            self.puzzle.face_pairs(),
         )
         self.world = World(
-            arena, rng=world_rng, ir_noise=scenario.faults.ir_noise, connector_rule=self.rule
+            arena,
+            rng=world_rng,
+            ir_noise=scenario.faults.ir_noise,
+            connector_rule=self.rule,
+            puzzle=self.puzzle,
         )
         try:
             self.world.place_random(R, self.piece_types, place_rng)
@@ -153,7 +154,7 @@ class Simulation:
         self.possible = scenario.possible
         self.completion_ms: int | None = None
         self.animator = (
-            Animator(arena.circumradius, self.piece_types, piece_half=_piece_half())
+            Animator(arena.circumradius, self.piece_types, piece_half=PIECE_SIZE / 2)
             if animate
             else None
         )
@@ -391,27 +392,6 @@ def _mechanism_hooks(sim) -> list:
 
 def _name(state) -> str:
     return getattr(state, "value", state)
-
-
-def _piece_half() -> float:
-    try:
-        from physics.puzzle import PIECE_SIZE
-
-        return PIECE_SIZE / 2
-    except ImportError:  # pragma: no cover
-        return 0.025
-
-
-def _puzzle_face_pairs(plan):
-    """Bond name -> allowed face pairings from ``physics/puzzle.py`` (None: any faces)."""
-    try:
-        from physics import puzzle
-    except ImportError:  # pragma: no cover
-        return None
-    pairs = getattr(puzzle, "BOND_FACES", None)
-    if pairs is None:
-        return None
-    return {name: {(*a, *b)} for name, (a, b) in pairs.items()}
 
 
 def run_scenario(

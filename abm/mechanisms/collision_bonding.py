@@ -11,7 +11,7 @@ pair). This module decides, each control step, from the physics:
   (a contact that starts; a contact that lasts several steps is one
   encounter). On success the releasing robot's bar lets go, the magnets
   snap its assembly onto the keeper's at the bond's faces
-  (``physics/puzzle.py`` ``BOND_FACES``: the plan's configuration) and the
+  (``physics.puzzle.Puzzle``: the plan's configuration) and the
   controllers are told (``bonded``, ``joined``): the robot carrying 2, 3 or
   5 releases, the one carrying 1, 4 or 6 carries the product on, both
   release a final product (report 3.1.9). On failure they part. A bond
@@ -50,7 +50,7 @@ from scipy.spatial import cKDTree
 from abm.controllers.states import RobotState
 from abm.mechanisms.magnet_ops import release_bar, reverse_link, rouse, snap_side, split_assembly
 from physics.magnets import ConnectorRule
-from physics.puzzle import BOND_FACES, PIECE_BOUND, PIECE_SIZE, snap_pose
+from physics.puzzle import PIECE_BOUND, PIECE_SIZE, snap_pose
 from physics.robot import BODY_RADIUS
 
 NEAR_M = 2 * PIECE_BOUND + 0.01
@@ -81,7 +81,7 @@ def strategy_params(scenario) -> dict:
         params["detach_rate"] = _table(scenario.detach_rate)
     from abm.controllers.stochastic import StochasticStrategy
 
-    StochasticStrategy(scenario.plan, **params)
+    StochasticStrategy(scenario.puzzle, **params)
     return params
 
 
@@ -101,7 +101,7 @@ def network_parameters(scenario) -> dict[str, dict[str, float]]:
     """
     from abm.controllers.stochastic import StochasticStrategy
 
-    return StochasticStrategy(scenario.plan, **strategy_params(scenario)).network_parameters()
+    return StochasticStrategy(scenario.puzzle, **strategy_params(scenario)).network_parameters()
 
 
 class StochasticAssembly:
@@ -141,7 +141,7 @@ class StochasticAssembly:
     @classmethod
     def attach(cls, sim) -> StochasticAssembly | None:
         """The hook for a stochastic run, None for any other strategy."""
-        return cls(sim) if sim.scenario.strategy == "stochastic" else None
+        return cls(sim) if sim.strategy.bonds_on_contact else None
 
     # -- hooks -------------------------------------------------------------
     def before_step(self, k: int, now: int) -> None:
@@ -328,9 +328,7 @@ class StochasticAssembly:
 
     def _faces(self, bond, keeper: int, mover: int):
         book, world = self.book, self.world
-        pair = BOND_FACES.get(bond.name)
-        if pair is None:
-            return None
+        pair = self.world.puzzle.bond_geometry(bond).faces()
         gk = book.group_of[book.held[keeper]]
         gm = book.group_of[book.held[mover]]
         sk = book.species_of[book.held[keeper]]

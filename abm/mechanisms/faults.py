@@ -47,10 +47,9 @@ import math
 import numpy as np
 
 from abm.controllers.io import RobotCommand
+from abm.controllers.states import CONTROL_STEP_S
 from abm.mechanisms.magnet_ops import handle_piece, release_bar, reverse_link, rouse, split_assembly
 
-STEP_S = 0.032
-"""Control step (s)."""
 FAULT_STREAM = 4
 """Spawn key of the faults' generators (the simulation spawns 0..3)."""
 BROKEN = "BROKEN"
@@ -100,14 +99,14 @@ class FaultInjector:
         self.sim = sim
         f = sim.scenario.faults
         self.faults = f
-        self.stochastic = sim.scenario.strategy == "stochastic"
+        self.stochastic = sim.strategy.bonds_on_contact
         brk_rng, self.magnet_rng = fault_rngs(sim.scenario.seed)
-        self.q_magnet = f.magnet_failure_rate * STEP_S
+        self.q_magnet = f.magnet_failure_rate * CONTROL_STEP_S
         sim.broken_robots = getattr(sim, "broken_robots", set())
         self.breakdowns: list[tuple[int, int]] = []
         if f.breakdown_rate > 0:
             t = brk_rng.exponential(1.0 / f.breakdown_rate, sim.n_robots)
-            steps = [max(0, math.ceil(x / STEP_S) - 1) for x in t.tolist()]
+            steps = [max(0, math.ceil(x / CONTROL_STEP_S) - 1) for x in t.tolist()]
             self.breakdowns = sorted((s, r) for r, s in enumerate(steps))
         self._next = 0
         self._rows: list[tuple] = []
@@ -201,7 +200,7 @@ class FaultInjector:
         group = sim.book.group_of[piece]
         if not self.stochastic or len(group) < 2:
             return
-        handle = handle_piece(sim.book, group, species)
+        handle = handle_piece(sim.book, group, species, sim.puzzle)
         sim.pieces.ctrls[handle].split(k, species, held=False, handle=True)
         rouse(sim, [handle])
 

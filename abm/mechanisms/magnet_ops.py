@@ -23,8 +23,6 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from physics.puzzle import BOND_FACES, HELD_BY
-
 
 @dataclass(frozen=True)
 class Split:
@@ -111,7 +109,7 @@ def reverse_link(world, book, plan, group: frozenset[int]) -> Split | None:
     if bond is None or len(group) < 2:
         return None
     links = _links(world, group)
-    faces = BOND_FACES.get(bond.name)
+    faces = world.puzzle.bond_geometry(bond).faces()
     types = book.piece_types
     for link in links:
         p, f, q, fq = link
@@ -129,10 +127,11 @@ def reverse_link(world, book, plan, group: frozenset[int]) -> Split | None:
     return None
 
 
-def handle_piece(book, part: Iterable[int], species: str) -> int:
-    """The piece whose top magnet a robot holds for a part of ``species`` (``HELD_BY``)."""
+def handle_piece(book, part: Iterable[int], species: str, puzzle) -> int:
+    """The piece whose top magnet a robot holds for a part of ``species`` (``Puzzle.held``)."""
     members = sorted(part)
-    want = HELD_BY.get(species)
+    held = puzzle.held.get(species)
+    want = puzzle.cells[species][held].type if held is not None else None
     for p in members:
         if book.piece_types[p] == want:
             return p
@@ -172,7 +171,7 @@ def split_assembly(sim, k: int, split: Split, *, tell_controllers: bool) -> None
             if r not in broken:
                 sim.robots[r].broke(k, species)
         else:
-            handle = handle_piece(book, part, species)
+            handle = handle_piece(book, part, species, sim.puzzle)
         for q in sorted(part):
             sim.pieces.ctrls[q].split(k, species, held=bool(held), handle=q == handle)
         rouse(sim, part)
