@@ -271,7 +271,7 @@ class Puzzle:
                 self._check_front(r, bond.name)
                 first = plan.consumers(r)[0].name
                 _, q_first = self._face_quarter(r, first)
-                _, q_this = self._face_quarter(r, bond.name)
+                q_this = self.cells[r][cell].world_face(face)
                 sides.append(Side(r, cell, face, lat, _quarter_turn(q_first - q_this)))
             types = (self.cells[a][sides[0].cell].type, self.cells[b][sides[1].cell].type)
             out[bond.name] = BondGeometry(bond, (sides[0], sides[1]), keeper, turn, maps, types)
@@ -327,27 +327,34 @@ class Puzzle:
         name = bond if isinstance(bond, str) else bond.name
         return self.bonds[self.plan.bond_named(name).name]
 
-    def side(self, species: str, partner: str) -> Side | None:
-        """``species``' side of its bond with ``partner`` (None: no such bond)."""
+    def side(self, species: str, partner: str, role: int = 0) -> Side | None:
+        """``species``' side of its bond with ``partner`` (None: no such bond).
+
+        ``role`` picks the side of a bond of two copies of one species: 0 for
+        the robot with the lower id ("robot 1", report 3.1.6), 1 for the other.
+        """
         bond = self.plan.bond_for(species, partner)
         if bond is None:
             return None
         g = self.bonds[bond.name]
+        if bond.reactants[0] == bond.reactants[1]:
+            return g.sides[role]
         return g.sides[0] if g.sides[0].species == species else g.sides[1]
 
-    def keeps(self, carried: str, bond: Bond) -> bool:
-        """Whether the robot carrying ``carried`` keeps the product of ``bond``."""
+    def keeps(self, carried: str, bond: Bond, role: int = 0) -> bool:
+        """Whether the robot carrying ``carried`` keeps the product of ``bond``
+        (``role`` as in :meth:`side`, for a bond of two copies of one species)."""
         g = self.bonds[bond.name]
         if g.keeper is None:
             return False
         if bond.reactants[0] == bond.reactants[1]:
-            return carried == bond.reactants[g.keeper]
+            return role == g.keeper
         return bond.reactants[g.keeper] == carried
 
-    def outward_face(self, base_type: str, partner: str | None = None) -> str:
+    def outward_face(self, base_type: str, partner: str | None = None, role: int = 0) -> str:
         """The face a carried base piece arms: for its bond with ``partner`` if
-        given and bonding, else for its first consuming bond."""
-        side = self.side(base_type, partner) if partner is not None else None
+        given and bonding (``role`` as in :meth:`side`), else for its first bond."""
+        side = self.side(base_type, partner, role) if partner is not None else None
         if side is None:
             side = self.side(base_type, _partner_of(self.plan.consumers(base_type)[0], base_type))
         return side.face

@@ -255,7 +255,8 @@ class PieceController:
         m = self._carrier_msg
         if m is not None and m.piece_flipped:
             if self.plan.bond_for(self.piece_type, m.partner_type) is not None:
-                return self.puzzle.outward_face(self.piece_type, m.partner_type)
+                role = 0 if m.partner_id < 0 or self.claimed_by < m.partner_id else 1
+                return self.puzzle.outward_face(self.piece_type, m.partner_type, role)
             if self.outward_face is not None:
                 return self.outward_face
         return self.puzzle.outward_face(self.piece_type)

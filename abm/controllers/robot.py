@@ -284,7 +284,7 @@ class RobotController:
         self._paired_at = self._now
         self._direction = rec.direction
         command = _stop()
-        aim = self.strategy.aim_turn(self.carried_type, m.piece_type)
+        aim = self.strategy.aim_turn(self.carried_type, m.piece_type, self._role)
         if aim is not None and aim != self.aim:
             self._servo_hold = self._held_servo(s) + (aim - self.aim)
             self.aim, self.flipped = aim, aim != 0.0
@@ -365,7 +365,7 @@ class RobotController:
         bond = self.plan.bond_for(self.carried_type, self.partner_type)
         if bond is None:
             bond = self.plan.bond_producing(new_type)
-        keeps = bond is not None and self.strategy.keeps_product(self.carried_type, bond)
+        keeps = bond is not None and self.strategy.keeps_product(self.carried_type, bond, self._role)
         if not keeps:
             return self.detach_and_leave()
         self.carried_type, self.flipped, self.aim = new_type, False, 0.0
@@ -461,9 +461,14 @@ class RobotController:
         steer = 0.0 if rec is None else APPROACH_STEER_GAIN * (rec.direction[0] - x_target)
         return RobotCommand(APPROACH_SPEED + steer, APPROACH_SPEED - steer)
 
+    @property
+    def _role(self) -> int:
+        """0 for "robot 1" (the lower id of the pair, report 3.1.6), 1 for robot 2."""
+        return 0 if self.is_robot1 else 1
+
     def _pair_target(self, rec: Received) -> float:
         """Emitter x at which the two robots' bonding faces meet head-on (docs/puzzle.md)."""
-        offset = self.strategy.pair_offset(self.carried_type, self.partner_type)
+        offset = self.strategy.pair_offset(self.carried_type, self.partner_type, self._role)
         return offset_target(offset, rec.distance)
 
     def _heard(self, s: RobotSensors, sender: int) -> Received | None:

@@ -170,7 +170,7 @@ class StochasticStrategy(Strategy):
         """No turn: the magnets snap the pair into the plan's configuration."""
         return 0.0
 
-    def aim_turn(self, my_type: str, other_type: str) -> float | None:
+    def aim_turn(self, my_type: str, other_type: str, role: int = 0) -> float | None:
         """No aiming turn: a stochastic robot does not know what it will meet."""
         return None
 
@@ -203,7 +203,9 @@ class StochasticRobotController(RobotController):
             raise AbmError("a stochastic robot needs its StochasticStrategy (built from the puzzle)")
         super().__init__(robot_id, plan, strategy, stall_escape)
 
-    def bonded(self, step: int, bond: Bond, partner_id: int = -1) -> None:
+    def bonded(
+        self, step: int, bond: Bond, partner_id: int = -1, keeps: bool | None = None
+    ) -> None:
         """The assembly this robot carries has bonded by ``bond`` (the draw succeeded).
 
         The robot enters SEPARATE_ROBOTS at once; its next steps play the
@@ -225,6 +227,8 @@ class StochasticRobotController(RobotController):
         self.partner_type = b if mine == a else a
         self.partner_id = partner_id
         self.lock_type = bond.product
+        if keeps is not None:  # the simulation chose the keeper (two copies of one species)
+            self.is_robot1 = keeps == (self.strategy.puzzle.bond_geometry(bond).keeper == 0)
         self._enter(RobotState.SEPARATE_ROBOTS)
 
     def broke(self, step: int, kept_species: str) -> None:

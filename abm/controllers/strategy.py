@@ -40,16 +40,17 @@ class PuzzleView(Protocol):
 
     plan: AssemblyPlan
 
-    def keeps(self, carried: str, bond: Bond) -> bool:
+    def keeps(self, carried: str, bond: Bond, role: int = 0) -> bool:
         """Whether the robot carrying ``carried`` keeps the product of ``bond``."""
 
     def bond_geometry(self, bond: Bond | str):
         """The bond's geometry: ``.turn`` (keeper's servo turn), ``.sides``."""
 
-    def side(self, species: str, partner: str):
-        """``species``' side of its bond with ``partner`` (``.turn``, ``.offset``, ``.face``)."""
+    def side(self, species: str, partner: str, role: int = 0):
+        """``species``' side of its bond with ``partner`` (``.turn``, ``.offset``, ``.face``);
+        ``role`` 0 (lower robot id) or 1 picks a side of a bond of two copies of one species."""
 
-    def outward_face(self, base_type: str, partner: str | None = None) -> str:
+    def outward_face(self, base_type: str, partner: str | None = None, role: int = 0) -> str:
         """The face a carried base piece arms (for ``partner``, else its first bond)."""
 
     def next_face(self, species: str, cell: int):
@@ -82,7 +83,7 @@ class Strategy(ABC):
         """Whether a searching robot goes for a FREE piece of this type."""
         return piece_type in self._base
 
-    def keeps_product(self, carried: str, bond: Bond) -> bool:
+    def keeps_product(self, carried: str, bond: Bond, role: int = 0) -> bool:
         """Whether the robot carrying ``carried`` carries the product on.
 
         Nobody keeps a final product: the completed assembly is released.
@@ -96,7 +97,7 @@ class Strategy(ABC):
         """
         if bond.product in self._finals:
             return False
-        return self.puzzle.keeps(carried, bond)
+        return self.puzzle.keeps(carried, bond, role)
 
     def turn_after_bond(self, product: str) -> float:
         """Servo turn (rad) a keeper gives its new product (0.0 for none, report 3.1.9)."""
@@ -115,19 +116,19 @@ class Strategy(ABC):
     def detach_probability(self, bond: Bond) -> float:
         """Probability per step that an assembly made by ``bond`` breaks."""
 
-    def aim_turn(self, my_type: str, other_type: str) -> float | None:
+    def aim_turn(self, my_type: str, other_type: str, role: int = 0) -> float | None:
         """Servo angle, relative to the carried orientation, that aims ``my_type``
         at a bond with ``other_type`` (report 3.1.5: pi for a 2 meeting a 7, back
         to 0 for a 2 meeting a 1); None when the two do not bond."""
-        side = self.puzzle.side(my_type, other_type)
+        side = self.puzzle.side(my_type, other_type, role)
         return None if side is None else side.turn
 
-    def pair_offset(self, my_type: str, other_type: str) -> float:
+    def pair_offset(self, my_type: str, other_type: str, role: int = 0) -> float:
         """Lateral position (m, left positive) of the partner's emitter, relative to
         this robot's bar line, at which the two bonding faces meet head-on: the sum
         of both faces' offsets from their bar lines (0 for faces on the bar lines)."""
-        mine = self.puzzle.side(my_type, other_type)
-        theirs = self.puzzle.side(other_type, my_type)
+        mine = self.puzzle.side(my_type, other_type, role)
+        theirs = self.puzzle.side(other_type, my_type, 1 - role)
         if mine is None or theirs is None:
             return 0.0
         return mine.offset + theirs.offset

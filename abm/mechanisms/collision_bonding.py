@@ -368,8 +368,8 @@ class StochasticAssembly:
         release_bar(sim, mover)
         snap_side(self.world, a, fa, b, fb)
         self._locks.append(("side", a, b))
-        sim.robots[keeper].bonded(k, bond, mover)
-        sim.robots[mover].bonded(k, bond, keeper)
+        sim.robots[keeper].bonded(k, bond, mover, keeps=True)
+        sim.robots[mover].bonded(k, bond, keeper, keeps=False)
         members = book.group_of[a] | book.group_of[b]
         for q in sorted(members):
             sim.pieces.ctrls[q].joined(k, bond.product)
