@@ -13,12 +13,23 @@ import pytest
 from abm.controllers.io import PieceSensors, Received
 from abm.controllers.messages import NO_ID, NO_TYPE, ROBOT, Message
 from abm.controllers.piece import PieceController
-from abm.controllers.states import CLAIMED_TIMEOUT_STEPS, PieceState
+from abm.controllers.states import CLAIMED_TIMEOUT_STEPS, PieceState, ProductState
 from abm.errors import ScenarioError
+from physics.puzzle import Puzzle
 from reactions.plan import report_plan
 
 PLAN = report_plan()
-PS = PieceState
+PUZZLE = Puzzle(PLAN)
+
+
+class PS:
+    """The piece states by the report's names (PIECE_<p> are product states)."""
+
+    FREE, CLAIMED, ROTATING = PieceState.FREE, PieceState.CLAIMED, PieceState.ROTATING
+    CARRIED, NULL_STATE = PieceState.CARRIED, PieceState.NULL_STATE
+    PIECE_5, PIECE_6 = ProductState("5"), ProductState("6")
+    PIECE_7, PIECE_8 = ProductState("7"), ProductState("8")
+
 PID = 10
 CARRIER = 2
 OTHER = 3
@@ -38,7 +49,7 @@ class Drive:
     """Feeds one piece controller a hand-made step per call."""
 
     def __init__(self, ptype="1", pid=PID):
-        self.c = PieceController(pid, ptype, PLAN)
+        self.c = PieceController(pid, ptype, PUZZLE)
         self.t = 0
 
     def __call__(self, *inbox, top=False, side=False):
@@ -132,7 +143,7 @@ def test_free_ignores_other_messages(msg):
 
 def test_unknown_piece_type_is_an_error():
     with pytest.raises(ScenarioError, match="base species"):
-        PieceController(1, "9", PLAN)
+        PieceController(1, "9", PUZZLE)
 
 
 # --- 3.2.2 CLAIMED --------------------------------------------------------------------
@@ -236,7 +247,7 @@ def test_carried_piece_2_without_partner_type_goes_by_the_turn():
     to_carried(d)
     d(searching("2", flipped=True), top=True)
     d(searching("2", flipped=True), top=True, side=True)
-    assert d.state is PS.PIECE_8
+    assert d.state == PS.PIECE_8
 
 
 def test_carried_reading_after_arming_is_of_the_new_face():
@@ -266,7 +277,7 @@ def locks(cmd):
 def test_piece_5_sends_lock_to_both_robots_in_turn_while_they_report_1_or_2():
     d = Drive("2")
     bond(d, "1")
-    assert d.state is PS.PIECE_5
+    assert d.state == PS.PIECE_5
     mine = approaching(CARRIER, "2", OTHER, PID)
     theirs = approaching(OTHER, "1", CARRIER)
     stranger = approaching(8, "1", 9)  # another pair nearby
@@ -286,7 +297,7 @@ def test_piece_5_learns_bond_robots_that_it_did_not_hear_before():
     d = Drive("2")
     to_carried(d)
     d(searching("2", "1", NO_ID), top=True, side=True)  # partner id unknown
-    assert d.state is PS.PIECE_5
+    assert d.state == PS.PIECE_5
     got = {locks(d(approaching(CARRIER, "2", OTHER), approaching(OTHER, "1", CARRIER)))
            for _ in range(4)}  # fmt: skip
     assert got == {("5", CARRIER), ("5", OTHER)}
@@ -301,7 +312,7 @@ def test_piece_5_outward_magnet_locks_enters_piece_7_and_locks_5_and_6():
     six = 4
     d(rec(robot_msg(OTHER, "APPROACH_ROBOT", "5", 40, partner_type="6", partner_id=six)))
     cmd = d(side=True)
-    assert d.state is PS.PIECE_7 and cmd.outward_face is None
+    assert d.state == PS.PIECE_7 and cmd.outward_face is None
     five, sixr = approaching(OTHER, "5", six, 40), approaching(six, "6", OTHER, 41)
     got = {locks(d(five, sixr, side=True)) for _ in range(4)}
     assert got == {("7", OTHER), ("7", six)}
@@ -310,22 +321,22 @@ def test_piece_5_outward_magnet_locks_enters_piece_7_and_locks_5_and_6():
 def test_piece_6_sends_lock_6_and_enters_piece_7_when_its_w_face_locks():
     d = Drive("3")
     bond(d, "4")
-    assert d.state is PS.PIECE_6
+    assert d.state == PS.PIECE_6
     got = {locks(d(approaching(CARRIER, "3", OTHER), approaching(OTHER, "4", CARRIER)))
            for _ in range(4)}  # fmt: skip
     assert got == {("6", CARRIER), ("6", OTHER)}
     d(rec(robot_msg(OTHER, "APPROACH_ROBOT", "6", 40, partner_type="5", partner_id=5)))
     d(side=True)
-    assert d.state is PS.PIECE_7
+    assert d.state == PS.PIECE_7
 
 
 def test_piece_5_arms_b_and_its_lock_enters_piece_7():
     d = Drive("2")
     assert bond(d, "1").outward_face == "B"
     d(side=False)
-    assert d.state is PS.PIECE_5
+    assert d.state == PS.PIECE_5
     d(side=True)
-    assert d.state is PS.PIECE_7
+    assert d.state == PS.PIECE_7
 
 
 def test_piece_7_type_2_outward_lock_enters_piece_8():
@@ -333,12 +344,12 @@ def test_piece_7_type_2_outward_lock_enters_piece_8():
     bond(d, "1")
     d(side=False)
     d(side=True)
-    assert d.state is PS.PIECE_7
+    assert d.state == PS.PIECE_7
     d(side=True)
-    assert d.state is PS.PIECE_7  # B stays locked to 3.W: no change
+    assert d.state == PS.PIECE_7  # B stays locked to 3.W: no change
     d(side=False)
     d(side=True)
-    assert d.state is PS.PIECE_8
+    assert d.state == PS.PIECE_8
 
 
 def test_piece_3_in_piece_7_stays():
@@ -346,16 +357,16 @@ def test_piece_3_in_piece_7_stays():
     bond(d, "4")
     d(side=False)
     d(side=True)
-    assert d.state is PS.PIECE_7
+    assert d.state == PS.PIECE_7
     d(side=False)
     d(side=True)
-    assert d.state is PS.PIECE_7
+    assert d.state == PS.PIECE_7
 
 
 def test_piece_8_sends_lock_8_to_the_robots_carrying_2_and_7():
     d = Drive("2")
     bond(d, "7", flipped=True)
-    assert d.state is PS.PIECE_8
+    assert d.state == PS.PIECE_8
     got = {locks(d(approaching(CARRIER, "2", OTHER), approaching(OTHER, "7", CARRIER)))
            for _ in range(4)}  # fmt: skip
     assert got == {("8", CARRIER), ("8", OTHER)}

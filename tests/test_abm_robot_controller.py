@@ -30,9 +30,11 @@ from abm.controllers.states import (
     RobotState,
 )
 from abm.controllers.strategy import PlannedStrategy
+from physics.puzzle import Puzzle
 from reactions.plan import report_plan
 
 PLAN = report_plan()
+PUZZLE = Puzzle(PLAN)
 FAR_IR = np.full(9, 7.0)
 AHEAD = (0.0, 0.0, -1.0)
 RIGHT = (1.0, 0.0, 0.0)
@@ -60,7 +62,7 @@ class Drive:
     """Feeds one robot controller a hand-made step per call."""
 
     def __init__(self, robot_id=0):
-        self.c = RobotController(robot_id, PLAN, PlannedStrategy(PLAN))
+        self.c = RobotController(robot_id, PLAN, PlannedStrategy(PUZZLE))
         self.t = 0
 
     def __call__(self, *inbox, locked=False, servo=0.0, ir=FAR_IR, bb=None):
@@ -654,8 +656,8 @@ class FakeWorld:
         self.ppose = [list(p[1:]) for p in pieces]
         self.ptype = [p[0] for p in pieces]
         n = len(robots)
-        self.robots = [RobotController(r, PLAN, PlannedStrategy(PLAN)) for r in range(n)]
-        self.pieces = [PieceController(n + q, t, PLAN) for q, t in enumerate(self.ptype)]
+        self.robots = [RobotController(r, PLAN, PlannedStrategy(PUZZLE)) for r in range(n)]
+        self.pieces = [PieceController(n + q, t, PUZZLE) for q, t in enumerate(self.ptype)]
         self.servo = [0.0] * n
         self.servo_target = [0.0] * n
         self.armed = [False] * n

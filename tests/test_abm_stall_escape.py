@@ -28,9 +28,11 @@ from abm.engine.bodies import BodyInterface
 from abm.engine.simulation import run_scenario
 from abm.errors import ScenarioError
 from abm.scenario import Scenario
+from physics.puzzle import Puzzle
 from reactions.plan import report_plan
 
 PLAN = report_plan()
+PUZZLE = Puzzle(PLAN)
 FAR_IR = np.full(9, 7.0)
 WANDER = braitenberg_wheels(FAR_IR)
 BACK = (-BACKUP_SPEED, -BACKUP_SPEED)
@@ -38,7 +40,7 @@ SPIN = (-SEPARATE_SPIN_SPEED, SEPARATE_SPIN_SPEED)
 
 
 def _wanderer(state: RobotState, stall_escape: bool = True, cls=RobotController):
-    c = cls(0, PLAN, stall_escape=stall_escape)
+    c = cls(0, PUZZLE, stall_escape=stall_escape)
     c.state = state
     c.carried_type = "1"
     return c
@@ -85,7 +87,7 @@ def test_escape_repeats_while_stalled():
 
 
 def test_off_by_default():
-    c = RobotController(0, PLAN)
+    c = RobotController(0, PUZZLE)
     c.state, c.carried_type = RobotState.SEARCH_FOR_ROBOT, "1"
     wheels = _drive(c, [True] * (3 * STALL_STEPS))
     assert all(np.allclose(w, WANDER) for w in wheels)
@@ -135,7 +137,7 @@ def _load_into_wall(stall_escape: bool, steps: int = 1200) -> tuple[float, int]:
             world.step()
         assert world.bar_piece(0) == 0
         body = BodyInterface(world, 1, 1, stall_escape=stall_escape)
-        c = RobotController(0, PLAN, stall_escape=stall_escape)
+        c = RobotController(0, PUZZLE, stall_escape=stall_escape)
         c.state, c.carried_type = RobotState.SEARCH_FOR_ROBOT, "1"
         body.positions()
         path, last = 0.0, world.robot_poses()[0, :2].copy()

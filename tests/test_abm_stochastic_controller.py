@@ -7,6 +7,7 @@ import pytest
 
 from abm.controllers.io import PieceSensors, Received, RobotSensors
 from abm.controllers.messages import NO_ID, NO_TYPE, PIECE, ROBOT, Message
+from abm.controllers.registry import make_strategy
 from abm.controllers.states import (
     SEPARATE_BACKUP_STEPS,
     SEPARATE_SPIN_STEPS,
@@ -21,12 +22,14 @@ from abm.controllers.stochastic import (
     StochasticRobotController,
     StochasticStrategy,
 )
-from abm.controllers.strategy import PlannedStrategy, make_strategy
+from abm.controllers.strategy import PlannedStrategy
 from abm.errors import AbmError, ScenarioError
+from physics.puzzle import Puzzle
 from reactions.builders import stochastic_network
 from reactions.plan import report_plan
 
 PLAN = report_plan()
+PUZZLE = Puzzle(PLAN)
 RS, PS = RobotState, PieceState
 FAR_IR = np.full(9, 7.0)
 AHEAD = (0.0, 0.0, -1.0)
@@ -35,7 +38,7 @@ BOND = {b.name: b for b in PLAN.bonds}
 
 # --- the strategy --------------------------------------------------------------------
 def test_defaults_and_final_bond_never_breaks():
-    s = StochasticStrategy(PLAN)
+    s = StochasticStrategy(PUZZLE)
     assert s.name == "stochastic" and not s.pairs_robots
     assert s.bond_probability(BOND["1+2->5"]) == DEFAULT_BOND_PROB
     assert s.detach_probability(BOND["5+6->7"]) == pytest.approx(DEFAULT_DETACH_RATE * CONTROL_STEP_S)
@@ -47,7 +50,7 @@ def test_defaults_and_final_bond_never_breaks():
 def test_per_bond_parameters_map_onto_the_reaction_network():
     probs = {"1+2->5": 0.9, "3 + 4 -> 6": 0.8, "5+6->7": 0.7, "7+2->8": 0.6}
     rates = {"1+2->5": 0.01, "3+4->6": 0.02, "5+6->7": 0.03, "7+2->8": 0.04}
-    s = StochasticStrategy(PLAN, bond_prob=probs, detach_rate=rates, release_final=False)
+    s = StochasticStrategy(PUZZLE, bond_prob=probs, detach_rate=rates, release_final=False)
     params = s.network_parameters()
     assert params["bond_probability"]["3+4->6"] == 0.8
     assert params["detachment_rate"] == pytest.approx(rates)
@@ -57,7 +60,7 @@ def test_per_bond_parameters_map_onto_the_reaction_network():
 
 
 def test_detach_prob_per_step_instead_of_rate():
-    s = StochasticStrategy(PLAN, detach_prob=0.01)
+    s = StochasticStrategy(PUZZLE, detach_prob=0.01)
     assert s.detachment_rate(BOND["1+2->5"]) == pytest.approx(0.01 / CONTROL_STEP_S)
 
 
@@ -74,22 +77,22 @@ def test_detach_prob_per_step_instead_of_rate():
 )
 def test_bad_parameters_are_scenario_errors(kwargs, match):
     with pytest.raises(ScenarioError, match=match):
-        StochasticStrategy(PLAN, **kwargs)
+        StochasticStrategy(PUZZLE, **kwargs)
 
 
 def test_draws_come_from_the_generator_only():
-    s0, s1 = StochasticStrategy(PLAN, bond_prob=0.0), StochasticStrategy(PLAN, bond_prob=1.0)
+    s0, s1 = StochasticStrategy(PUZZLE, bond_prob=0.0), StochasticStrategy(PUZZLE, bond_prob=1.0)
     rng = np.random.default_rng(1)
     assert not any(s0.draw_bond(BOND["1+2->5"], rng) for _ in range(200))
     assert all(s1.draw_bond(BOND["1+2->5"], rng) for _ in range(200))
-    half = StochasticStrategy(PLAN, bond_prob=0.5)
+    half = StochasticStrategy(PUZZLE, bond_prob=0.5)
     a = [half.draw_bond(BOND["3+4->6"], np.random.default_rng(7)) for _ in range(3)]
     b = [half.draw_bond(BOND["3+4->6"], np.random.default_rng(7)) for _ in range(3)]
     assert a == b
 
 
 def test_detach_draws_match_the_probability():
-    s = StochasticStrategy(PLAN, detach_prob=0.2)
+    s = StochasticStrategy(PUZZLE, detach_prob=0.2)
     bonds = [BOND["1+2->5"], BOND["5+6->7"]] * 10000
     broke = s.draw_detach(bonds, np.random.default_rng(3))
     assert broke.shape == (20000,)
@@ -97,11 +100,11 @@ def test_detach_draws_match_the_probability():
 
 
 def test_make_strategy_by_name():
-    assert isinstance(make_strategy("planned", PLAN), PlannedStrategy)
-    s = make_strategy("stochastic", PLAN, bond_prob=0.25)
+    assert isinstance(make_strategy("planned", PUZZLE), PlannedStrategy)
+    s = make_strategy("stochastic", PUZZLE, bond_prob=0.25)
     assert isinstance(s, StochasticStrategy) and s.bond_probability(BOND["5+6->7"]) == 0.25
     with pytest.raises(ScenarioError, match="unknown strategy"):
-        make_strategy("random", PLAN)
+        make_strategy("random", PUZZLE)
 
 
 # --- the robot -----------------------------------------------------------------------
@@ -111,7 +114,7 @@ def rec(message, direction=AHEAD, distance=0.1):
 
 class Drive:
     def __init__(self, robot_id=0, **params):
-        self.c = StochasticRobotController(robot_id, PLAN, StochasticStrategy(PLAN, **params))
+        self.c = StochasticRobotController(robot_id, PLAN, StochasticStrategy(PUZZLE, **params))
         self.t = 0
 
     def __call__(self, *inbox, locked=False, servo=0.0):
@@ -190,7 +193,7 @@ def test_broken_assembly_leaves_the_robot_its_part():
 # --- the piece -----------------------------------------------------------------------
 class PDrive:
     def __init__(self, ptype="1", pid=10):
-        self.c = StochasticPieceController(pid, ptype, PLAN)
+        self.c = StochasticPieceController(pid, ptype, PUZZLE)
         self.t = 0
 
     def __call__(self, *inbox, top=False, side=False):
@@ -213,7 +216,7 @@ def test_piece_pick_up_is_the_planned_one_and_side_locks_are_the_simulations():
     p(top=True, side=True)
     assert p.c.state is PS.CARRIED
     p.c.joined(p.t, "5")
-    assert p.c.state is PS.PIECE_5 and p.c.sleeping
+    assert p.c.state == PS.PIECE_5 and p.c.sleeping
     assert p(top=True, side=True).emit is None
 
 
@@ -230,7 +233,7 @@ def test_split_parts_on_robots_and_on_the_floor():
     p = carried_piece("2")
     p.c.joined(p.t, "7")
     p.c.split(p.t, "5", held=False, handle=False)
-    assert p.c.state is PS.PIECE_5
+    assert p.c.state == PS.PIECE_5
     q = carried_piece("1")
     q.c.joined(q.t, "5")
     q.c.split(q.t, "1", held=True, handle=True)

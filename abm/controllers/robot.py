@@ -116,8 +116,8 @@ class RobotController:
 
     Args:
         robot_id: The robot's unique id (robots are ``0..R-1``).
-        plan: The assembly plan.
-        strategy: The strategy; default :class:`PlannedStrategy`.
+        plan: The assembly plan (the puzzle when ``strategy`` is None).
+        strategy: The strategy; default :class:`PlannedStrategy` of the puzzle.
         stall_escape: Escape from a stall in the wander states (opt-in, not
             in the report; ``docs/controllers.md``).
 
@@ -148,8 +148,10 @@ class RobotController:
         self.escapes: list[int] = []
         self.n_escapes = 0
         self._stalled_for = 0
-        self.plan = plan
-        self.strategy = strategy if strategy is not None else PlannedStrategy(plan)
+        if strategy is None:  # ``plan`` is then the puzzle (PuzzleView)
+            strategy = PlannedStrategy(plan)
+        self.plan = strategy.plan
+        self.strategy = strategy
         self.state = RS.SEARCH_FOR_PIECE
         self.transitions: list[tuple[int, RobotState, RobotState]] = []
         self.carried_type = NO_TYPE

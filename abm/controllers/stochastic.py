@@ -199,9 +199,9 @@ class StochasticRobotController(RobotController):
         strategy: StochasticStrategy | None = None,
         stall_escape: bool = False,
     ) -> None:
-        if strategy is None:
-            raise AbmError("a stochastic robot needs its StochasticStrategy (built from the puzzle)")
-        super().__init__(robot_id, plan, strategy, stall_escape)
+        if strategy is None:  # ``plan`` is then the puzzle
+            strategy = StochasticStrategy(plan)
+        super().__init__(robot_id, strategy.plan, strategy, stall_escape)
 
     def bonded(
         self, step: int, bond: Bond, partner_id: int = -1, keeps: bool | None = None
