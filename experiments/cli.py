@@ -3,7 +3,7 @@
 Subcommands:
 
 * ``run``: the agent-based simulation (the report's scenario by default);
-* ``crn``: a reaction network by ODE, SSA or LNA;
+* ``crn``: a reaction network by ODE, SSA or LNA, or its export to SBML / TOML;
 * ``sweep``: a grid of scenarios crossed with replicates, local or on Dask;
 * ``report``: one offline HTML page from a results folder;
 * ``bench``: the benchmarks of the reaction, physics and robot layers;
@@ -126,14 +126,18 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--out", type=Path, required=True, help="output folder")
 
-    crn = sub.add_parser("crn", help="solve a reaction network (ODE, SSA or LNA)")
-    crn.add_argument("method", help="ode, ssa or lna")
-    crn.add_argument("--network", type=Path, required=True, help="network TOML file")
-    crn.add_argument("--t-end", type=_positive_float("--t-end"), required=True, help="end time, s")
-    crn.add_argument("--points", type=_int_at_least(1, "--points"), required=True)
+    crn = sub.add_parser("crn", help="solve a reaction network (ODE, SSA or LNA), or export it")
+    crn.add_argument("method", help="ode, ssa or lna; or export (write --sbml and/or --toml)")
+    crn.add_argument(
+        "--network", type=Path, required=True, help="network file: TOML, or SBML (.xml, .sbml)"
+    )
+    crn.add_argument("--t-end", type=_positive_float("--t-end"), help="end time, s (required)")
+    crn.add_argument("--points", type=_int_at_least(1, "--points"), help="output times (required)")
     crn.add_argument("--trajectories", type=_int_at_least(1, "--trajectories"), default=1000)
     crn.add_argument("--seed", type=_seed, default=0)
-    crn.add_argument("--out", type=Path, required=True, help="output folder")
+    crn.add_argument("--out", type=Path, help="output folder (required)")
+    crn.add_argument("--sbml", type=Path, help="export: SBML file to write")
+    crn.add_argument("--toml", type=Path, help="export: network TOML file to write")
 
     sweep = sub.add_parser("sweep", help="a parameter grid crossed with replicates")
     sweep.add_argument("config", type=Path, help="sweep TOML file")
@@ -185,11 +189,39 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_crn(args: argparse.Namespace) -> int:
     from reactions.commands import run_crn
 
+    if args.method == "export":
+        return _cmd_crn_export(args)
+    given = [f"--{n}" for n in ("sbml", "toml") if getattr(args, n) is not None]
+    if given:
+        raise UsageError(f"swarm-assembly crn {args.method}: {', '.join(given)} only with export")
+    missing = [f"--{n.replace('_', '-')}" for n in ("t_end", "points", "out")
+               if getattr(args, n) is None]  # fmt: skip
+    if missing:
+        raise UsageError(
+            f"swarm-assembly crn {args.method}: the following arguments are required: "
+            + ", ".join(missing)
+        )
     with atomic_output_dir(args.out) as tmp:
         run_crn(
             args.method, args.network, args.t_end, args.points, args.trajectories, args.seed, tmp
         )
     print(f"{args.method}: wrote moments.csv, summary.json and the plot to {args.out}")
+    return 0
+
+
+def _cmd_crn_export(args: argparse.Namespace) -> int:
+    """``crn export``: the network file as SBML (``--sbml``) and/or TOML (``--toml``)."""
+    from reactions.commands import export_network
+
+    unused = [f"--{n.replace('_', '-')}" for n in ("t_end", "points", "out")
+              if getattr(args, n) is not None]  # fmt: skip
+    if unused:
+        raise UsageError(
+            f"swarm-assembly crn export: {', '.join(unused)} not used; export writes --sbml "
+            "and/or --toml"
+        )
+    written = export_network(args.network, sbml=args.sbml, toml=args.toml)
+    print("export: wrote " + ", ".join(str(p) for p in written))
     return 0
 
 

@@ -12,7 +12,11 @@ project's SSA and of GillesPy2's C++ SSA (solver instance built once and
 reused, so its compilation is excluded and reported apart) and NumPy SSA,
 same model, end time, output grid and trajectory count; ratios ours/theirs.
 ODE and LNA: milliseconds per solve. GillesPy2 is optional (``pip install
-swarm-assembly[bench]``); without it those rows say so.
+swarm-assembly[bench]``); without it those rows say so. Where GillesPy2 is
+installed but cannot build its C++ solver (no compiler, or SCons not found:
+GillesPy2 runs SCons with the base interpreter, so from a virtual
+environment that is not activated it fails), the C++ row is left out and one
+line says why; the NumPy row still runs.
 """
 
 from __future__ import annotations
@@ -133,6 +137,33 @@ def bench_gillespy(net: ReactionNetwork, t_end: float, n: int, solver: str) -> d
             "events": _events_from(net, final), "completed": done, "build_s": build}  # fmt: skip
 
 
+def _build_failure(err: BaseException) -> str:
+    """One line from a GillesPy2 build error: the compiler's first complaint, or its first line."""
+    text = str(err)
+    marker = "- stderr:"
+    if marker in text:
+        for line in text.split(marker, 1)[1].splitlines():
+            if line.strip():
+                return " ".join(line.split())[:200]
+    first = next((ln for ln in text.splitlines() if ln.strip()), type(err).__name__)
+    return " ".join(first.split())[:200]
+
+
+def bench_gillespy_cpp(
+    net: ReactionNetwork, t_end: float, n: int
+) -> tuple[dict | None, str | None]:
+    """The C++ row, or ``(None, one-line reason)`` when GillesPy2 cannot build its C++ solver."""
+    from gillespy2.core.gillespyError import SolverError as GillespySolverError
+
+    try:
+        return bench_gillespy(net, t_end, n, "cpp"), None
+    except (GillespySolverError, OSError) as err:
+        return None, (
+            f"GillesPy2's C++ solver could not be built ({type(err).__name__}: "
+            f"{_build_failure(err)}); its row is left out (it needs g++ and SCons on PATH)"
+        )
+
+
 def bench_deterministic(net: ReactionNetwork, t_end: float) -> dict:
     """Milliseconds per ODE and per LNA solve of the benchmark model on the output grid."""
     from reactions.lna import solve_lna
@@ -157,7 +188,8 @@ def run_bench(trajectories: int = TRAJECTORIES) -> dict:
     except ImportError:
         missing = "gillespy2 not installed: pip install 'swarm-assembly[bench]' to compare"
     if missing is None:
-        rows.append(bench_gillespy(net, t_end, trajectories, "cpp"))
+        cpp, missing = bench_gillespy_cpp(net, t_end, trajectories)
+        rows += [cpp] if cpp is not None else []
         rows.append(bench_gillespy(net, t_end, min(trajectories, NUMPY_TRAJECTORIES), "numpy"))
     for r in rows:
         r["events_per_s"] = r["events"] / r["seconds"]

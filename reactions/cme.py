@@ -48,6 +48,16 @@ class CmeResult:
         """Exact standard deviations, (K, n)."""
         return np.sqrt(np.clip(self.var, 0.0, None))
 
+    def to_pandas(self):
+        """Tidy table ``time_s, species, mean, sd`` of the exact moments.
+
+        The distribution itself stays in :attr:`states` and
+        :attr:`probabilities`. See :mod:`reactions.tables` for the layout.
+        """
+        from reactions.tables import moments_frame
+
+        return moments_frame(self.times, self.species, self.mean, self.sd)
+
 
 def reachable_states(net: ReactionNetwork, max_states: int = MAX_STATES) -> np.ndarray:
     """All states reachable from ``net.initial`` (breadth first), (N, n) int64.

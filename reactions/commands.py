@@ -1,5 +1,7 @@
 """The ``swarm-assembly crn`` command: solve a network file and write its moments.
 
+The network file is TOML or SBML (:func:`reactions.network.load_network`).
+
 :func:`run_crn` writes into an existing (empty) folder:
 
 * ``moments.csv``: ``time_s,species,mean,sd``; K rows per species, times
@@ -8,18 +10,22 @@
   ``repr`` (shortest round-trip form), so the same seed gives the same bytes.
 * ``summary.json``: the run's parameters and final means/sds.
 * ``<method>.png``: counts against time with +/- 1 sd bands.
+
+:func:`export_network` (``crn export``) writes a network file as SBML
+and/or TOML instead.
 """
 
 from __future__ import annotations
 
 import json
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
 
-from reactions.errors import SolverError
-from reactions.network import load_network
+from reactions.errors import ReactionsError, SolverError
+from reactions.network import load_network, network_from_dict, network_to_toml
 from reactions.ssa import time_grid
 
 METHODS = ("ode", "ssa", "lna")
@@ -154,3 +160,47 @@ def run_crn(method: str, network_path: Path, t_end: float, points: int, trajecto
     }
     (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     return summary
+
+
+def _output_file(path: Path, flag: str) -> Path:
+    path = Path(path)
+    if path.is_dir():
+        raise ReactionsError(f"{flag} {str(path)!r} is a folder; give a file path")
+    return path
+
+
+def export_network(network_path: Path, sbml: Path | None = None,
+                   toml: Path | None = None) -> list[Path]:  # fmt: skip
+    """Write a network file (TOML or SBML) as SBML and/or as network TOML.
+
+    Both documents are built and checked before either file is written, and
+    each file is written atomically, so an error leaves nothing half-written.
+
+    Args:
+        network_path: The network file to read.
+        sbml: SBML file to write (see :mod:`reactions.sbml`), or None.
+        toml: Network TOML file to write, or None.
+
+    Returns:
+        The files written.
+
+    Raises:
+        ReactionsError: no output given, an output that is a folder, or a bad network.
+    """
+    from reactions.sbml import network_to_sbml, write_text_atomic
+
+    if sbml is None and toml is None:
+        raise ReactionsError("crn export needs --sbml OUT.xml and/or --toml OUT.toml")
+    net = load_network(network_path)
+    texts: list[tuple[Path, str]] = []
+    if sbml is not None:
+        path = _output_file(sbml, "--sbml")
+        texts.append((path, network_to_sbml(net, path.stem)))
+    if toml is not None:
+        path = _output_file(toml, "--toml")
+        text = network_to_toml(net)
+        network_from_dict(tomllib.loads(text), source=f"--toml {str(path)!r}")  # reloads as is
+        texts.append((path, text))
+    for path, text in texts:
+        write_text_atomic(path, text)
+    return [path for path, _ in texts]

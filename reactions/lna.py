@@ -51,6 +51,16 @@ class LnaResult:
         """Standard deviations of the counts, (K, n)."""
         return np.sqrt(np.clip(np.einsum("kii->ki", self.cov), 0.0, None))
 
+    def to_pandas(self):
+        """Tidy table ``time_s, species, mean, sd`` (the LNA's mean and sd of each count).
+
+        Covariances between species stay in :attr:`cov`. See
+        :mod:`reactions.tables` for the layout and dtypes.
+        """
+        from reactions.tables import moments_frame
+
+        return moments_frame(self.times, self.species, self.mean, self.sd)
+
 
 def solve_lna(
     net: ReactionNetwork,

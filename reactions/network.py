@@ -27,6 +27,7 @@ Network file (TOML)::
 
 from __future__ import annotations
 
+import json
 import math
 import re
 import tomllib
@@ -386,7 +387,10 @@ def network_from_dict(data: Mapping, source: str = "network") -> ReactionNetwork
 
 
 def load_network(path: str | Path) -> ReactionNetwork:
-    """Load a network TOML file.
+    """Load a network file: TOML, or SBML (suffix ``.xml`` / ``.sbml``, or XML content).
+
+    SBML goes through :func:`reactions.sbml.network_from_sbml` (mass-action
+    models only).
 
     Raises:
         NetworkError: if the file is missing, unparsable or describes a bad network.
@@ -398,6 +402,10 @@ def load_network(path: str | Path) -> ReactionNetwork:
         raise NetworkError(f"network file {str(path)!r} not found") from err
     except (OSError, UnicodeDecodeError) as err:
         raise NetworkError(f"network file {str(path)!r} cannot be read: {err}") from err
+    from reactions.sbml import is_sbml, network_from_sbml
+
+    if is_sbml(path, text[:200]):
+        return network_from_sbml(text, source=str(path))
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -412,5 +420,5 @@ def network_to_toml(net: ReactionNetwork) -> str:
     for r in net.reactions:
         lines += ["", "[[reactions]]", f'equation = "{r.equation}"', f"rate = {r.rate!r}"]
         if r.name != r.equation:
-            lines.append(f'name = "{r.name}"')
+            lines.append(f"name = {json.dumps(r.name, ensure_ascii=False)}")  # valid TOML string
     return "\n".join(lines) + "\n"

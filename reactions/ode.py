@@ -40,6 +40,15 @@ class OdeResult:
     method: str
     nfev: int
 
+    def to_pandas(self):
+        """Tidy table ``time_s, species, mean`` (the deterministic counts; no ``sd``).
+
+        See :mod:`reactions.tables` for the layout and dtypes.
+        """
+        from reactions.tables import moments_frame
+
+        return moments_frame(self.times, self.species, self.counts)
+
 
 class RateEquations:
     """Right-hand side, rates and Jacobian of a network's rate equations (counts)."""

@@ -79,6 +79,21 @@ class EnsembleResult:
         """Sample standard deviation, (K, n_species)."""
         return np.sqrt(self.var)
 
+    def to_pandas(self):
+        """Tidy table ``time_s, species, mean, sd`` and one column per quantile level.
+
+        Quantile columns are named ``q`` and the level in ``%g`` form
+        (``q0.05``, ``q0.5`` ...); NaN where a quantile lies above a capped
+        histogram. ``sd`` is the sample sd over the trajectories. See
+        :mod:`reactions.tables` for the layout and dtypes.
+        """
+        from reactions.tables import moments_frame
+
+        extra = {}
+        if self.quantiles is not None:
+            extra = {f"q{q:g}": self.quantiles[i] for i, q in enumerate(self.quantile_levels)}
+        return moments_frame(self.times, self.species, self.mean, self.sd, extra)
+
 
 @dataclass(frozen=True)
 class CompiledNetwork:
