@@ -236,7 +236,11 @@ def _first_error(doc, source: str) -> None:
     for i in range(doc.getNumErrors()):
         err = doc.getError(i)
         if err.getSeverity() >= libsbml.LIBSBML_SEV_ERROR:
-            text = " ".join(err.getMessage().split())
+            # libsbml's message is the rule's general text, then "Reference: ...", then
+            # the finding in this document; keep the rule's short name and the finding
+            parts = err.getMessage().split("\nReference:", 1)
+            finding = parts[1].split("\n", 1)[1] if len(parts) == 2 and "\n" in parts[1] else ""
+            text = " ".join(f"{err.getShortMessage()}. {finding}".split()).rstrip(". ")
             raise NetworkError(f"{source}: not valid SBML (line {err.getLine()}): {text}")
 
 
