@@ -131,11 +131,13 @@ def build_parser() -> argparse.ArgumentParser:
     crn.add_argument(
         "--network", type=Path, required=True, help="network file: TOML, or SBML (.xml, .sbml)"
     )
-    crn.add_argument("--t-end", type=_positive_float("--t-end"), help="end time, s (required)")
-    crn.add_argument("--points", type=_int_at_least(1, "--points"), help="output times (required)")
+    crn.add_argument("--t-end", type=_positive_float("--t-end"), help="end time, s (ode, ssa, lna)")
+    crn.add_argument(
+        "--points", type=_int_at_least(1, "--points"), help="output times, 0 to T (ode, ssa, lna)"
+    )
     crn.add_argument("--trajectories", type=_int_at_least(1, "--trajectories"), default=1000)
     crn.add_argument("--seed", type=_seed, default=0)
-    crn.add_argument("--out", type=Path, help="output folder (required)")
+    crn.add_argument("--out", type=Path, help="output folder (ode, ssa, lna)")
     crn.add_argument("--sbml", type=Path, help="export: SBML file to write")
     crn.add_argument("--toml", type=Path, help="export: network TOML file to write")
 

@@ -401,7 +401,7 @@ def _side(refs, names: dict[str, str], rid: str, source: str) -> dict[str, int]:
     side: dict[str, int] = {}
     for i in range(refs.size()):
         ref = refs.get(i)
-        if ref.isSetStoichiometryMath() if hasattr(ref, "isSetStoichiometryMath") else False:
+        if ref.isSetStoichiometryMath():  # Level 2 only
             raise NetworkError(f"{source}: reaction {rid!r} has stoichiometry math; give numbers")
         if ref.getLevel() >= 3 and not ref.isSetStoichiometry():
             raise NetworkError(
@@ -420,12 +420,20 @@ def _side(refs, names: dict[str, str], rid: str, source: str) -> dict[str, int]:
     return side
 
 
-def _rate_constant(term, side: dict[str, int], sym: _Symbols) -> float | None:
-    """The rate constant of a mass-action term over ``side``, or None if its powers differ."""
+def _rate_constant(term, side: dict[str, int], sym: _Symbols) -> float:
+    """The rate constant of a mass-action term over ``side`` (reactants or products).
+
+    Raises:
+        _NotMassAction: if the term is no monomial or its species powers differ from ``side``.
+    """
     coef, powers = _monomial(term, sym)
     powers = {s: e for s, e in powers.items() if e != 0}
     if powers != side:
-        return None
+
+        def text(p: dict) -> str:
+            return ", ".join(f"{s}^{e}" for s, e in p.items()) or "none"
+
+        raise _NotMassAction(f"species powers {text(powers)}, stoichiometry {text(side)}")
     return float(coef * math.prod(math.factorial(c) for c in side.values()))
 
 
@@ -454,25 +462,22 @@ def _reactions(model, names: dict[str, str], source: str) -> list[Reaction]:
         if law is None or not law.isSetMath():
             raise NetworkError(f"{source}: reaction {rid!r} has no kinetic law")
         formula = libsbml.formulaToL3String(law.getMath())
-        sym = _Symbols(model, law, source)
-        valid = (
-            "crn reads mass action, e.g. 'k * A * B', or 'kf * A * B - kr * C' for a "
-            "reversible reaction"
-        )
         try:
+            sym = _Symbols(model, law, source)
             terms = _signed_terms(law.getMath())
             forward = [t for s, t in terms if s > 0]
             reverse = [t for s, t in terms if s < 0]
             if len(forward) != 1 or len(reverse) > 1:
-                raise _NotMassAction("terms")
+                raise _NotMassAction("not one forward term and at most one reverse term")
             k_f = _rate_constant(forward[0], reactants, sym)
             k_r = _rate_constant(reverse[0], products, sym) if reverse else None
-        except _NotMassAction:
-            k_f, k_r = None, None
-        if k_f is None or (reverse and k_r is None):
-            raise NetworkError(f"{source}: reaction {rid!r} has kinetic law {formula!r}; {valid}")
+        except _NotMassAction as why:
+            raise NetworkError(
+                f"{source}: reaction {rid!r} has kinetic law {formula!r} ({why}); crn reads "
+                "mass action, e.g. 'k * A * B', or 'kf * A * B - kr * C' for a reversible reaction"
+            ) from None
         equation = _equation(reactants, products, names)
-        if not reverse:
+        if k_r is None:
             out.append(make_reaction(equation, k_f, label))
             continue
         out.append(make_reaction(equation, k_f, f"{label}_forward"))

@@ -165,9 +165,13 @@ BAD_FILES = {
     "truncated": (IMPORTED[: len(IMPORTED) // 2], "not valid SBML"),
     "michaelis_menten": (
         _bad(IMPORTED, "<minus/>", "<divide/>"),
-        "reaction 'bind' has kinetic law 'kf * M^2 * cell / (kr * D)'; crn reads mass action",
+        "reaction 'bind' has kinetic law 'kf * M^2 * cell / (kr * D)' (species powers M^2, D^-1,",
     ),
-    "wrong_powers": (_bad(IMPORTED, '<cn type="integer">2</cn>', "<cn>3</cn>"), "mass action"),
+    "wrong_powers": (
+        _bad(IMPORTED, '<cn type="integer">2</cn>', "<cn>3</cn>"),
+        "(species powers M^3, stoichiometry M^2); crn reads mass action",
+    ),
+    "infinite_rate": (_bad(IMPORTED, 'value="0.1"', 'value="INF"'), "(parameter 'kr' is inf)"),
     "fractional_count": (_bad(IMPORTED, 'initialAmount="0"', 'initialAmount="2.5"'), "2.5"),
     "rules": (
         _bad(
