@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import tomllib
 
 import numpy as np
 import pytest
@@ -10,7 +11,13 @@ import pytest
 from experiments import cli
 from reactions.builders import planned_network, stochastic_network
 from reactions.errors import NetworkError
-from reactions.network import ReactionNetwork, load_network, make_reaction, network_to_toml
+from reactions.network import (
+    ReactionNetwork,
+    load_network,
+    make_reaction,
+    network_from_dict,
+    network_to_toml,
+)
 from reactions.ode import solve_ode
 from reactions.plan import report_plan
 from reactions.sbml import network_from_sbml, network_to_sbml, read_sbml, write_sbml
@@ -55,6 +62,7 @@ def test_round_trip_keeps_network_and_ode_solution(name, tmp_path):
     times = time_grid(300.0, 31)
     np.testing.assert_array_equal(solve_ode(back, times).counts, solve_ode(net, times).counts)
     assert load_network(path).rates.tolist() == net.rates.tolist()  # load_network reads SBML too
+    _same(net, network_from_dict(tomllib.loads(network_to_toml(back))))  # labels with quotes too
 
 
 def test_export_is_valid_sbml():
