@@ -75,3 +75,16 @@ def test_table_matches_the_crn_command_file(small, tmp_path):
     on_disk = pd.read_csv(tmp_path / "moments.csv", dtype={"species": str})
     table = reactions.solve_lna(net, times).to_pandas()
     pd.testing.assert_frame_equal(on_disk, table, check_dtype=False, rtol=1e-12)
+
+
+def test_docs_package_example_runs():
+    from pathlib import Path
+
+    text = (Path(__file__).parents[1] / "docs" / "reactions.md").read_text()
+    section = text.split("Everything below is importable from `reactions`", 1)[1]
+    code = section.split("```python\n", 1)[1].split("```", 1)[0]
+    scope: dict = {}
+    exec(compile(code, "docs/reactions.md", "exec"), scope)
+    assert list(scope["ode"].columns) == ["time_s", "species", "mean"]
+    assert list(scope["ssa"].columns)[:4] == ["time_s", "species", "mean", "sd"]
+    assert len(scope["ssa"]) == 61 * 8
