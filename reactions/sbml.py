@@ -8,7 +8,8 @@ Version 1 core:
   symbol in the math is its count), ``initialAmount`` the initial count,
   substance unit ``item``; the SBML ``name`` is the network's name, the id
   the same name where SBML allows it (ids must not start with a digit, so
-  species ``1`` gets the id ``S_1``);
+  species ``1`` gets the id ``S_1``; reserved words such as ``time``, ``pi``
+  or ``lambda`` get a trailing ``_``);
 * one global constant parameter per reaction, ``k_<reaction id>``, holding
   the rate constant, with its unit (``item^(1-order) / s``). libsbml writes
   numbers with 15 significant digits, so each parameter also carries the
@@ -44,6 +45,7 @@ letters, digits and ``_``; otherwise from the ids.
 
 from __future__ import annotations
 
+import keyword
 import math
 import os
 import re
@@ -119,8 +121,16 @@ def _add_rate_unit(model, order: int) -> str:
     return uid
 
 
+_RESERVED_IDS = frozenset(
+    # names the SBML formula syntax reads as constants or csymbols, and Python keywords
+    # (tools such as GillesPy2 evaluate kinetic laws as Python expressions)
+    {"time", "avogadro", "pi", "e", "exponentiale", "true", "false", "inf", "infinity", "nan",
+     "notanumber", "INF", "NaN"} | set(keyword.kwlist)
+)  # fmt: skip
+
+
 def _species_ids(net: ReactionNetwork) -> dict[str, str]:
-    used: set[str] = {COMPARTMENT_ID}
+    used: set[str] = {COMPARTMENT_ID, *_RESERVED_IDS}
     used |= {f"R{j + 1}" for j in range(net.n_reactions)}
     used |= {f"k_R{j + 1}" for j in range(net.n_reactions)}
     return {s: _unique(s if _SID_RE.match(s) else f"S_{s}", used) for s in net.species}

@@ -38,10 +38,16 @@ def _networks() -> dict[str, ReactionNetwork]:
         ],
         {"A": 30, "1": 20, "R1": 9},
     )
+    reserved = ReactionNetwork(
+        ["time", "pi", "e", "lambda"],
+        [("time + pi -> e", 0.2), ("e -> lambda", 0.3)],
+        {"time": 8, "pi": 5},
+    )
     return {
         "planned": planned_network(report_plan(), 20, 0.01),
         "reversible": stochastic_network(report_plan(), 20, 0.4, 0.0137, 0.021),
         "odd": odd,
+        "reserved": reserved,
     }
 
 
@@ -53,7 +59,7 @@ def _same(a: ReactionNetwork, b: ReactionNetwork) -> None:
     assert a.rates.tolist() == b.rates.tolist()  # bit for bit
 
 
-@pytest.mark.parametrize("name", ["planned", "reversible", "odd"])
+@pytest.mark.parametrize("name", ["planned", "reversible", "odd", "reserved"])
 def test_round_trip_keeps_network_and_ode_solution(name, tmp_path):
     net = _networks()[name]
     path = write_sbml(net, tmp_path / f"{name}.xml")
