@@ -49,6 +49,58 @@ from reactions.plan import AssemblyPlan, load_plan, report_plan
 STRATEGIES = ("planned", "stochastic")
 _REPORT_PIECES = {"1": 1, "2": 2, "3": 1, "4": 1}
 
+MAX_ROBOTS = 256
+"""Most robots a run may have: beyond, set-up alone takes minutes of silence."""
+MAX_PIECES = 1024
+"""Most pieces (all types together) a run may have."""
+MAX_DURATION_S = 1e6
+"""Longest simulated time, s (11.6 days): far beyond any experiment, and
+representable in whole milliseconds."""
+
+NUMERIC_BOUNDS: dict[str, tuple[float, float, str]] = {
+    "robots": (1, MAX_ROBOTS, "int"),
+    "puzzles": (0, MAX_PIECES, "int"),
+    "pieces": (0, MAX_PIECES, "int"),
+    "arena_radius": (0.05, 50.0, "float"),
+    "duration_s": (0.032, MAX_DURATION_S, "float"),
+    "seed": (0, 2**63 - 1, "int"),
+    "sample_interval_s": (0.001, MAX_DURATION_S, "float"),
+    "bond_prob": (0.0, 1.0, "float"),
+    "detach_rate": (0.0, 1e6, "float"),
+    "faults.packet_loss": (0.0, 1.0, "float"),
+    "faults.direction_noise": (0.0, 100.0, "float"),
+    "faults.magnet_failure_rate": (0.0, 1e6, "float"),
+    "faults.breakdown_rate": (0.0, 1e6, "float"),
+}
+"""Closed range ``(low, high, type)`` of every numeric scenario key (faults as
+``faults.<key>``; ``pieces`` is each type's count). ``int`` keys take integers
+only; ``float`` keys take any finite number. The command line's flags use the
+same table."""
+
+
+def check_number(key: str, value, name: str | None = None):
+    """Check ``value`` against :data:`NUMERIC_BOUNDS` for ``key``; return it.
+
+    Args:
+        key: A key of :data:`NUMERIC_BOUNDS`.
+        value: The value to check.
+        name: How to name the value in the message (default: ``key``).
+
+    Raises:
+        ScenarioError: naming the value and its valid range.
+    """
+    low, high, kind = NUMERIC_BOUNDS[key]
+    name = name or key
+    if kind == "int":
+        ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
+        valid = f"an integer in [{low}, {high}]"
+    else:
+        ok = _is_number(value) and math.isfinite(value)
+        valid = f"a finite number in [{low:g}, {high:g}]"
+    if not ok or not low <= value <= high:
+        raise ScenarioError(f"{name}={value!r} is invalid; valid: {valid}")
+    return value
+
 
 @dataclass(frozen=True)
 class Faults:
@@ -70,17 +122,10 @@ class Faults:
     breakdown_rate: float = 0.0
 
     def __post_init__(self) -> None:
-        _check_prob("faults.packet_loss", self.packet_loss)
-        if not _is_number(self.direction_noise) or self.direction_noise < 0:
-            raise ScenarioError(
-                f"faults.direction_noise={self.direction_noise!r} is invalid; valid: a number >= 0"
-            )
+        for name in ("packet_loss", "direction_noise", "magnet_failure_rate", "breakdown_rate"):
+            check_number(f"faults.{name}", getattr(self, name))
         if not isinstance(self.ir_noise, bool):
             raise ScenarioError(f"faults.ir_noise={self.ir_noise!r} is invalid; valid: true/false")
-        for name in ("magnet_failure_rate", "breakdown_rate"):
-            v = getattr(self, name)
-            if not _is_number(v) or not 0 <= v < math.inf:
-                raise ScenarioError(f"faults.{name}={v!r} is invalid; valid: a number >= 0 (1/s)")
 
 
 @dataclass(frozen=True)
@@ -125,7 +170,7 @@ class Scenario:
     def __post_init__(self) -> None:
         if not isinstance(self.plan, AssemblyPlan):
             raise ScenarioError(f"plan={self.plan!r} is invalid; valid: an AssemblyPlan")
-        _check_int("robots", self.robots, 1)
+        check_number("robots", self.robots)
         if not isinstance(self.pieces, Mapping):
             raise ScenarioError(
                 f"pieces={self.pieces!r} is invalid; valid: a table of piece type -> count"
@@ -136,33 +181,36 @@ class Scenario:
                 raise ScenarioError(
                     f"piece type {t!r} is unknown; valid: {list(self.plan.base_species)}"
                 )
-            _check_int(f"pieces[{t!r}]", n, 0)
+            check_number("pieces", n, f"pieces[{t!r}]")
             clean[str(t)] = int(n)
         full = {b: clean.get(b, 0) for b in self.plan.base_species}
-        object.__setattr__(self, "pieces", MappingProxyType(full))
-        if self.arena_radius is not None and (
-            not _is_number(self.arena_radius) or not self.arena_radius > 0
-        ):
+        if sum(full.values()) > MAX_PIECES:
             raise ScenarioError(
-                f"arena_radius={self.arena_radius!r} is invalid; valid: a number > 0 (metres)"
+                f"{sum(full.values())} pieces in all is invalid; valid: at most {MAX_PIECES}"
             )
+        object.__setattr__(self, "pieces", MappingProxyType(full))
+        if self.arena_radius is not None:
+            check_number("arena_radius", self.arena_radius)
         if self.strategy not in STRATEGIES:
             raise ScenarioError(
                 f"strategy={self.strategy!r} is unknown; valid: {', '.join(STRATEGIES)}"
             )
         for name in ("duration_s", "sample_interval_s"):
-            v = getattr(self, name)
-            if not _is_number(v) or not v > 0 or not math.isfinite(v):
-                raise ScenarioError(f"{name}={v!r} is invalid; valid: a number > 0 (seconds)")
+            check_number(name, getattr(self, name))
         if round(self.sample_interval_s * 1000) < 1:
             raise ScenarioError(
                 f"sample_interval_s={self.sample_interval_s!r} is invalid; valid: >= 0.001 s"
             )
-        _check_int("seed", self.seed, 0)
+        check_number("seed", self.seed)
         if not isinstance(self.faults, Faults):
             raise ScenarioError(f"faults={self.faults!r} is invalid; valid: a Faults table")
-        if self.bond_prob is not None and not isinstance(self.bond_prob, Mapping):
-            _check_prob("bond_prob", self.bond_prob)
+        for name in ("bond_prob", "detach_rate"):
+            value = getattr(self, name)
+            if isinstance(value, Mapping):
+                for bond, v in value.items():
+                    check_number(name, v, f"{name}[{bond!r}]")
+            elif value is not None:
+                check_number(name, value)
         if not isinstance(self.release_final, bool):
             raise ScenarioError(
                 f"release_final={self.release_final!r} is invalid; valid: true/false"
@@ -245,6 +293,11 @@ class Scenario:
                     f"cannot read config file {str(path)!r}: {err.strerror}; "
                     "valid: an existing TOML file"
                 ) from err
+            except UnicodeDecodeError as err:
+                raise ScenarioError(
+                    f"config file {str(path)!r} is not UTF-8 text (byte {err.start}); "
+                    "valid: a UTF-8 TOML file"
+                ) from None
             try:
                 data = tomllib.loads(text)
             except tomllib.TOMLDecodeError as err:
@@ -275,7 +328,7 @@ class Scenario:
         if "puzzles" in data and "pieces" in data:
             raise ScenarioError("give either 'puzzles' or a [pieces] table, not both")
         if "puzzles" in data:
-            _check_int("puzzles", data["puzzles"], 0)
+            check_number("puzzles", data["puzzles"])
             kw["pieces"] = plan.puzzles_worth(int(data["puzzles"]))
         elif "pieces" in data:
             kw["pieces"] = data["pieces"]
@@ -330,13 +383,3 @@ def _plain(v):
 
 def _is_number(v) -> bool:
     return isinstance(v, numbers.Real) and not isinstance(v, bool)
-
-
-def _check_int(name: str, v, lo: int) -> None:
-    if not isinstance(v, numbers.Integral) or isinstance(v, bool) or v < lo:
-        raise ScenarioError(f"{name}={v!r} is invalid; valid: an integer >= {lo}")
-
-
-def _check_prob(name: str, v) -> None:
-    if not _is_number(v) or not 0.0 <= v <= 1.0:
-        raise ScenarioError(f"{name}={v!r} is invalid; valid: a probability 0 <= p <= 1")

@@ -10,9 +10,13 @@ Subcommands:
 * ``plan``: print (and validate) an assembly plan.
 
 Every error a user can cause ends as one line on stderr naming the bad
-value and what is valid, with exit status 2 and no traceback. Commands that
-write a folder write it atomically (:mod:`experiments.outputs`): on error
-nothing is left behind and nothing already there is lost.
+value and what is valid, with exit status 2 and no traceback; input files
+and output folders are checked before any work starts
+(:mod:`experiments.inputs`, :mod:`experiments.outputs`). Commands that write a
+folder write it atomically: on error nothing is left behind and nothing
+already there is lost. SIGINT and SIGTERM end a command with one line and
+exit status 130 or 143 (:mod:`experiments.signals`); a sweep stopped by a
+lost machine ends with one line and exit status 1 (rerun to resume).
 """
 
 from __future__ import annotations
@@ -24,8 +28,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from abm.errors import AbmError
-from experiments.errors import ExperimentError
-from experiments.outputs import atomic_output_dir
+from experiments import signals
+from experiments.errors import ExperimentError, ResumableError
+from experiments.inputs import bounded_float, bounded_int, read_input_file
+from experiments.outputs import atomic_output_dir, check_output_target, kept_note
 from physics.errors import PhysicsError
 from reactions.errors import ReactionsError
 
@@ -33,6 +39,8 @@ USER_ERRORS = (ReactionsError, PhysicsError, AbmError, ExperimentError)
 """Error families that are the user's doing: reported in one line, exit 2."""
 
 EXIT_USAGE = 2
+EXIT_RESUMABLE = 1
+MAX_WORKERS = 1024
 
 
 class UsageError(ExperimentError):
@@ -99,6 +107,19 @@ def _seed(text: str) -> int:
     return value
 
 
+def _path(option: str) -> Callable[[str], Path]:
+    """An argparse type for a path option: refuses '' (which Path reads as '.')."""
+
+    def parse(text: str) -> Path:
+        if not text.strip():
+            raise argparse.ArgumentTypeError(f"{option} {text!r} is empty; valid: a path")
+        if "\x00" in text:
+            raise argparse.ArgumentTypeError(f"{option} {text!r} holds a NUL byte; valid: a path")
+        return Path(text)
+
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser (exposed for the docs and the tests)."""
     parser = _Parser(
@@ -107,43 +128,58 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="store_true", help="print the version and exit")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    from abm.scenario import MAX_DURATION_S, MAX_PIECES, MAX_ROBOTS, NUMERIC_BOUNDS
+    from reactions import limits
+
+    seed = bounded_int("--seed", 0, 2**63 - 1)
 
     run = sub.add_parser("run", help="run the agent-based simulation (default: the report's)")
-    run.add_argument("--config", type=Path, help="scenario TOML file")
-    run.add_argument("--robots", type=_int_at_least(1, "--robots"))
-    run.add_argument("--puzzles", type=_int_at_least(0, "--puzzles"))
-    run.add_argument("--arena-radius", type=_positive_float("--arena-radius"))
+    run.add_argument("--config", type=_path("--config"), help="scenario TOML file")
+    run.add_argument("--robots", type=bounded_int("--robots", 1, MAX_ROBOTS))
+    run.add_argument("--puzzles", type=bounded_int("--puzzles", 0, MAX_PIECES))
+    low, high, _ = NUMERIC_BOUNDS["arena_radius"]
+    run.add_argument("--arena-radius", type=bounded_float("--arena-radius", low, high,
+                                                          unit="m"))
     run.add_argument("--strategy", help="planned (the report's) or stochastic")
     run.add_argument(
         "--bond-prob",
-        type=_probability("--bond-prob"),
+        type=bounded_float("--bond-prob", 0.0, 1.0),
         help="stochastic strategy: every reaction's bond probability",
     )
-    run.add_argument("--duration", type=_positive_float("--duration"), help="simulated seconds")
-    run.add_argument("--seed", type=_seed)
+    low = NUMERIC_BOUNDS["duration_s"][0]
+    run.add_argument("--duration", type=bounded_float("--duration", low, MAX_DURATION_S,
+                                                      unit="s"), help="simulated seconds")
+    run.add_argument("--seed", type=seed)
     run.add_argument("--animate", action="store_true", help="also write run.gif")
     run.add_argument("--no-plot", action="store_true", help="do not write yield.png")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
-    run.add_argument("--out", type=Path, required=True, help="output folder")
+    run.add_argument("--out", type=_path("--out"), required=True, help="output folder")
 
     crn = sub.add_parser("crn", help="solve a reaction network (ODE, SSA or LNA)")
     crn.add_argument("method", help="ode, ssa or lna")
-    crn.add_argument("--network", type=Path, required=True, help="network TOML file")
-    crn.add_argument("--t-end", type=_positive_float("--t-end"), required=True, help="end time, s")
-    crn.add_argument("--points", type=_int_at_least(1, "--points"), required=True)
-    crn.add_argument("--trajectories", type=_int_at_least(1, "--trajectories"), default=1000)
-    crn.add_argument("--seed", type=_seed, default=0)
-    crn.add_argument("--out", type=Path, required=True, help="output folder")
+    crn.add_argument("--network", type=_path("--network"), required=True, help="network TOML file")
+    crn.add_argument("--t-end", type=bounded_float("--t-end", 0.0, limits.MAX_T_END_S,
+                                                   low_open=True, unit="s"),
+                     required=True, help="end time, s")
+    crn.add_argument("--points", type=bounded_int("--points", limits.MIN_POINTS,
+                                                  limits.MAX_POINTS), required=True)
+    crn.add_argument("--trajectories", default=1000,
+                     type=bounded_int("--trajectories", 1, limits.MAX_TRAJECTORIES))
+    crn.add_argument("--seed", type=seed, default=0)
+    crn.add_argument("--out", type=_path("--out"), required=True, help="output folder")
 
     sweep = sub.add_parser("sweep", help="a parameter grid crossed with replicates")
-    sweep.add_argument("config", type=Path, help="sweep TOML file")
-    sweep.add_argument("--out", type=Path, required=True, help="results folder (resumable)")
-    sweep.add_argument("--workers", type=_int_at_least(1, "--workers"))
+    sweep.add_argument("config", type=_path("sweep config"), help="sweep TOML file")
+    sweep.add_argument("--out", type=_path("--out"), required=True,
+                       help="results folder (resumable)")
+    sweep.add_argument("--workers", type=bounded_int("--workers", 1, MAX_WORKERS))
     sweep.add_argument("--scheduler", help="address of a running Dask scheduler, tcp://host:port")
+    sweep.add_argument("--retry-errors", action="store_true",
+                       help="run again the replicates stored with status 'error'")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
 
     report = sub.add_parser("report", help="one offline HTML page from a results folder")
-    report.add_argument("results", type=Path)
+    report.add_argument("results", type=_path("results folder"))
 
     bench = sub.add_parser("bench", help="benchmarks: crn, physics, abm, sweep")
     bench.add_argument("target", help="crn, physics, abm or sweep")
@@ -151,12 +187,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--sizes", help="comma-separated robot counts (physics, abm)")
 
     plan = sub.add_parser("plan", help="print and validate an assembly plan")
-    plan.add_argument("--plan", type=Path, help="plan TOML file (default: the report's)")
+    plan.add_argument("--plan", type=_path("--plan"), help="plan TOML file (default: the report's)")
     return parser
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from abm.engine.simulation import run_scenario
     from abm.scenario import Scenario
 
     overrides = {
@@ -169,8 +204,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         "seed": args.seed,
     }
     overrides = {k: v for k, v in overrides.items() if v is not None}
+    if args.config is not None:
+        read_input_file(args.config, "--config")
+    check_output_target(args.out)
     scenario = Scenario.from_toml(args.config, **overrides)
-    with atomic_output_dir(args.out) as tmp:
+    from abm.engine.simulation import run_scenario
+
+    kept: list[str] = []
+    with atomic_output_dir(args.out, kept=kept) as tmp:
         summary = run_scenario(
             scenario, tmp, animate=args.animate, plot=not args.no_plot, progress=not args.quiet
         )
@@ -179,39 +220,102 @@ def _cmd_run(args: argparse.Namespace) -> int:
         f"(yield {summary['yield']:.3f}) in {summary['sim_time_s']:.1f} simulated s, "
         f"{summary['real_time_factor']:.1f}x real time -> {args.out}"
     )
+    _print_kept(args.out, kept)
     return 0
 
 
-def _cmd_crn(args: argparse.Namespace) -> int:
-    from reactions.commands import run_crn
+def _print_kept(out: Path, kept: list[str]) -> None:
+    note = kept_note(out, kept)
+    if note:
+        print(note)
 
-    with atomic_output_dir(args.out) as tmp:
-        run_crn(
-            args.method, args.network, args.t_end, args.points, args.trajectories, args.seed, tmp
-        )
+
+def _cmd_crn(args: argparse.Namespace) -> int:
+    from reactions.commands import METHODS, solve, write_crn
+
+    if args.method not in METHODS:
+        raise UsageError(f"unknown crn method {args.method!r}; valid: {', '.join(METHODS)}")
+    read_input_file(args.network, "--network")
+    check_output_target(args.out)
+    result = solve(args.method, args.network, args.t_end, args.points, args.trajectories,
+                   args.seed)
+    kept: list[str] = []
+    with atomic_output_dir(args.out, kept=kept) as tmp:
+        write_crn(result, args.method, args.network, tmp)
     print(f"{args.method}: wrote moments.csv, summary.json and the plot to {args.out}")
+    _print_kept(args.out, kept)
     return 0
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from experiments.sweep import run_sweep
+    from experiments.sweep import check_scheduler_address, closing_line, run_sweep
 
-    run_sweep(
+    read_input_file(args.config, "sweep config")
+    check_output_target(args.out)
+    if args.scheduler is not None:
+        check_scheduler_address(args.scheduler)
+    summary = run_sweep(
         args.config,
         args.out,
         workers=args.workers,
         scheduler=args.scheduler,
         progress=not args.quiet,
+        retry_errors=args.retry_errors,
     )
+    print(closing_line(summary))
     return 0
+
+
+def _check_results_folder(results: Path) -> None:
+    """The report's folder exists, is writable, and its JSON files are readable objects."""
+    import os
+
+    text = str(results)
+    if not text.strip():
+        raise UsageError("results folder '' is empty; valid: a results folder")
+    if not results.exists():
+        raise UsageError(f"results folder {text!r} does not exist; valid: a results folder")
+    if not results.is_dir():
+        raise UsageError(f"results folder {text!r} is not a folder; valid: a results folder")
+    if not os.access(results, os.W_OK | os.X_OK):
+        raise UsageError(f"results folder {text!r} is not writable (report.html goes there)")
+    for folder, dirs, files in os.walk(results):
+        dirs[:] = [d for d in dirs if d not in ("parts", "__pycache__") and not d.startswith(".")]
+        for name in ("findings.json", "summary.json", "sweep.json"):
+            path = Path(folder) / name
+            if name in files or name in dirs:
+                data = read_input_file(path, name, fmt="json")
+                if not isinstance(data, dict):
+                    raise UsageError(f"{name} {str(path)!r} holds a {type(data).__name__}; "
+                                     "valid: a JSON object")
+                if name == "findings.json":
+                    _check_findings(data, path)
+
+
+FINDINGS_TYPES = {"title": str, "settings": (str, dict, list), "findings": list, "metrics": dict}
+"""Types of the findings.json keys the report shows (others are ignored)."""
+
+
+def _check_findings(data: dict, path: Path) -> None:
+    for key, kind in FINDINGS_TYPES.items():
+        if key in data and not isinstance(data[key], kind):
+            valid = kind.__name__ if isinstance(kind, type) else " or ".join(
+                k.__name__ for k in kind)
+            raise UsageError(f"findings.json {str(path)!r}: {key} = {data[key]!r:.40} is a "
+                             f"{type(data[key]).__name__}; valid: a JSON {valid}")
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
     from experiments.report import build_report
 
+    _check_results_folder(args.results)
     path = build_report(args.results)
     print(f"report: {path}")
     return 0
+
+
+MAX_SIZE = 256
+"""Largest robot count a benchmark size may ask for."""
 
 
 def _parse_sizes(text: str | None) -> list[int] | None:
@@ -220,9 +324,11 @@ def _parse_sizes(text: str | None) -> list[int] | None:
     try:
         sizes = [int(s) for s in text.split(",") if s.strip()]
     except ValueError:
-        raise UsageError(f"--sizes must be comma-separated integers >= 1, got {text!r}") from None
-    if not sizes or min(sizes) < 1:
-        raise UsageError(f"--sizes must be comma-separated integers >= 1, got {text!r}")
+        raise UsageError(f"--sizes must be comma-separated integers in [1, {MAX_SIZE}], "
+                         f"got {text!r}") from None
+    if not sizes or min(sizes) < 1 or max(sizes) > MAX_SIZE:
+        raise UsageError(f"--sizes must be comma-separated integers in [1, {MAX_SIZE}], "
+                         f"got {text!r}")
     return sizes
 
 
@@ -252,7 +358,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from reactions.plan import load_plan, report_plan
 
-    plan = load_plan(args.plan) if args.plan else report_plan()
+    if args.plan is not None:
+        read_input_file(args.plan, "--plan")
+    plan = load_plan(args.plan) if args.plan is not None else report_plan()
     for bond in plan.bonds:
         print(bond.equation)
     for s in plan.species:
@@ -274,6 +382,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``swarm-assembly``; returns the exit status."""
+    signals.install()
     try:
         args = build_parser().parse_args(argv)
         if args.version:
@@ -284,13 +393,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command is None:
             raise UsageError("swarm-assembly: a command is required: " + ", ".join(COMMANDS))
         return COMMANDS[args.command](args)
+    except ResumableError as err:
+        print(f"error: {_one_line(err)}", file=sys.stderr)
+        return EXIT_RESUMABLE
     except USER_ERRORS as err:
-        message = " ".join(str(err).split()) or type(err).__name__
-        print(f"error: {message}", file=sys.stderr)
+        print(f"error: {_one_line(err)}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:
+        print(f"interrupted by {signals.signal_name(err)}: {_interrupted_note(argv)}",
+              file=sys.stderr)
+        return signals.exit_status(err)
+
+
+def _one_line(err: BaseException) -> str:
+    return " ".join(str(err).split()) or type(err).__name__
+
+
+def _interrupted_note(argv: Sequence[str] | None) -> str:
+    words = list(sys.argv[1:] if argv is None else argv)
+    if "sweep" in words[:1]:
+        return "finished replicates are kept; run the same command again to resume"
+    return "nothing half-written is left; files already in --out are kept"
 
 
 if __name__ == "__main__":

@@ -112,12 +112,17 @@ def build_crn(job: Mapping[str, Any], base_dir: Path):
         if not isinstance(job["initial"], Mapping):
             raise ConfigError(f"initial = {job['initial']!r}: must be a table species -> count")
         net = net.with_initial({str(k): v for k, v in job["initial"].items()})
+    from reactions.limits import MAX_POINTS, MAX_T_END_S, MIN_POINTS
+
     t_end, points = job["t_end"], job["points"]
     if isinstance(t_end, bool) or not isinstance(t_end, int | float) or not (
-            t_end > 0 and math.isfinite(t_end)):
-        raise ConfigError(f"t_end = {t_end!r}: must be a number > 0 (seconds)")
-    if isinstance(points, bool) or not isinstance(points, int) or points < 2:
-        raise ConfigError(f"points = {points!r}: must be an integer >= 2")
+            0 < t_end <= MAX_T_END_S and math.isfinite(t_end)):
+        raise ConfigError(f"t_end = {t_end!r}: must be a number in (0, {MAX_T_END_S:g}] "
+                          "(seconds)")
+    if (isinstance(points, bool) or not isinstance(points, int)
+            or not MIN_POINTS <= points <= MAX_POINTS):
+        raise ConfigError(f"points = {points!r}: must be an integer in [{MIN_POINTS}, "
+                          f"{MAX_POINTS}]")
     if job.get("completion_time", "exact") not in ("exact", "grid"):
         raise ConfigError(f"completion_time = {job['completion_time']!r}: must be 'exact' or "
                           "'grid'")

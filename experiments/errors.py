@@ -7,3 +7,7 @@ class ExperimentError(ValueError):
 
 class ConfigError(ExperimentError):
     """A sweep or experiment config is invalid."""
+
+
+class ResumableError(ExperimentError):
+    """A sweep stopped by a lost machine (scheduler, workers): rerun to resume (exit 1)."""

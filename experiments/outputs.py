@@ -1,61 +1,191 @@
 """Atomic output folders: a command's files appear whole or not at all.
 
-A command writes into a fresh temporary folder next to its target. On
-success the files are moved into the target (created if missing; files the
-target already holds under other names are kept). On failure the temporary
-folder is removed, so no half-written output is left behind and nothing
-that was already in the target is lost.
+A command writes into a fresh temporary folder next to its target,
+``.<name>.partial-<pid>-<random>``. On success the files are moved into the
+target (created if missing; files the target already holds under other names
+are kept, and :func:`atomic_output_dir` reports them). On failure, including
+SIGINT and SIGTERM, the temporary folder is removed, so no half-written output
+is left behind and nothing that was already in the target is lost. A partial
+folder left by a process that was killed outright (SIGKILL) is removed by the
+next command that writes to the same target.
+
+:func:`check_output_target` refuses, with one line and before any work, a
+target that cannot become an output folder: an empty path, an existing file,
+a path below a file, a read-only or virtual folder (``/proc``, ``/sys``).
+Created folders get the usual permissions (``0o777`` less the umask).
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import re
 import shutil
-import tempfile
+import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
 from experiments.errors import ExperimentError
 
+PSEUDO_FILESYSTEMS = ("/proc", "/sys", "/dev")
+"""Roots of virtual file systems that can never hold an output folder."""
 
-def check_output_target(out: Path) -> None:
-    """Fail early, with one line, if ``out`` cannot be an output folder."""
-    if out.exists() and not out.is_dir():
-        raise ExperimentError(f"--out {str(out)!r} exists and is not a folder; give a folder path")
-    parent = out.parent if str(out.parent) else Path(".")
-    probe = parent
-    while not probe.exists():
-        probe = probe.parent
-    if not os.access(probe, os.W_OK):
-        raise ExperimentError(f"--out {str(out)!r}: cannot write in {str(probe)!r}")
+_PARTIAL_RE = re.compile(r"^\.(?P<name>.+)\.partial-(?P<pid>\d+)-[0-9a-f]+$")
+
+
+class OutputTargetError(ExperimentError):
+    """An output path that cannot be written (one line, exit status 2)."""
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def check_output_target(out: Path | str, option: str = "--out") -> Path:
+    """Fail early, with one line, if ``out`` cannot be an output folder.
+
+    Args:
+        out: The target folder.
+        option: The option's name, for the message.
+
+    Returns:
+        ``out`` as a :class:`~pathlib.Path`.
+
+    Raises:
+        OutputTargetError: naming the path and what is valid.
+    """
+    text = str(out)
+    if not text.strip():
+        raise OutputTargetError(f"{option} {text!r} is empty; valid: a folder path")
+    if "\x00" in text:
+        raise OutputTargetError(f"{option} {text!r} holds a NUL byte; valid: a folder path")
+    out = Path(text)
+    resolved = Path(os.path.abspath(out))
+    for root in PSEUDO_FILESYSTEMS:
+        if resolved == Path(root) or resolved.is_relative_to(root):
+            raise OutputTargetError(f"{option} {text!r} is on the virtual file system {root}; "
+                                    "valid: a folder on a real disk")
+    try:
+        if out.exists() and not out.is_dir():
+            raise OutputTargetError(f"{option} {text!r} exists and is not a folder; "
+                                    "valid: a folder path")
+        probe = resolved
+        while not probe.exists():
+            probe = probe.parent
+        if not probe.is_dir():
+            raise OutputTargetError(f"{option} {text!r}: {str(probe)!r} is a file, not a folder; "
+                                    "valid: a path below a folder")
+        if probe == resolved:
+            writable = os.access(resolved, os.W_OK | os.X_OK)
+            if writable and out.parent.exists():
+                writable = os.access(resolved.parent, os.W_OK | os.X_OK)
+        else:
+            writable = os.access(probe, os.W_OK | os.X_OK)
+    except OSError as err:
+        raise OutputTargetError(f"{option} {text!r} cannot be used: {err.strerror or err}; "
+                                "valid: a writable folder path") from None
+    if not writable:
+        where = probe if probe != resolved else resolved
+        raise OutputTargetError(f"{option} {text!r}: {str(where)!r} is not writable; "
+                                "valid: a folder you can write in")
+    return out
+
+
+def _pid_alive(pid: int) -> bool:
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_partials(out: Path) -> list[Path]:
+    """Remove the partial folders of ``out`` whose process no longer runs.
+
+    Returns:
+        The folders removed.
+    """
+    removed = []
+    parent = out.parent
+    if not parent.is_dir():
+        return removed
+    for entry in parent.iterdir():
+        match = _PARTIAL_RE.match(entry.name)
+        if not match or match.group("name") != out.name or not entry.is_dir():
+            continue
+        if _pid_alive(int(match.group("pid"))):
+            continue
+        shutil.rmtree(entry, ignore_errors=True)
+        removed.append(entry)
+    return removed
+
+
+def _make_dirs(path: Path) -> None:
+    mode = 0o777 & ~_umask()
+    path.mkdir(mode=mode, parents=True, exist_ok=True)
 
 
 @contextmanager
-def atomic_output_dir(out: Path) -> Iterator[Path]:
+def atomic_output_dir(out: Path | str, option: str = "--out",
+                      kept: list[str] | None = None) -> Iterator[Path]:
     """Yield an empty temporary folder whose files land in ``out`` on success.
 
     Args:
         out: The final output folder.
+        option: The option's name, for messages.
+        kept: If given, filled on success with the names of the earlier files
+            ``out`` still holds that this run did not rewrite.
 
     Yields:
         The temporary folder to write into.
+
+    Raises:
+        OutputTargetError: If ``out`` cannot be an output folder (before the
+            block runs).
     """
-    out = Path(out)
-    check_output_target(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    out = Path(os.path.abspath(check_output_target(out, option)))
+    created = [p for p in reversed(out.parents) if not p.exists()]
+    _make_dirs(out.parent)
+    remove_stale_partials(out)
+    tmp = out.parent / f".{out.name}.partial-{os.getpid()}-{uuid.uuid4().hex[:8]}"
     try:
+        tmp.mkdir(mode=0o777 & ~_umask())
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        for folder in reversed(created):  # the parents this call made, deepest first
+            with contextlib.suppress(OSError):
+                folder.rmdir()
         raise
-    if not out.exists():
-        os.replace(tmp, out)
-        return
-    for item in sorted(tmp.iterdir()):
-        dest = out / item.name
-        if dest.is_dir() and not dest.is_symlink():
-            shutil.rmtree(dest)
-        os.replace(item, dest)
-    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        if not out.exists():
+            os.replace(tmp, out)
+            return
+        new = {item.name for item in tmp.iterdir()}
+        if kept is not None:
+            kept.extend(sorted(p.name for p in out.iterdir()
+                               if p.name not in new and not p.name.startswith(".")))
+        for item in sorted(tmp.iterdir()):
+            dest = out / item.name
+            if dest.is_dir() and not dest.is_symlink():
+                shutil.rmtree(dest)
+            os.replace(item, dest)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            shutil.rmtree(tmp)
+
+
+def kept_note(out: Path | str, kept: list[str]) -> str:
+    """A note naming the earlier files an output folder kept ('' if none)."""
+    if not kept:
+        return ""
+    names = ", ".join(kept[:6]) + (", ..." if len(kept) > 6 else "")
+    return (f"note: {out} also holds {len(kept)} earlier file(s) this run did not "
+            f"write: {names}")

@@ -70,22 +70,39 @@ class SweepStore:
         self.config = config
         self.parts = self.out_dir / "parts"
 
+    def check(self) -> None:
+        """Check, writing nothing, that the folder is new or holds this same sweep.
+
+        Raises:
+            ConfigError: If the folder holds a sweep of another config, or its
+                ``sweep.json`` is unreadable.
+        """
+        meta_path = self.out_dir / "sweep.json"
+        fingerprint = self.config.fingerprint()
+        if not meta_path.exists():
+            if self.parts.exists() and not self.parts.is_dir():
+                raise ConfigError(f"{str(self.parts)!r} is not a folder; valid: an output "
+                                  "folder of this sweep, or a new one")
+            return
+        try:
+            meta = json.loads(meta_path.read_text(encoding="utf-8"))
+            old = meta.get("fingerprint") if isinstance(meta, dict) else None
+        except (OSError, ValueError) as err:
+            raise ConfigError(f"{str(meta_path)!r} is unreadable ({type(err).__name__}); valid: "
+                              "an output folder of this sweep, or a new one") from None
+        if old != fingerprint:
+            raise ConfigError(f"{str(self.out_dir)!r} holds a sweep of another config "
+                              f"(fingerprint {old} != {fingerprint}); use a new output folder")
+
     def open(self) -> None:
         """Create the folder, or check that it holds this same sweep.
 
         Raises:
             ConfigError: If the folder holds a sweep of another config.
         """
+        self.check()
         meta_path = self.out_dir / "sweep.json"
         fingerprint = self.config.fingerprint()
-        if meta_path.exists():
-            try:
-                old = json.loads(meta_path.read_text(encoding="utf-8")).get("fingerprint")
-            except (OSError, ValueError):
-                old = None
-            if old != fingerprint:
-                raise ConfigError(f"{str(self.out_dir)!r} holds a sweep of another config "
-                                  f"(fingerprint {old} != {fingerprint}); use a new output folder")
         self.parts.mkdir(parents=True, exist_ok=True)
         if not meta_path.exists():
             _write_json({"fingerprint": fingerprint, "config": self.config.to_dict(),
@@ -93,6 +110,55 @@ class SweepStore:
                         meta_path)
         for stale in self.parts.glob(".tmp-*"):
             shutil.rmtree(stale, ignore_errors=True)
+
+    def part_problem(self, run: int) -> str | None:
+        """Why the stored part of run ``run`` is unusable, or None if it is whole."""
+        import pyarrow.parquet as pq
+
+        folder = self.parts / part_name(run)
+        try:
+            row = json.loads((folder / "row.json").read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            return "row.json is missing"
+        except (OSError, ValueError) as err:
+            return f"row.json is unreadable ({type(err).__name__})"
+        if not isinstance(row, dict):
+            return "row.json is not an object"
+        missing = [c for c in (*KEY_COLUMNS, *RESULT_COLUMNS) if c not in row]
+        if missing:
+            return f"row.json lacks {missing[0]!r}"
+        if row.get("run") != run or row.get("status") not in ("ok", "error"):
+            return "row.json names another run or no valid status"
+        tables = ["species.parquet"]
+        if self.config.events and row["status"] == "ok":
+            tables.append("events.parquet")
+        for name in tables:
+            try:
+                pq.read_metadata(folder / name)
+            except FileNotFoundError:
+                return f"{name} is missing"
+            except Exception as err:  # pyarrow raises several types for a damaged file
+                return f"{name} is unreadable ({type(err).__name__})"
+        return None
+
+    def remove_corrupted(self) -> list[str]:
+        """Remove every damaged part (so it is computed again); return their names.
+
+        A part is damaged when its ``row.json`` does not parse or lacks a
+        column, or a Parquet file it should hold is missing or unreadable.
+        """
+        removed = []
+        if not self.parts.is_dir():
+            return removed
+        for entry in sorted(self.parts.iterdir()):
+            match = PART_RE.match(entry.name)
+            if not match:
+                continue
+            problem = self.part_problem(int(match.group(1)))
+            if problem is not None:
+                shutil.rmtree(entry, ignore_errors=True)
+                removed.append(f"{entry.name} ({problem})")
+        return removed
 
     def finished(self, retry_errors: bool = False) -> set[int]:
         """Runs whose part exists (errors excluded when ``retry_errors``)."""

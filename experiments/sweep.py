@@ -16,7 +16,10 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import os
+import re
 import sys
+import threading
+import time
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -25,12 +28,24 @@ from typing import Any
 
 from tqdm import tqdm
 
-from experiments.errors import ConfigError, ExperimentError
+from experiments.errors import ConfigError, ResumableError
 from experiments.replicate import ReplicateResult, ReplicateTask, run_replicate
 from experiments.store import SweepStore
 from experiments.sweep_config import SweepConfig, load_sweep_config
 
 CONNECT_TIMEOUT_S = 5.0
+NO_WORKERS_TIMEOUT_S = 30.0
+"""A Dask sweep stops (rerun to resume) after this long with no worker connected."""
+POLL_S = 0.05
+"""How often the Dask loop looks at its futures and the scheduler."""
+PARENT_CHECK_S = 0.5
+"""How often a local pool worker checks that the sweep's main process still runs."""
+MAX_RUNS = 200_000
+"""Most replicates of one sweep (grid points x replicates)."""
+MAX_POINTS = 10_000
+"""Most grid points of one sweep (each is validated before anything runs)."""
+_ADDRESS_RE = re.compile(r"^(?P<scheme>tcp|tls)://(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+)"
+                         r":(?P<port>[0-9]{1,5})$")
 
 
 def build_tasks(config: SweepConfig) -> list[ReplicateTask]:
@@ -41,6 +56,14 @@ def build_tasks(config: SweepConfig) -> list[ReplicateTask]:
     """
     from experiments.jobs import validate_job
 
+    n_points = 1
+    for values in config.grid.values():
+        n_points *= len(values)
+    if n_points > MAX_POINTS:
+        raise ConfigError(f"the grid has {n_points} points; valid: at most {MAX_POINTS}")
+    if n_points * config.replicates > MAX_RUNS:
+        raise ConfigError(f"{n_points} grid points x {config.replicates} replicates = "
+                          f"{n_points * config.replicates} runs; valid: at most {MAX_RUNS}")
     base_dir = str(config.source.parent) if config.source is not None else os.getcwd()
     seeds = config.seeds()
     tasks = []
@@ -71,10 +94,45 @@ def _run_serial(tasks: list[ReplicateTask]) -> Iterator[ReplicateResult]:
         yield run_replicate(task)
 
 
+def _parent_alive(pid: int) -> bool:
+    return os.getppid() == pid
+
+
+def _watch_parent(pid: int) -> None:
+    while _parent_alive(pid):
+        time.sleep(PARENT_CHECK_S)
+    os._exit(1)  # the sweep's main process is gone: nobody will read our result
+
+
+def _pool_worker_init(parent_pid: int) -> None:
+    """Pool worker set-up: SIGINT is the main process's job; die with the main process."""
+    from experiments.signals import ignore_in_worker
+
+    ignore_in_worker()
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True,
+                     name="watch-sweep-main").start()
+
+
+def _stop_pool(executor: ProcessPoolExecutor) -> None:
+    """Stop a pool at once: cancel what waits, terminate what runs."""
+    processes = list(getattr(executor, "_processes", {}).values())
+    for process in processes:
+        if process.is_alive():
+            process.terminate()
+    executor.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.join(timeout=5)
+        if process.is_alive():
+            process.kill()
+
+
 def _run_pool(tasks: list[ReplicateTask], workers: int) -> Iterator[ReplicateResult]:
-    methods = multiprocessing.get_all_start_methods()
-    context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
-    executor = ProcessPoolExecutor(max_workers=workers, mp_context=context)
+    # spawn: each worker is a child of this process, so it notices when this
+    # process dies (its parent changes) and exits instead of waiting for ever.
+    context = multiprocessing.get_context("spawn")
+    executor = ProcessPoolExecutor(max_workers=workers, mp_context=context,
+                                   initializer=_pool_worker_init, initargs=(os.getpid(),))
+    finished = False
     try:
         pending = {executor.submit(run_replicate, task) for task in tasks}
         while pending:
@@ -83,19 +141,38 @@ def _run_pool(tasks: list[ReplicateTask], workers: int) -> Iterator[ReplicateRes
                 try:
                     yield future.result()
                 except BrokenProcessPool as err:
-                    raise ExperimentError("a sweep worker process died (out of memory or "
-                                          "killed); finished replicates are kept, run the same "
-                                          "command again to resume") from err
+                    raise ResumableError("a sweep worker process died (out of memory or "
+                                         "killed); finished replicates are kept, run the same "
+                                         "command again to resume") from err
+        finished = True
     finally:
-        executor.shutdown(wait=True, cancel_futures=True)
+        if finished:
+            executor.shutdown(wait=True)
+        else:
+            _stop_pool(executor)
+
+
+def check_scheduler_address(address: str) -> str:
+    """Check that ``address`` reads ``tcp://host:port`` (or ``tls://``).
+
+    Raises:
+        ConfigError: naming the address and the valid form.
+    """
+    match = _ADDRESS_RE.match(str(address))
+    if not match or not 1 <= int(match.group("port")) <= 65535:
+        raise ConfigError(f"--scheduler {str(address)!r} is not a scheduler address; "
+                          "valid: tcp://HOST:PORT with PORT in 1..65535")
+    return str(address)
 
 
 def connect_scheduler(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Any:
     """Connect a ``distributed.Client`` to a running scheduler.
 
     Raises:
-        ConfigError: If Dask is not installed or the scheduler does not answer.
+        ConfigError: If the address is malformed, Dask is not installed or the
+            scheduler does not answer within ``timeout_s``.
     """
+    check_scheduler_address(address)
     try:
         from distributed import Client
     except ImportError:
@@ -109,10 +186,34 @@ def connect_scheduler(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Any
                           f"{reason}") from None
 
 
-def _run_dask(tasks: list[ReplicateTask], client: Any,
-              fingerprint: str) -> Iterator[ReplicateResult]:
-    from distributed import as_completed
+def _lost_scheduler(address: str, why: str) -> ResumableError:
+    return ResumableError(f"lost the Dask scheduler {address} ({why}); finished replicates "
+                          "are kept and the unfinished ones are not recorded: start the "
+                          "scheduler again and rerun the same command to resume")
 
+
+def _worker_count(client: Any) -> int | None:
+    """Workers the scheduler knows, or None if it does not answer."""
+    try:
+        info = client.sync(client.scheduler.identity, callback_timeout=CONNECT_TIMEOUT_S)
+    except Exception:  # any failure to answer means the scheduler is gone
+        return None
+    return len(info.get("workers", {}))
+
+
+def _run_dask(tasks: list[ReplicateTask], client: Any, fingerprint: str,
+              no_workers_timeout_s: float = NO_WORKERS_TIMEOUT_S) -> Iterator[ReplicateResult]:
+    """Run replicates on Dask; yield each result as it finishes.
+
+    A replicate whose worker dies is rescheduled by Dask on another worker;
+    one that kills ``distributed.scheduler.allowed-failures`` workers
+    (``KilledWorker``) is recorded as an error. Losing the scheduler, or having
+    no worker for ``no_workers_timeout_s``, stops the sweep with
+    :class:`ResumableError` and records nothing for the unfinished replicates.
+    """
+    from distributed import KilledWorker
+
+    address = client.scheduler.address
     by_key = {}
     futures = []
     for task in tasks:
@@ -120,14 +221,52 @@ def _run_dask(tasks: list[ReplicateTask], client: Any,
                                pure=False, retries=0)
         by_key[future.key] = task
         futures.append(future)
+    pending = list(futures)
+    last_check = time.monotonic()
+    workers_seen = time.monotonic()
     try:
-        for future in as_completed(futures, loop=client.loop):
-            try:
-                yield future.result()
-            except Exception as err:  # a lost worker fails one replicate
-                yield _failed_result(by_key[future.key], err)
+        while pending:
+            waiting = []
+            for future in pending:
+                status = future.status
+                if status == "finished":
+                    yield future.result()
+                elif status == "error":
+                    err = future.exception()
+                    if not isinstance(err, KilledWorker):
+                        raise _lost_scheduler(address, f"{type(err).__name__}: {err}")
+                    yield _failed_result(by_key[future.key], err)
+                elif status in ("cancelled", "lost"):
+                    raise _lost_scheduler(address, f"replicate {status}")
+                else:
+                    waiting.append(future)
+            progressed = len(waiting) < len(pending)
+            pending = waiting
+            now = time.monotonic()
+            if progressed:
+                workers_seen = now
+            if pending and now - last_check >= 1.0:
+                last_check = now
+                if client.status != "running":
+                    raise _lost_scheduler(address, f"client {client.status}")
+                n_workers = _worker_count(client)
+                if n_workers is None:
+                    raise _lost_scheduler(address, "no answer")
+                if n_workers > 0:
+                    workers_seen = now
+                elif now - workers_seen > no_workers_timeout_s:
+                    raise ResumableError(
+                        f"no Dask worker connected to {address} for "
+                        f"{no_workers_timeout_s:g} s; finished replicates are kept: start "
+                        "workers and rerun the same command to resume")
+            if pending and not progressed:
+                time.sleep(POLL_S)
     finally:
-        client.cancel(futures)
+        if client.status == "running":
+            try:
+                client.cancel(futures)
+            except Exception:  # cancelling on a dying connection is best effort
+                pass
 
 
 def run_sweep(config_path: str | Path, out_dir: str | Path, workers: int | None = None,
@@ -146,22 +285,35 @@ def run_sweep(config_path: str | Path, out_dir: str | Path, workers: int | None 
         retry_errors: Run again the replicates stored with ``status = "error"``.
 
     Returns:
-        ``{"out_dir", "runs", "ran", "skipped", "failed", "files"}``: ``ran`` this
-        time, ``skipped`` as already finished, ``failed`` in all (stored errors).
+        ``{"out_dir", "name", "runs", "ran", "skipped", "failed", "ok",
+        "corrupted", "files"}``: ``ran`` this time, ``skipped`` as already
+        finished, ``failed`` and ``ok`` in all (``failed`` counts stored errors),
+        ``corrupted`` the parts found damaged and recomputed.
 
     Raises:
-        ConfigError: Invalid config, workers < 1, an unreachable scheduler or an
-            output folder of another sweep; nothing finished is touched.
+        ConfigError: Invalid config, workers < 1, a malformed or unreachable
+            scheduler address, an unusable output folder or one of another
+            sweep; nothing finished is touched.
+        ResumableError: The Dask scheduler or every worker was lost, or a local
+            worker process died; finished replicates are kept, unfinished ones
+            are not recorded, and the same call resumes.
     """
+    from experiments.outputs import check_output_target
+
     config = load_sweep_config(config_path)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 1):
         raise ConfigError(f"workers = {workers!r}: must be an integer >= 1")
+    check_output_target(out_dir)
+    if scheduler is not None:
+        check_scheduler_address(scheduler)
     tasks = build_tasks(config)
+    store = SweepStore(out_dir, config)
+    store.check()
     client = connect_scheduler(scheduler) if scheduler else None
     try:
-        store = SweepStore(out_dir, config)
         store.open()
+        corrupted = store.remove_corrupted()
         done = store.finished(retry_errors=retry_errors)
         todo = [task for task in tasks if task.run not in done]
         n_workers = workers or os.cpu_count() or 1
@@ -178,8 +330,21 @@ def run_sweep(config_path: str | Path, out_dir: str | Path, workers: int | None 
         if client is not None:
             client.close()
     files = store.consolidate()
-    return {"out_dir": Path(out_dir), "runs": len(tasks), "ran": len(todo),
-            "skipped": len(done), "failed": failed, "files": files}
+    return {"out_dir": Path(out_dir), "name": config.name, "runs": len(tasks), "ran": len(todo),
+            "skipped": len(done), "failed": failed, "ok": len(tasks) - failed,
+            "corrupted": corrupted, "files": files}
+
+
+def closing_line(summary: dict[str, Any]) -> str:
+    """The line a finished sweep prints: runs, ok, failed, and what this call did."""
+    line = (f"sweep {summary.get('name', '')}: {summary['runs']} runs, {summary['ok']} ok, "
+            f"{summary['failed']} failed ({summary['ran']} run now, {summary['skipped']} "
+            f"already done")
+    corrupted = summary.get("corrupted") or []
+    if corrupted:
+        line += f", {len(corrupted)} corrupted part(s) recomputed: " + ", ".join(corrupted[:5])
+        line += ", ..." if len(corrupted) > 5 else ""
+    return line + f") -> {summary['out_dir']}"
 
 
 def _drain(results: Iterator[ReplicateResult], store: SweepStore, *, total: int, initial: int,
@@ -206,15 +371,24 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-progress", action="store_true")
     parser.add_argument("--retry-errors", action="store_true")
     args = parser.parse_args(argv)
+    from experiments import signals
+
+    signals.install()
     try:
         summary = run_sweep(args.config, args.out, workers=args.workers,
                             scheduler=args.scheduler, progress=not args.no_progress,
                             retry_errors=args.retry_errors)
+    except ResumableError as err:
+        print(f"error: {' '.join(str(err).split())}", file=sys.stderr)
+        return 1
     except ValueError as err:
-        print(f"error: {err}", file=sys.stderr)
+        print(f"error: {' '.join(str(err).split())}", file=sys.stderr)
         return 2
-    print(f"{summary['runs']} replicates ({summary['skipped']} already done, "
-          f"{summary['failed']} failed) -> {summary['out_dir']}")
+    except KeyboardInterrupt as err:
+        print(f"interrupted by {signals.signal_name(err)}: finished replicates are kept; "
+              "run the same command again to resume", file=sys.stderr)
+        return signals.exit_status(err)
+    print(closing_line(summary))
     return 0
 
 

@@ -142,7 +142,8 @@ def _check_int(name: str, value: Any, low: int, high: int | None = None) -> int:
 
 def _check_value(key: str, value: Any) -> None:
     if isinstance(value, float) and not math.isfinite(value):
-        raise ConfigError(f"grid key {key!r}: value {value!r} is not finite")
+        raise ConfigError(f"grid key {key!r}: value {value!r} is not finite; valid: a finite "
+                          "number, a string or a bool")
     if isinstance(value, list | dict):
         raise ConfigError(f"grid key {key!r}: value {value!r} must be a number, string or bool")
 

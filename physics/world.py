@@ -13,8 +13,8 @@ import math
 from pathlib import Path
 
 import numpy as np
-import pybullet as p
 
+from physics._quiet_pybullet import pybullet as p
 from physics.arena import WALL_HEIGHT, WALL_THICKNESS, HexArena
 from physics.bonds import BondBook, face_arrays
 from physics.errors import PhysicsConfigError

@@ -67,8 +67,20 @@ def _propensity(j, x, rates, rct_idx, rct_coef, rct_len):
     return a
 
 
+# Slots of the integer and float work arrays that carry a run between calls.
+_TR, _STARTED, _GI, _EVENTS, _NLOG, _TOTAL = 0, 1, 2, 3, 4, 5
+_T, _TNEXT = 0, 1
+
+DONE = 0
+"""Status: every trajectory has reached the last grid time."""
+BUDGET = 1
+"""Status: the call's event budget is spent; call again to continue."""
+NOT_FINITE = 2
+"""Status: a propensity sum is not finite (rates or counts too large)."""
+
+
 @njit(cache=True)
-def run_ensemble(
+def advance_ensemble(
     x0,
     rates,
     rct_idx,
@@ -83,68 +95,93 @@ def run_ensemble(
     seeds,
     hist_cap,
     log_events,
-    log_cap,
+    ints,
+    floats,
+    x,
+    a,
+    grid,
+    state,
+    mean,
+    m2,
+    hist,
+    ev_t,
+    ev_j,
+    ev_off,
+    budget,
 ):
-    """Simulate ``len(seeds)`` trajectories and accumulate streaming statistics.
+    """Continue an ensemble for at most ``budget`` reaction events.
+
+    The run's whole state lives in the arrays passed in (see
+    :func:`new_work`), so a caller can stop between calls (to honour Ctrl-C)
+    and call again to go on; the result does not depend on the budget.
 
     Args:
-        x0: Initial counts (int64, n).
-        rates: Rate constants (m).
-        rct_idx, rct_coef, rct_len: Reactant species, coefficients, counts per reaction.
-        chg_ptr, chg_idx, chg_val: CSR of the nonzero stoichiometric changes per reaction.
-        dep_ptr, dep_idx: CSR of the reactions whose propensity reaction j changes.
+        x0, rates, rct_*, chg_*, dep_*: The compiled network (see ``reactions.ssa``).
         times: Output grid, ascending, first >= 0.
         seeds: One uint64 seed word per trajectory.
         hist_cap: Per-species largest count kept in the histogram; empty array: no histogram.
             Species i owns bins ``hist_off[i] .. hist_off[i] + cap_i + 1`` (the last: overflow).
         log_events: Whether to record (time, reaction) of every event up to the last grid time.
-        log_cap: Capacity of the event log; if more events fire, the returned
-            offsets exceed it and the caller reruns with a larger capacity.
+        ints, floats: Scalar state (trajectory, started, grid index, events,
+            log length, total events; time, next grid time).
+        x, a, grid, state: Counts, propensities, grid record and generator state
+            of the current trajectory.
+        mean, m2, hist: Welford sums and histogram, accumulated over trajectories.
+        ev_t, ev_j, ev_off: Event-log buffers (capacity ``ev_t.size``) and
+            per-trajectory offsets; if more events fire, the offsets exceed the
+            capacity and the caller reruns with a larger one.
+        budget: Most events this call fires.
 
     Returns:
-        mean (K, n), m2 (K, n) Welford sums of squared deviations, hist
-        (K, sum(cap_i + 2)) int64 counts, total events, the event-log
-        buffers (times, reactions) and per-trajectory offsets into them.
+        :data:`DONE`, :data:`BUDGET` or :data:`NOT_FINITE`.
     """
     n = x0.shape[0]
     m = rates.shape[0]
     k_pts = times.shape[0]
     n_traj = seeds.shape[0]
+    log_cap = ev_t.shape[0]
     use_hist = hist_cap.shape[0] == n
     hist_off = np.zeros(n + 1, dtype=np.int64)
     if use_hist:
         for i in range(n):
             hist_off[i + 1] = hist_off[i] + hist_cap[i] + 2
-    mean = np.zeros((k_pts, n))
-    m2 = np.zeros((k_pts, n))
-    hist = np.zeros((k_pts if use_hist else 0, hist_off[n]), dtype=np.int64)
-    ev_t = np.empty(log_cap if log_events else 0)
-    ev_j = np.empty(log_cap if log_events else 0, dtype=np.int32)
-    ev_off = np.zeros(n_traj + 1, dtype=np.int64)
-    n_log = 0
-    total_events = 0
-    x = np.empty(n, dtype=np.int64)
-    a = np.empty(m)
-    grid = np.empty((k_pts, n), dtype=np.int64)
-    state = np.empty(4, dtype=np.uint64)
-    for tr in range(n_traj):
-        seed_state(seeds[tr], state)
-        for i in range(n):
-            x[i] = x0[i]
-        for j in range(m):
-            a[j] = _propensity(j, x, rates, rct_idx, rct_coef, rct_len)
-        t = 0.0
-        gi = 0
-        while gi < k_pts and times[gi] <= 0.0:
+    fired = 0
+    while ints[_TR] < n_traj:
+        tr = ints[_TR]
+        if ints[_STARTED] == 0:
+            seed_state(seeds[tr], state)
             for i in range(n):
-                grid[gi, i] = x[i]
-            gi += 1
-        events = 0
-        t_next = times[gi] if gi < k_pts else np.inf
+                x[i] = x0[i]
+            for j in range(m):
+                a[j] = _propensity(j, x, rates, rct_idx, rct_coef, rct_len)
+            gi = 0
+            while gi < k_pts and times[gi] <= 0.0:
+                for i in range(n):
+                    grid[gi, i] = x[i]
+                gi += 1
+            ints[_GI] = gi
+            ints[_EVENTS] = 0
+            floats[_T] = 0.0
+            floats[_TNEXT] = times[gi] if gi < k_pts else np.inf
+            ints[_STARTED] = 1
+        t = floats[_T]
+        t_next = floats[_TNEXT]
+        gi = ints[_GI]
+        events = ints[_EVENTS]
+        n_log = ints[_NLOG]
         while gi < k_pts:
+            if fired >= budget:
+                floats[_T] = t
+                floats[_TNEXT] = t_next
+                ints[_GI] = gi
+                ints[_EVENTS] = events
+                ints[_NLOG] = n_log
+                return BUDGET
             a0 = 0.0
             for j in range(m):
                 a0 += a[j]
+            if not np.isfinite(a0):
+                return NOT_FINITE
             if a0 <= 0.0:
                 break
             u = next_double(state)
@@ -173,6 +210,7 @@ def run_ensemble(
                 d = dep_idx[q]
                 a[d] = _propensity(d, x, rates, rct_idx, rct_coef, rct_len)
             events += 1
+            fired += 1
             if log_events:
                 if n_log < log_cap:
                     ev_t[n_log] = t
@@ -182,7 +220,8 @@ def run_ensemble(
             for i in range(n):
                 grid[gi, i] = x[i]
             gi += 1
-        total_events += events
+        ints[_TOTAL] += events
+        ints[_NLOG] = n_log
         ev_off[tr + 1] = n_log
         inv = 1.0 / (tr + 1.0)
         for g in range(k_pts):
@@ -196,4 +235,28 @@ def run_ensemble(
                 for i in range(n):
                     b = min(grid[g, i], hist_cap[i] + 1)
                     hist[g, hist_off[i] + b] += 1
-    return mean, m2, hist, total_events, ev_t, ev_j, ev_off
+        ints[_TR] = tr + 1
+        ints[_STARTED] = 0
+    return DONE
+
+
+def new_work(n, m, k_pts, n_traj, hist_cols, use_hist, log_cap):
+    """Fresh work arrays for :func:`advance_ensemble`, in its argument order.
+
+    Returns:
+        ``(ints, floats, x, a, grid, state, mean, m2, hist, ev_t, ev_j, ev_off)``.
+    """
+    return (
+        np.zeros(6, dtype=np.int64),
+        np.zeros(2),
+        np.empty(n, dtype=np.int64),
+        np.empty(m),
+        np.empty((k_pts, n), dtype=np.int64),
+        np.empty(4, dtype=np.uint64),
+        np.zeros((k_pts, n)),
+        np.zeros((k_pts, n)),
+        np.zeros((k_pts if use_hist else 0, hist_cols), dtype=np.int64),
+        np.empty(log_cap),
+        np.empty(log_cap, dtype=np.int32),
+        np.zeros(n_traj + 1, dtype=np.int64),
+    )

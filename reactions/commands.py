@@ -36,7 +36,8 @@ def solve(method: str, network_path: Path, t_end: float, points: int, trajectori
     """Validate the inputs and solve; returns times, species, mean, sd and run facts.
 
     Raises:
-        SolverError: bad method, T, points, trajectories or seed.
+        SolverError: bad method, T, points (>= 2), trajectories or seed, or a
+            solution that is not finite (an explosive network).
         NetworkError: missing, unparsable or invalid network file.
     """
     if method not in METHODS:
@@ -70,6 +71,14 @@ def solve(method: str, network_path: Path, t_end: float, points: int, trajectori
             for i, q in enumerate(res.quantile_levels)
         }
     facts["solve_s"] = time.perf_counter() - start
+    bad = ~(np.isfinite(mean) & np.isfinite(sd))
+    if bad.any():
+        k, i = map(int, np.argwhere(bad)[0])
+        raise SolverError(
+            f"{method} gave a non-finite {net.species[i]} count at t = {float(times[k]):g} s "
+            "(the network grows without bound); valid: a network whose counts stay finite "
+            "up to t_end, or a smaller t_end"
+        )
     return {"net": net, "times": times, "mean": mean, "sd": sd, "facts": facts,
             "trajectories": trajectories, "seed": seed}  # fmt: skip
 
@@ -120,7 +129,7 @@ def run_crn(method: str, network_path: Path, t_end: float, points: int, trajecto
         method: ``"ode"``, ``"ssa"`` or ``"lna"``.
         network_path: Network TOML file.
         t_end: End time T (s), > 0.
-        points: Number K of output times (>= 1), from 0 to T inclusive.
+        points: Number K of output times (>= 2), from 0 to T inclusive.
         trajectories: SSA trajectories (>= 1; checked but unused by ode/lna).
         seed: SSA seed (int >= 0).
         out_dir: Existing folder to write into.
@@ -133,6 +142,11 @@ def run_crn(method: str, network_path: Path, t_end: float, points: int, trajecto
             written before all inputs are valid).
     """
     r = solve(method, Path(network_path), t_end, points, trajectories, seed)
+    return write_crn(r, method, network_path, out_dir)
+
+
+def write_crn(r: dict, method: str, network_path: Path, out_dir: Path) -> dict:
+    """Write the outputs of a :func:`solve` result into ``out_dir``; return the summary."""
     net, times, mean, sd = r["net"], r["times"], r["mean"], r["sd"]
     out_dir = Path(out_dir)
     write_moments(out_dir / "moments.csv", times, net.species, mean, sd)

@@ -23,7 +23,7 @@ from scipy.integrate import solve_ivp
 
 from reactions.errors import SolverError
 from reactions.network import ReactionNetwork
-from reactions.ode import RateEquations, check_method
+from reactions.ode import RateEquations, check_method, solve_guarded
 
 TWO_STAGE = ("BDF", "Radau")
 
@@ -84,8 +84,9 @@ def solve_lna(
     if method not in TWO_STAGE:
         return _joint(net, eq, times, method, rtol, atol)
     kw = {"jac": eq.jacobian}
-    mean_sol = solve_ivp(eq.rhs, (0.0, t_end), y0, method=method, t_eval=times,
-                         dense_output=True, rtol=rtol, atol=atol, **kw)  # fmt: skip
+    mean_sol = solve_guarded(f"LNA mean solve ({method})", eq.rhs, n,
+                             (0.0, t_end), y0, method=method, t_eval=times,
+                             dense_output=True, rtol=rtol, atol=atol, **kw)  # fmt: skip
     if not mean_sol.success:
         raise SolverError(f"LNA mean solve ({method}) failed: {mean_sol.message}")
     phi = mean_sol.sol
@@ -128,8 +129,8 @@ def _joint(net, eq, times, method, rtol, atol) -> LnaResult:
         return np.concatenate([st @ rates, (jc + jc.T + (st * rates) @ st.T).ravel()])
 
     y0 = np.concatenate([net.initial.astype(float), np.zeros(n * n)])
-    sol = solve_ivp(rhs, (0.0, float(times[-1])), y0, method=method, t_eval=times,
-                    rtol=rtol, atol=atol)  # fmt: skip
+    sol = solve_guarded(f"LNA solve ({method})", rhs, n, (0.0, float(times[-1])), y0,
+                        method=method, t_eval=times, rtol=rtol, atol=atol)  # fmt: skip
     if not sol.success:
         raise SolverError(f"LNA solve ({method}) failed: {sol.message}")
     cov = sol.y[n:].T.reshape(times.size, n, n)

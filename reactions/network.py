@@ -367,7 +367,8 @@ def network_from_dict(data: Mapping, source: str = "network") -> ReactionNetwork
         rate = entry["rate"]
         if isinstance(rate, bool) or not isinstance(rate, int | float):
             raise NetworkError(
-                f"{source}: reaction {entry['equation']!r}: rate {rate!r} is not a number"
+                f"{source}: reaction {entry['equation']!r}: rate {rate!r} is not a number; "
+                "valid: a finite number >= 0"
             )
         reactions.append(make_reaction(entry["equation"], rate, entry.get("name")))
     names: list[str] = []

@@ -110,6 +110,44 @@ def check_method(method: str) -> str:
     return method
 
 
+BLOWUP_COUNT = 1e30
+"""A count beyond this stops an ODE or LNA solve as an explosive network."""
+
+
+class _BlowUp(Exception):
+    def __init__(self, t: float) -> None:
+        super().__init__(t)
+        self.t = t
+
+
+def guard_blowup(rhs, n: int):
+    """``rhs`` that raises (caught by :func:`solve_guarded`) once a count of the first
+    ``n`` passes :data:`BLOWUP_COUNT` or is not finite."""
+
+    def guarded(t: float, y: np.ndarray) -> np.ndarray:
+        top = np.max(np.abs(y[:n])) if n else 0.0
+        if not top <= BLOWUP_COUNT:
+            raise _BlowUp(float(t))
+        return rhs(t, y)
+
+    return guarded
+
+
+def solve_guarded(what: str, rhs, n: int, *args, **kwargs):
+    """``solve_ivp(guard_blowup(rhs, n), *args, **kwargs)``; an explosive network is an error.
+
+    Raises:
+        SolverError: if a count passes :data:`BLOWUP_COUNT` (or overflows).
+    """
+    try:
+        return solve_ivp(guard_blowup(rhs, n), *args, **kwargs)
+    except _BlowUp as blow:
+        raise SolverError(
+            f"{what}: counts pass {BLOWUP_COUNT:g} at t = {blow.t:g} s (the network grows "
+            "without bound); valid: a network whose counts stay finite, or a smaller t_end"
+        ) from None
+
+
 def solve_ode(
     net: ReactionNetwork,
     times: np.ndarray,
@@ -139,9 +177,10 @@ def solve_ode(
     if t_end <= 0:
         return OdeResult(times, net.species, np.tile(y0, (times.size, 1)), method, 0)
     kw = {"jac": eq.jacobian} if method in STIFF_METHODS else {}
-    sol = solve_ivp(
-        eq.rhs, (0.0, t_end), y0, method=method, t_eval=times, rtol=rtol, atol=atol, **kw
-    )
+    sol = solve_guarded(
+        f"ODE solver {method}", eq.rhs, net.n_species,
+        (0.0, t_end), y0, method=method, t_eval=times, rtol=rtol, atol=atol, **kw,
+    )  # fmt: skip
     if not sol.success:
         raise SolverError(f"ODE solver {method} failed: {sol.message}")
     return OdeResult(times, net.species, sol.y.T.copy(), method, int(sol.nfev))

@@ -350,7 +350,11 @@ def load_plan(path: str | Path) -> AssemblyPlan:
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as err:
-        raise PlanError(f"cannot read plan file {str(path)!r}: {err.strerror}") from err
+        raise PlanError(f"cannot read plan file {str(path)!r}: {err.strerror}; "
+                        "valid: a TOML plan file") from err
+    except UnicodeDecodeError as err:
+        raise PlanError(f"plan file {str(path)!r} is not UTF-8 text (byte {err.start}); "
+                        "valid: a UTF-8 TOML file") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

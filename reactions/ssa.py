@@ -27,11 +27,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from reactions._ssa_kernel import run_ensemble
+from reactions._ssa_kernel import BUDGET, NOT_FINITE, advance_ensemble, new_work
 from reactions.errors import SolverError
+from reactions.limits import MAX_INITIAL_COUNT, MAX_SSA_EVENTS
 from reactions.network import ReactionNetwork
 
 MAX_HIST_BINS = 20_000_000
+CHUNK_EVENTS = 1 << 21
+"""Events per kernel call: between calls Python sees Ctrl-C and SIGTERM
+(a fraction of a second apart)."""
 DEFAULT_QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 
 
@@ -154,14 +158,14 @@ def time_grid(t_end: float, points: int) -> np.ndarray:
     """``points`` equally spaced times from 0 to ``t_end`` inclusive.
 
     Raises:
-        SolverError: if ``t_end`` is not a positive finite number or ``points < 1``.
+        SolverError: if ``t_end`` is not a positive finite number or ``points < 2``.
     """
     if isinstance(t_end, bool) or not isinstance(t_end, int | float | np.floating | np.integer):
         raise SolverError(f"t_end must be a number > 0 (seconds), got {t_end!r}")
     if not np.isfinite(t_end) or t_end <= 0:
         raise SolverError(f"t_end must be finite and > 0 (seconds), got {t_end!r}")
-    if isinstance(points, bool) or not isinstance(points, int | np.integer) or points < 1:
-        raise SolverError(f"points must be an integer >= 1, got {points!r}")
+    if isinstance(points, bool) or not isinstance(points, int | np.integer) or points < 2:
+        raise SolverError(f"points must be an integer >= 2 (0 and t_end at least), got {points!r}")
     return np.linspace(0.0, float(t_end), int(points))
 
 
@@ -199,6 +203,34 @@ def _quantiles(hist: np.ndarray, caps: np.ndarray, levels: tuple[float, ...]) ->
     return out
 
 
+def _run_chunked(c: CompiledNetwork, times: np.ndarray, seeds: np.ndarray, caps: np.ndarray,
+                 event_log: bool, log_cap: int, max_events: int) -> tuple:
+    """Run the kernel to the end in chunks of events; raise on overflow or too many events."""
+    n, m, k_pts = c.x0.size, c.rates.size, times.size
+    use_hist = caps.size == n
+    hist_cols = int(caps.sum() + 2 * n) if use_hist else 0
+    work = new_work(n, m, k_pts, seeds.size, hist_cols, use_hist, log_cap)
+    ints = work[0]
+    fired_before = 0
+    while True:
+        status = advance_ensemble(
+            c.x0, c.rates, c.rct_idx, c.rct_coef, c.rct_len, c.chg_ptr, c.chg_idx, c.chg_val,
+            c.dep_ptr, c.dep_idx, times, seeds, caps, event_log, *work, CHUNK_EVENTS,
+        )  # fmt: skip
+        if status == NOT_FINITE:
+            raise SolverError("a propensity overflowed to a non-finite value (rates or counts "
+                              "too large for floating point); valid: smaller rates or counts")
+        if status != BUDGET:
+            break
+        fired_before += CHUNK_EVENTS
+        if fired_before > max_events:
+            raise SolverError(f"the SSA fired more than {max_events} reaction events before "
+                              f"t = {float(times[-1]):g} s; valid: at most {max_events} (use "
+                              "ode or lna, a smaller --t-end or fewer --trajectories)")
+    ints, _floats, _x, _a, _grid, _state, mean, m2, hist, ev_t, ev_j, ev_off = work
+    return mean, m2, hist, int(ints[5]), ev_t, ev_j, ev_off
+
+
 def simulate_ssa(
     net: ReactionNetwork,
     times: np.ndarray,
@@ -206,6 +238,7 @@ def simulate_ssa(
     seed: int | np.random.Generator = 0,
     quantiles: tuple[float, ...] | None = DEFAULT_QUANTILES,
     event_log: bool = False,
+    max_events: int = MAX_SSA_EVENTS,
 ) -> EnsembleResult:
     """Run an exact SSA ensemble and return its statistics on the grid ``times``.
 
@@ -216,12 +249,20 @@ def simulate_ssa(
         seed: Int seed or numpy Generator.
         quantiles: Quantile levels to report (None: no histogram).
         event_log: Also return every trajectory's reaction firings up to ``times[-1]``.
+        max_events: Most reaction events of the whole ensemble; more stop the
+            run with a :class:`SolverError` (the network fires too fast for an
+            exact simulation; ODE or LNA can still solve it).
 
     Returns:
         The :class:`EnsembleResult`.
 
     Raises:
-        SolverError: on bad arguments.
+        SolverError: on bad arguments, initial counts above
+            :data:`~reactions.limits.MAX_INITIAL_COUNT`, a propensity that
+            overflows, or more than ``max_events`` events.
+
+    The kernel runs in chunks of :data:`CHUNK_EVENTS` events, so Ctrl-C and
+    SIGTERM interrupt it within a fraction of a second.
     """
     times = _check_times(times)
     if isinstance(trajectories, bool) or not isinstance(trajectories, int | np.integer):
@@ -231,15 +272,18 @@ def simulate_ssa(
     levels = tuple(float(q) for q in quantiles) if quantiles else ()
     if any(not 0.0 <= q <= 1.0 for q in levels):
         raise SolverError(f"quantile levels must lie in [0, 1], got {levels}")
+    big = int(net.initial.max()) if net.initial.size else 0
+    if big > MAX_INITIAL_COUNT:
+        name = net.species[int(np.argmax(net.initial))]
+        raise SolverError(f"initial count {big} of species {name!r} is too large for an exact "
+                          f"SSA; valid: at most {MAX_INITIAL_COUNT} (use ode or lna)")
     c = compile_network(net)
     seeds = trajectory_seeds(seed, int(trajectories))
     caps = _hist_caps(net, times.size) if levels else np.zeros(0, dtype=np.int64)
     log_cap = 4096 if event_log else 0
     while True:
-        mean, m2, hist, events, ev_t, ev_j, ev_off = run_ensemble(
-            c.x0, c.rates, c.rct_idx, c.rct_coef, c.rct_len, c.chg_ptr, c.chg_idx, c.chg_val,
-            c.dep_ptr, c.dep_idx, times, seeds, caps, bool(event_log), log_cap,
-        )  # fmt: skip
+        mean, m2, hist, events, ev_t, ev_j, ev_off = _run_chunked(
+            c, times, seeds, caps, bool(event_log), log_cap, int(max_events))
         if ev_off[-1] <= log_cap:
             break
         log_cap = int(ev_off[-1])  # rerun (same seeds, same paths) with room for every event
