@@ -203,7 +203,7 @@ def test_rotating_top_magnet_unlocks_reverts_to_free():
 
 
 # --- 3.2.4 CARRIED --------------------------------------------------------------------
-@pytest.mark.parametrize("ptype,face", [("1", "E"), ("2", "A"), ("3", "E"), ("4", "W")])
+@pytest.mark.parametrize("ptype,face", [("1", "E"), ("2", "W"), ("3", "E"), ("4", "W")])
 def test_carried_arms_the_outward_face(ptype, face):
     assert to_carried(Drive(ptype)).outward_face == face
 
@@ -220,26 +220,26 @@ def test_carried_emits_only_while_its_robot_is_in_rotate_piece():
     "ptype,partner_type,state,face",
     [
         ("1", "2", PS.NULL_STATE, None),
-        ("4", "3", PS.NULL_STATE, "E"),  # 4.E is the outward face of the future 7
+        ("4", "3", PS.NULL_STATE, None),  # 4 never bonds again (docs/puzzle.md)
         ("3", "4", PS.PIECE_6, "W"),
-        ("2", "1", PS.PIECE_5, "B"),
+        ("2", "1", PS.PIECE_5, "E"),
         ("2", "7", PS.PIECE_8, None),
     ],
 )
 def test_carried_outward_magnet_locks(ptype, partner_type, state, face):
     d = Drive(ptype)
     cmd = bond(d, partner_type, flipped=partner_type == "7")
-    assert d.state is state
+    assert d.state == state
     assert cmd.outward_face == face
     assert d.c.sleeping is (state is PS.NULL_STATE)
 
 
-def test_carried_piece_2_turned_by_pi_arms_b_and_back_arms_a():
+def test_carried_piece_2_turned_by_pi_arms_e_and_back_arms_w():
     d = Drive("2")
     to_carried(d)
-    assert d(searching("2", "7", OTHER, flipped=True), top=True).outward_face == "B"
+    assert d(searching("2", "7", OTHER, flipped=True), top=True).outward_face == "E"
     assert d(searching("2", "7", OTHER, flipped=True), top=True).outward_face is None
-    assert d(searching("2", "1", OTHER, flipped=False), top=True).outward_face == "A"
+    assert d(searching("2", "1", OTHER, flipped=False), top=True).outward_face == "W"
 
 
 def test_carried_piece_2_without_partner_type_goes_by_the_turn():
@@ -312,9 +312,9 @@ def test_piece_5_outward_magnet_locks_enters_piece_7_and_locks_5_and_6():
     six = 4
     d(rec(robot_msg(OTHER, "APPROACH_ROBOT", "5", 40, partner_type="6", partner_id=six)))
     cmd = d(side=True)
-    assert d.state == PS.PIECE_7 and cmd.outward_face is None
+    assert d.state == PS.PIECE_7 and cmd.outward_face == "S"  # 2.S: where the second 2 bonds
     five, sixr = approaching(OTHER, "5", six, 40), approaching(six, "6", OTHER, 41)
-    got = {locks(d(five, sixr, side=True)) for _ in range(4)}
+    got = {locks(d(five, sixr, side=False)) for _ in range(4)}
     assert got == {("7", OTHER), ("7", six)}
 
 
@@ -330,9 +330,9 @@ def test_piece_6_sends_lock_6_and_enters_piece_7_when_its_w_face_locks():
     assert d.state == PS.PIECE_7
 
 
-def test_piece_5_arms_b_and_its_lock_enters_piece_7():
+def test_piece_5_arms_e_and_its_lock_enters_piece_7():
     d = Drive("2")
-    assert bond(d, "1").outward_face == "B"
+    assert bond(d, "1").outward_face == "E"
     d(side=False)
     assert d.state == PS.PIECE_5
     d(side=True)
@@ -344,9 +344,7 @@ def test_piece_7_type_2_outward_lock_enters_piece_8():
     bond(d, "1")
     d(side=False)
     d(side=True)
-    assert d.state == PS.PIECE_7
-    d(side=True)
-    assert d.state == PS.PIECE_7  # B stays locked to 3.W: no change
+    assert d.state == PS.PIECE_7  # and 2.S is armed: the next True reading is its lock
     d(side=False)
     d(side=True)
     assert d.state == PS.PIECE_8

@@ -257,9 +257,22 @@ class PieceController:
             if self.plan.bond_for(self.piece_type, m.partner_type) is not None:
                 role = 0 if m.partner_id < 0 or self.claimed_by < m.partner_id else 1
                 return self.puzzle.outward_face(self.piece_type, m.partner_type, role)
+            turned = self._turned_faces()
+            if len(turned) == 1:  # partner unknown, but only one bond needs a turn
+                return turned.pop()
             if self.outward_face is not None:
                 return self.outward_face
         return self.puzzle.outward_face(self.piece_type)
+
+    def _turned_faces(self) -> set[str]:
+        """Faces other than the default that the piece's bonds need."""
+        default = self.puzzle.outward_face(self.piece_type)
+        faces = set()
+        for bond in self.plan.consumers(self.piece_type):
+            for role, other in enumerate(bond.reactants[::-1]):
+                if bond.reactants[role] == self.piece_type:
+                    faces.add(self.puzzle.outward_face(self.piece_type, other, role))
+        return faces - {default}
 
     def _carried_bond(self):
         """The bond the locked face belongs to: with the robot's partner, else by face."""
