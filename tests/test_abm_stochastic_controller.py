@@ -12,6 +12,7 @@ from abm.controllers.states import (
     SEPARATE_BACKUP_STEPS,
     SEPARATE_SPIN_STEPS,
     PieceState,
+    ProductState,
     RobotState,
 )
 from abm.controllers.stochastic import (
@@ -30,7 +31,15 @@ from reactions.plan import report_plan
 
 PLAN = report_plan()
 PUZZLE = Puzzle(PLAN)
-RS, PS = RobotState, PieceState
+RS = RobotState
+
+
+class PS:
+    """The piece states by the report's names (PIECE_<p> are product states)."""
+
+    FREE, CLAIMED, ROTATING = PieceState.FREE, PieceState.CLAIMED, PieceState.ROTATING
+    CARRIED, NULL_STATE = PieceState.CARRIED, PieceState.NULL_STATE
+    PIECE_5, PIECE_7 = ProductState("5"), ProductState("7")
 FAR_IR = np.full(9, 7.0)
 AHEAD = (0.0, 0.0, -1.0)
 BOND = {b.name: b for b in PLAN.bonds}
@@ -103,7 +112,7 @@ def test_make_strategy_by_name():
     assert isinstance(make_strategy("planned", PUZZLE), PlannedStrategy)
     s = make_strategy("stochastic", PUZZLE, bond_prob=0.25)
     assert isinstance(s, StochasticStrategy) and s.bond_probability(BOND["5+6->7"]) == 0.25
-    with pytest.raises(ScenarioError, match="unknown strategy"):
+    with pytest.raises(ScenarioError, match="is unknown"):
         make_strategy("random", PUZZLE)
 
 

@@ -19,7 +19,7 @@ def world():
 
 def test_snap_side_joins_faces_and_unlock_link_releases_only_that_one(world):
     world.snap_side(1, "E", 2, "W")  # 3 + 4 -> 6
-    world.snap_side(0, "B", 1, "W")  # 5 + 6 -> 7 (piece 2's B face to 3's W)
+    X
     world.step()
     assert frozenset({0, 1, 2}) in world.groups()
     poses = world.piece_poses()
@@ -39,4 +39,4 @@ def test_snap_side_rejects_bad_faces(world):
         world.snap_side(0, "Q", 1, "W")
     world.snap_side(1, "E", 2, "W")
     with pytest.raises(PhysicsConfigError, match="already locked"):
-        world.snap_side(0, "A", 2, "W")
+        world.snap_side(0, "W", 2, "W")

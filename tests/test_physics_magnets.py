@@ -68,7 +68,7 @@ def _pair(world, gap=0.1, yaw_a=0.0, yaw_b=math.pi):
     _carry(world, 0, 0)
     _carry(world, 1, 1)
     world.set_outward_face(0, "E")
-    world.set_outward_face(1, "A")
+    world.set_outward_face(1, "W")
 
 
 def test_side_magnets_lock_head_on_then_move_as_one_and_unlock_frees_both():
@@ -83,7 +83,7 @@ def test_side_magnets_lock_head_on_then_move_as_one_and_unlock_frees_both():
         assert events == [("side", 0, 1)]
         assert world.side_locked(0) and world.side_locked(1)
         assert world.groups()[0] == frozenset({0, 1})
-        assert world.side_links(0) == {"E": (1, "A")}
+        assert world.side_links(0) == {"E": (1, "W")}
         pp = world.piece_poses()
         assert math.dist(pp[0, :2], pp[1, :2]) == pytest.approx(0.05, abs=1e-9)  # snapped
         world.set_bar_magnet(1, False)  # robot 1 detaches, robot 0 carries the product

@@ -1,77 +1,55 @@
-"""The puzzle design: every plan bond is one side-magnet pair, in line when carried."""
+"""The puzzle object: faces, keepers, turns and offsets derived from a plan's layout."""
+
+from __future__ import annotations
 
 import math
 
-import numpy as np
+import pytest
 
-from physics.puzzle import (
-    BOND_FACES,
-    CARRIED_OUTWARD,
-    FACES,
-    HELD_BY,
-    PIECE_SIZE,
-    PRODUCTS,
-    face_world,
-    puzzle_compatible,
-    snap_pose,
-)
-from physics.render import render_puzzle_images
+from experiments import plans_dir
+from physics.puzzle import Puzzle, PuzzleError, report_puzzle, snap_pose
+from reactions.plan import load_plan, make_plan
 
 
-def _product_faces(species):
-    return {
-        (t, slot): np.array([slot * PIECE_SIZE, 0.0, yaw]) for t, slot, yaw in PRODUCTS[species]
-    }
+def test_report_puzzle_keeps_the_reports_roles_and_turns():
+    pz = report_puzzle()
+    keepers = {n: (g.bond.reactants[g.keeper] if g.keeper is not None else None)
+               for n, g in pz.bonds.items()}  # fmt: skip
+    assert keepers == {"1+2->5": "1", "3+4->6": "4", "5+6->7": "6", "7+2->8": None}
+    assert pz.side("2", "7").turn == pytest.approx(math.pi)  # report 3.1.5
+    assert pz.side("2", "1").turn == 0.0
+    assert pz.bond_geometry("5+6->7").turn == pytest.approx(-math.pi / 2)
+    assert pz.bonds["7+2->8"].faces() == (("2", "S"), ("2", "E"))  # 7 + 2 bonds at piece 2
+    assert pz.faces == {"1": ("E",), "2": ("E", "W", "S"), "3": ("E", "W"), "4": ("W",)}
+    assert pz.side("7", "2").offset == pytest.approx(-0.10)
 
 
-def test_every_bond_joins_faces_that_touch_in_the_final_product():
-    poses = list(_product_faces("8").items())
-    for faces in BOND_FACES.values():
-        (ta, fa), (tb, fb) = faces
-        assert fa in FACES[ta] and fb in FACES[tb]
-        touching = False
-        for (t1, _), p1 in poses:
-            for (t2, _), p2 in poses:
-                if (t1, t2) == (ta, tb):
-                    a, axa = face_world(p1, fa)
-                    b, axb = face_world(p2, fb)
-                    if np.allclose(a, b, atol=1e-12) and np.allclose(axa, -axb, atol=1e-12):
-                        touching = True
-        assert touching, faces
-        assert puzzle_compatible(ta, fa, tb, fb) and puzzle_compatible(tb, fb, ta, fa)
-    assert not puzzle_compatible("1", "E", "3", "W")
+@pytest.mark.parametrize("name", ["report", "chain3", "twins", "two_products", "ell"])
+def test_shipped_plans_build(name):
+    pz = Puzzle(load_plan(plans_dir() / f"{name}.toml"))
+    for g in pz.bonds.values():
+        assert pz.compatible(*g.faces()[0], *g.faces()[1])
 
 
-def test_piece_2_offers_two_opposite_faces():
-    assert set(FACES["2"]) == {"A", "B"}
-    _, a = face_world(np.zeros(3), "A")
-    _, b = face_world(np.zeros(3), "B")
-    assert np.allclose(a, -b)
+def test_bond_of_two_copies_turns_one_of_them():
+    pz = Puzzle(make_plan(["a", "b"], ["a + a -> aa", "aa + b -> aab"]))
+    g = pz.bonds["a+a->aa"]
+    assert {s.face for s in g.sides} == {"E", "W"}
+    assert pz.side("a", "a", 0).turn == 0.0 and pz.side("a", "a", 1).turn == pytest.approx(math.pi)
+    assert pz.keeps("a", g.bond, g.keeper) and not pz.keeps("a", g.bond, 1 - g.keeper)
 
 
-def test_outward_face_lies_on_the_line_through_the_held_magnet():
-    for species in ("5", "6", "7"):
-        held = HELD_BY[species]
-        out_type, out_face = CARRIED_OUTWARD[species]
-        layout = PRODUCTS[species]
-        held_pose = next(np.array([s * PIECE_SIZE, 0, y]) for t, s, y in layout if t == held)
-        out_pose = next(np.array([s * PIECE_SIZE, 0, y]) for t, s, y in layout if t == out_type)
-        pos, axis = face_world(out_pose, out_face)
-        rel = pos - held_pose[:2]
-        assert abs(rel[0] * axis[1] - rel[1] * axis[0]) < 1e-12  # on the line
-        assert rel @ axis > 0  # the face points away from the held magnet
+def test_layout_that_does_not_match_the_bonds_is_refused():
+    with pytest.raises(PuzzleError, match="no split"):
+        Puzzle(make_plan(["a", "b", "c"], ["a + b -> ab", "ab + c -> abc"],
+                         layout={"abc": ["a c b"]}))  # fmt: skip
+
+
+def test_product_consumed_twice_is_refused():
+    with pytest.raises(PuzzleError, match="one consuming bond"):
+        Puzzle(make_plan(["a", "b", "c"], ["a + b -> ab", "ab + c -> x", "ab + a -> y"]))
 
 
 def test_snap_pose_puts_faces_together():
-    pa = np.array([0.1, -0.2, 0.7])
-    pb = snap_pose(pa, "E", "A")
-    a, axa = face_world(pa, "E")
-    b, axb = face_world(pb, "A")
-    assert np.allclose(a, b) and np.allclose(axa, -axb)
-    assert math.isclose(math.dist(pa[:2], pb[:2]), PIECE_SIZE)
-
-
-def test_pictures_render(tmp_path):
-    files = render_puzzle_images(tmp_path)
-    assert {f.name for f in files} >= {"piece_1.png", "product_8.png"}
-    assert all(f.stat().st_size > 1000 for f in files)
+    pose = snap_pose([0.0, 0.0, 0.0], "E", "W")
+    assert pose[0] == pytest.approx(0.05) and pose[1] == pytest.approx(0.0)

@@ -30,7 +30,7 @@ def test_piece_frame_follows_its_outward_face():
         world.add_piece("2", 0.5, 0.0, 0.0)  # default outward face A points along -x
         d = world.piece_direction_to(1, np.array([[0.7, 0.0]]))
         assert np.allclose(d, [[0, 0, 1]], atol=1e-12)
-        world.set_outward_face(1, "B")
+        world.set_outward_face(1, "E")
         assert np.allclose(world.piece_direction_to(1, np.array([[0.7, 0.0]])), [[0, 0, -1]])
 
 
