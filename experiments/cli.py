@@ -157,8 +157,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     crn = sub.add_parser("crn", help="solve a reaction network (ODE, SSA or LNA), or export it")
     crn.add_argument("method", help="ode, ssa or lna; or export (write --sbml and/or --toml)")
-    crn.add_argument("--network", type=_path("--network"), required=True,
+    crn.add_argument("--network", type=_path("--network"),
                      help="network file: TOML, or SBML (.xml, .sbml)")
+    crn.add_argument("--plan", type=_path("--plan"),
+                     help="instead of --network: build the network of this plan TOML file "
+                          "(the same file a robot run reads)")
+    crn.add_argument("--puzzles", type=bounded_int("--puzzles", 0, MAX_PIECES),
+                     help="with --plan: puzzles' worth of base pieces")
+    crn.add_argument("--robots", type=bounded_int("--robots", 0, MAX_ROBOTS), default=4,
+                     help="with --plan --model robot: number of robots (default 4)")
+    crn.add_argument("--model", default="planned",
+                     help="with --plan: planned, stochastic or robot (default planned)")
+    crn.add_argument("--arena-radius", type=bounded_float("--arena-radius", 0.0, 1000.0,
+                                                          low_open=True, unit="m"),
+                     help="with --plan: arena circumradius for the encounter rates "
+                          "(default: the report's 0.9 m)")
     crn.add_argument("--t-end", type=bounded_float("--t-end", 0.0, limits.MAX_T_END_S,
                                                    low_open=True, unit="s"),
                      help="end time, s (ode, ssa, lna)")
@@ -190,8 +203,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--json", action="store_true", help="machine-readable output")
     bench.add_argument("--sizes", help="comma-separated robot counts (physics, abm)")
 
-    plan = sub.add_parser("plan", help="print and validate an assembly plan")
+    plan = sub.add_parser("plan", help="print and validate an assembly plan, with its geometry")
     plan.add_argument("--plan", type=_path("--plan"), help="plan TOML file (default: the report's)")
+    plan.add_argument("--picture", type=_path("--picture"),
+                      help="folder to draw each base piece and product into (PNG)")
     return parser
 
 
@@ -253,16 +268,36 @@ def _cmd_crn(args: argparse.Namespace) -> int:
             f"swarm-assembly crn {args.method}: the following arguments are required: "
             + ", ".join(missing)
         )
-    read_input_file(args.network, "--network")
+    source = _crn_source(args)
     check_output_target(args.out)
-    result = solve(args.method, args.network, args.t_end, args.points, args.trajectories,
-                   args.seed)
+    result = solve(args.method, source, args.t_end, args.points, args.trajectories, args.seed)
     kept: list[str] = []
+    label = args.network if args.network is not None else args.plan
     with atomic_output_dir(args.out, kept=kept) as tmp:
-        write_crn(result, args.method, args.network, tmp)
+        write_crn(result, args.method, label, tmp)
     print(f"{args.method}: wrote moments.csv, summary.json and the plot to {args.out}")
     _print_kept(args.out, kept)
     return 0
+
+
+def _crn_source(args: argparse.Namespace):
+    """The network file (``--network``) or the network built from ``--plan``."""
+    from reactions.commands import MODELS, network_from_plan
+
+    if (args.network is None) == (args.plan is None):
+        raise UsageError("crn: give --network FILE or --plan FILE (one of them)")
+    if args.network is not None:
+        stray = [f for f, v in (("--puzzles", args.puzzles),) if v is not None]
+        if stray:
+            raise UsageError(f"crn: {', '.join(stray)} only with --plan")
+        read_input_file(args.network, "--network")
+        return args.network
+    if args.model not in MODELS:
+        raise UsageError(f"--model {args.model!r} is unknown; valid: {', '.join(MODELS)}")
+    if args.puzzles is None:
+        raise UsageError("crn --plan needs --puzzles K (puzzles' worth of base pieces)")
+    read_input_file(args.plan, "--plan")
+    return network_from_plan(args.plan, args.puzzles, args.model, args.robots, args.arena_radius)
 
 
 def _cmd_crn_export(args: argparse.Namespace) -> int:
@@ -394,13 +429,33 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     if args.plan is not None:
         read_input_file(args.plan, "--plan")
+    from physics.puzzle import Puzzle, PuzzleError
+
     plan = load_plan(args.plan) if args.plan is not None else report_plan()
+    try:
+        puzzle = Puzzle(plan)
+    except PuzzleError as err:
+        raise UsageError(f"plan cannot be assembled by robots: {err}") from err
+    if args.picture is not None:
+        check_output_target(args.picture)
     for bond in plan.bonds:
         print(bond.equation)
     for s in plan.species:
         comp = " + ".join(f"{n}x{b}" for b, n in plan.composition[s].items())
         print(f"species {s}: {comp}")
     print("finals: " + ", ".join(plan.finals))
+    for t, faces in puzzle.faces.items():
+        print(f"piece {t}: side magnets {', '.join(faces)}")
+    for line in puzzle.describe():
+        print(line)
+    if args.picture is not None:
+        from physics.render import render_puzzle_images
+
+        kept: list[str] = []
+        with atomic_output_dir(args.picture, kept=kept) as tmp:
+            files = render_puzzle_images(tmp, puzzle)
+        print(f"wrote {len(files)} pictures to {args.picture}")
+        _print_kept(args.picture, kept)
     return 0
 
 

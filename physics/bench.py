@@ -80,7 +80,8 @@ class _Backend:
         events = self.world.step()
         for kind, _, q in events.locks:  # a held piece arms its outward face (CARRIED)
             if kind == "bar":
-                self.world.set_outward_face(q, self.world.puzzle.default_outward_face(self.world.piece_type(q)))
+                face = self.world.puzzle.default_outward_face(self.world.piece_type(q))
+                self.world.set_outward_face(q, face)
         self.ir = self.world.read_ir()
 
 

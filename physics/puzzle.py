@@ -410,7 +410,7 @@ class Puzzle:
                 return None
             bond = nxt[0]
             g = self.bonds[bond.name]
-            for i, side in enumerate(g.sides):
+            for side in g.sides:
                 if side.species == species and side.cell == cell:
                     return bond, side.face
             i = 0 if g.sides[0].species == species else 1
@@ -515,7 +515,10 @@ def _split(plan: AssemblyPlan, species: str, part: frozenset) -> dict[str, froze
             continue
         left = frozenset(chosen)
         right = part - left
-        if not (_connected({(x, y) for x, y, _ in left}) and _connected({(x, y) for x, y, _ in right})):
+        joined = _connected({(x, y) for x, y, _ in left}) and _connected(
+            {(x, y) for x, y, _ in right}
+        )
+        if not joined:
             continue
         if not _adjacent_pairs(left, right):
             continue
@@ -580,7 +583,9 @@ def _bond_cells(plan, cells, bond):
         rc = cells[r]
         shift = _place(rc, product, parts)
         if shift is None:
-            raise PuzzleError(f"bond {bond.name}: {r!r} does not fit in the shape of {bond.product!r}")
+            raise PuzzleError(
+                f"bond {bond.name}: {r!r} does not fit in the shape of {bond.product!r}"
+            )
         m = tuple(index[(c.col + shift[0], c.row + shift[1])] for c in rc)
         maps.append(m)
         parts.append(set(m))

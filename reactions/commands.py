@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from reactions.errors import ReactionsError, SolverError
-from reactions.network import load_network, network_from_dict, network_to_toml
+from reactions.network import ReactionNetwork, load_network, network_from_dict, network_to_toml
 from reactions.ssa import time_grid
 
 METHODS = ("ode", "ssa", "lna")
@@ -37,7 +37,53 @@ def _check_int(name: str, value: object, minimum: int) -> int:
     return int(value)
 
 
-def solve(method: str, network_path: Path, t_end: float, points: int, trajectories: int,
+MODELS = ("planned", "stochastic", "robot")
+"""Networks ``crn --plan`` builds: the plan's bonds (planned, stochastic) or its robots."""
+
+
+def network_from_plan(plan_path: Path, puzzles: int, model: str = "planned", robots: int = 4,
+                      arena_radius: float | None = None):  # fmt: skip
+    """The reaction network of a plan file, with rate constants from geometry.
+
+    Args:
+        plan_path: Plan TOML file (the same file a robot run reads).
+        puzzles: Puzzles' worth of base pieces.
+        model: ``planned`` (irreversible bonds), ``stochastic`` (reversible, bond
+            probability 0.5 and the robot simulation's default detachment rate)
+            or ``robot`` (robot-level: idle and carrying robots).
+        robots: Robots of the robot-level model.
+        arena_radius: Arena circumradius (m) for the encounter constants
+            (default: the report's arena).
+
+    Raises:
+        SolverError: an unknown model; PlanError: a bad plan file.
+    """
+    from reactions.builders import (
+        DEFAULT_CIRCUMRADIUS,
+        geometric_rates,
+        planned_network,
+        robot_network,
+        stochastic_network,
+    )
+    from reactions.plan import load_plan
+
+    if model not in MODELS:
+        raise SolverError(f"unknown model {model!r}; valid: {', '.join(MODELS)}")
+    plan = load_plan(plan_path)
+    k = geometric_rates(DEFAULT_CIRCUMRADIUS if arena_radius is None else float(arena_radius))
+    if model == "planned":
+        return planned_network(plan, puzzles, k["bond"])
+    if model == "stochastic":
+        return stochastic_network(plan, puzzles, 0.5, k["bond"], DEFAULT_DETACHMENT_RATE)
+    return robot_network(plan, puzzles, robots, k["pickup"], k["bond"])
+
+
+DEFAULT_DETACHMENT_RATE = 3.125e-4
+"""Detachment rate (1/s) of ``crn --plan --model stochastic``: the robot
+simulation's default (a mean bond life of 53 minutes)."""
+
+
+def solve(method: str, network_path, t_end: float, points: int, trajectories: int,
           seed: int) -> dict:  # fmt: skip
     """Validate the inputs and solve; returns times, species, mean, sd and run facts.
 
@@ -51,7 +97,7 @@ def solve(method: str, network_path: Path, t_end: float, points: int, trajectori
     times = time_grid(t_end, points)
     trajectories = _check_int("trajectories", trajectories, 1)
     seed = _check_int("seed", seed, 0)
-    net = load_network(network_path)
+    net = network_path if isinstance(network_path, ReactionNetwork) else load_network(network_path)
     start = time.perf_counter()
     facts: dict = {}
     if method == "ode":

@@ -50,7 +50,8 @@ def test_defaults_and_final_bond_never_breaks():
     s = StochasticStrategy(PUZZLE)
     assert s.name == "stochastic" and not s.pairs_robots
     assert s.bond_probability(BOND["1+2->5"]) == DEFAULT_BOND_PROB
-    assert s.detach_probability(BOND["5+6->7"]) == pytest.approx(DEFAULT_DETACH_RATE * CONTROL_STEP_S)
+    expected = DEFAULT_DETACH_RATE * CONTROL_STEP_S
+    assert s.detach_probability(BOND["5+6->7"]) == pytest.approx(expected)
     assert s.detach_probability(BOND["7+2->8"]) == 0.0
     assert s.pairing_bond("1", "2") is None
     assert s.accepts_piece("5") and not s.accepts_piece("8")

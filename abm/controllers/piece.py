@@ -314,7 +314,8 @@ class PieceController:
         self._holder, self._holder_msg, self._lock_turn = NO_ID, None, 0
         self._done = set()
         self._enter(new)
-        self._next = None if new is PS.NULL_STATE else self.puzzle.next_face(self.species, self.cell)
+        nxt = None if new is PS.NULL_STATE else self.puzzle.next_face(self.species, self.cell)
+        self._next = nxt
         face = None if self._next is None else self._next[1]
         self._side_ready = False  # the face that just locked is still armed ...
         return PieceCommand(outward_face=self._arm(face))  # ... unless a fresh one is

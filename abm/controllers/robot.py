@@ -367,7 +367,9 @@ class RobotController:
         bond = self.plan.bond_for(self.carried_type, self.partner_type)
         if bond is None:
             bond = self.plan.bond_producing(new_type)
-        keeps = bond is not None and self.strategy.keeps_product(self.carried_type, bond, self._role)
+        keeps = bond is not None and self.strategy.keeps_product(
+            self.carried_type, bond, self._role
+        )
         if not keeps:
             return self.detach_and_leave()
         self.carried_type, self.flipped, self.aim = new_type, False, 0.0

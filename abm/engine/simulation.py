@@ -27,6 +27,7 @@ import numpy as np
 from abm.controllers.io import Received
 from abm.engine.assemblies import AssemblyBook
 from abm.engine.bodies import BodyInterface, PlanConnectorRule
+from abm.engine.mechanism import Mechanism, MechanismContext
 from abm.engine.piece_agents import PieceAgents
 from abm.engine.radio import RadioFaults, RadioMedium
 from abm.engine.scheduler import CONTROL_STEP_MS, ControlClock
@@ -49,7 +50,7 @@ RELEASE_GRACE_MS = 10_000
 
 
 def _controller_factories(scenario: Scenario):
-    """The strategy and the robot and piece controller constructors (``abm.controllers.registry``)."""
+    """The strategy and the robot and piece controller constructors (the registry)."""
     from abm.controllers.registry import entry
     from abm.mechanisms.collision_bonding import strategy_params
 
@@ -167,7 +168,18 @@ class Simulation:
         (before the radio): the plug for fault injection and the stochastic
         strategy's bonding (issue 5). They draw from ``sim.agent_rng`` and log
         with ``sim.recorder.event(now_ms, "fault", ...)``."""
-        self.hooks = _mechanism_hooks(self)
+        self.context = MechanismContext(
+            scenario=scenario, plan=self.plan, puzzle=self.puzzle, strategy=self.strategy,
+            world=self.world, body=self.body, book=self.book, robots=self.robots,
+            pieces=self.pieces, radio=self.radio, recorder=self.recorder, clock=self.clock,
+            agent_rng=self.agent_rng, n_robots=R,
+        )  # fmt: skip
+        self.hooks: list[Mechanism] = _mechanism_hooks(self.context)
+
+    @property
+    def broken_robots(self) -> set[int]:
+        """Robots broken down by the faults mechanism (empty without faults)."""
+        return self.context.broken_robots
 
     # -- the control step ------------------------------------------------
     def step(self, k: int) -> bool:
@@ -376,17 +388,13 @@ class Simulation:
         self.world.close()
 
 
-def _mechanism_hooks(sim) -> list:
-    """Per-step mechanism hooks: collision bonding and faults (``abm/mechanisms/``);
-    empty for a planned run without faults.
-
-    Each hook has ``before_step(k, now)``, ``after_world(k, now, events)``
-    (before the events are handled), ``after_events(k, now)`` and ``summary()``.
-    """
+def _mechanism_hooks(context: MechanismContext) -> list[Mechanism]:
+    """The run's mechanisms: collision bonding and faults (``abm/mechanisms/``);
+    empty for a planned run without faults."""
     from abm.mechanisms.collision_bonding import StochasticAssembly
     from abm.mechanisms.faults import FaultInjector
 
-    hooks = (FaultInjector.attach(sim), StochasticAssembly.attach(sim))
+    hooks = (FaultInjector.attach(context), StochasticAssembly.attach(context))
     return [h for h in hooks if h is not None]
 
 

@@ -221,7 +221,7 @@ class StochasticAssembly:
         robots' states and breakdowns.
         """
         sim, book = self.sim, self.book
-        broken = getattr(sim, "broken_robots", ())
+        broken = sim.broken_robots
         key = (
             book.group_of,
             tuple(book.held.items()),

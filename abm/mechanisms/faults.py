@@ -102,7 +102,6 @@ class FaultInjector:
         self.stochastic = sim.strategy.bonds_on_contact
         brk_rng, self.magnet_rng = fault_rngs(sim.scenario.seed)
         self.q_magnet = f.magnet_failure_rate * CONTROL_STEP_S
-        sim.broken_robots = getattr(sim, "broken_robots", set())
         self.breakdowns: list[tuple[int, int]] = []
         if f.breakdown_rate > 0:
             t = brk_rng.exponential(1.0 / f.breakdown_rate, sim.n_robots)

@@ -162,7 +162,7 @@ def split_assembly(sim, k: int, split: Split, *, tell_controllers: bool) -> None
     if not tell_controllers:
         return
     book = sim.book
-    broken = getattr(sim, "broken_robots", set())
+    broken = sim.broken_robots
     for part, species in zip(split.groups, split.parts, strict=True):
         held = [q for q in sorted(part) if q in book.holder]
         if held:
