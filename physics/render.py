@@ -45,7 +45,7 @@ from physics.palette import (
     robot_state_colours,
     species_colours,
 )
-from physics.puzzle import FACES, PIECE_SIZE, PRODUCTS, face_frame, face_world
+from physics.puzzle import PIECE_SIZE, Puzzle, face_frame, face_world, report_puzzle
 from physics.robot import BAR_LENGTH, BODY_RADIUS
 from physics.scene import Scene
 
@@ -91,9 +91,9 @@ def _magnet_segments(scene: Scene) -> tuple[list[np.ndarray], list[str]]:
     locked = {(a, fa) for a, fa, _, _ in scene.side_links}
     locked |= {(b, fb) for _, _, b, fb in scene.side_links}
     segments, colours = [], []
-    for q, (t, pose) in enumerate(zip(scene.piece_types, scene.piece_poses, strict=True)):
+    for q, (faces, pose) in enumerate(zip(scene.piece_faces, scene.piece_poses, strict=True)):
         rot = _rot(pose[2])
-        for face in FACES.get(t, ()):
+        for face in faces:
             pos, axis = face_frame(face)
             mid = rot @ (pos - axis * PIECE_SIZE * 0.06) + pose[:2]
             tang = rot @ np.array([-axis[1], axis[0]]) * (MAGNET_LENGTH / 2)
@@ -178,11 +178,12 @@ def draw_scene(ax: Axes, scene: Scene, *, species: Sequence[str] = (),
                               facecolors=[MAGNET_COLOURS[s] for s in state],
                               edgecolors=ROBOT_EDGE, linewidths=0.5, zorder=8))  # fmt: skip
     if labels:
-        for t, pose in zip(scene.piece_types, poses, strict=True):
+        for t, faces, pose in zip(scene.piece_types, scene.piece_faces, poses, strict=True):
             rot = _rot(pose[2])
-            out.append(ax.text(pose[0], pose[1] - PIECE_SIZE * 0.3, t, ha="center", va="center",
-                               fontsize=8, color="w", weight="bold", zorder=9))  # fmt: skip
-            for face in FACES.get(t, ()):
+            corner = rot @ np.array([-0.3, -0.3]) * PIECE_SIZE + pose[:2]  # clear of face labels
+            out.append(ax.text(*corner, t, ha="center", va="center", fontsize=8, color="w",
+                               weight="bold", zorder=9))  # fmt: skip
+            for face in faces:
                 pos, axis = face_frame(face)
                 lp = rot @ (pos - axis * PIECE_SIZE * 0.25) + pose[:2]
                 out.append(ax.text(*lp, face, ha="center", va="center", fontsize=7, zorder=9))
@@ -369,18 +370,24 @@ def render_scene(scene: Scene, path: str | Path | None = None, size_px: int = 60
     return _finish(fig, path)
 
 
-def product_scene(species: str) -> Scene:
-    """A product (or a lone piece) laid out in its own frame, x along the chain, bonds locked."""
-    if species in PRODUCTS:
-        parts = [(t, np.array([slot * PIECE_SIZE, 0.0, yaw])) for t, slot, yaw in PRODUCTS[species]]
-    else:
-        parts = [(species, np.zeros(3))]
+def product_scene(species: str, puzzle: Puzzle | None = None) -> Scene:
+    """A species laid out in its own frame (``Puzzle.layout``), every bond locked.
+
+    Two pieces are bonded where a side magnet of one sits on a side magnet of
+    the other with opposed axes.
+    """
+    puzzle = puzzle if puzzle is not None else report_puzzle()
+    parts = puzzle.layout(species)
+    faces = [puzzle.faces[t] for t, _ in parts]
+    ends = [[(f, *face_world(pose, f)) for f in fs] for (_, pose), fs in zip(parts, faces,
+                                                                              strict=True)]
     links = []
-    for a in range(len(parts) - 1):  # neighbours along x bond by the faces that face each other
-        b = a + 1
-        fa = max(FACES[parts[a][0]], key=lambda f: face_world(parts[a][1], f)[1][0])
-        fb = min(FACES[parts[b][0]], key=lambda f: face_world(parts[b][1], f)[1][0])
-        links.append((a, fa, b, fb))
+    for a in range(len(parts)):
+        for b in range(a + 1, len(parts)):
+            for fa, pa, xa in ends[a]:
+                for fb, pb, xb in ends[b]:
+                    if np.hypot(*(pa - pb)) < 1e-6 and float(xa @ xb) < -0.99:
+                        links.append((a, fa, b, fb))
     n = len(parts)
     return Scene(
         arena_corners=np.zeros((0, 2)),
@@ -388,17 +395,12 @@ def product_scene(species: str) -> Scene:
         bar_armed=np.zeros(0, dtype=bool),
         bar_piece=np.zeros(0, dtype=np.int64),
         piece_types=tuple(t for t, _ in parts),
-        piece_poses=np.array([pose for _, pose in parts]),
+        piece_poses=np.array([pose for _, pose in parts]).reshape(-1, 3),
         armed_faces=(None,) * n,
+        piece_faces=tuple(faces),
         side_links=tuple(links),
         piece_species=(species,) * n,
     )
-
-
-def product_poses(species: str) -> list[tuple[str, np.ndarray]]:
-    """The (type, pose) of each piece of a product in the product frame (x along the chain)."""
-    scene = product_scene(species)
-    return list(zip(scene.piece_types, scene.piece_poses, strict=True))
 
 
 def _piece_figure(width_px: int, height_px: int) -> tuple[Figure, Axes]:
@@ -410,8 +412,24 @@ def _piece_figure(width_px: int, height_px: int) -> tuple[Figure, Axes]:
     return fig, ax
 
 
-def render_puzzle_images(out_dir: str | Path, species: Sequence[str] = ()) -> list[Path]:
-    """Write piece_1..4.png and product_5..8.png into ``out_dir``.
+def render_species(species: str, path: str | Path, puzzle: Puzzle | None = None) -> Path:
+    """Write one species' picture (a piece, or a product on its halo) to ``path``."""
+    puzzle = puzzle if puzzle is not None else report_puzzle()
+    scene = product_scene(species, puzzle)
+    xs, ys = scene.piece_poses[:, 0], scene.piece_poses[:, 1]
+    m = 0.04 if len(xs) == 1 else 0.035
+    w, h = float(np.ptp(xs)) + 2 * m, float(np.ptp(ys)) + 2 * m
+    fig, ax = _piece_figure(round(2400 * w), round(2400 * h))
+    ax.set_xlim(xs.min() - m, xs.max() + m)
+    ax.set_ylim(ys.min() - m, ys.max() + m)
+    draw_scene(ax, scene, species=puzzle.plan.species, labels=True)
+    _finish(fig, path)
+    return Path(path)
+
+
+def render_puzzle_images(out_dir: str | Path, puzzle: Puzzle | None = None) -> list[Path]:
+    """Write piece_<type>.png for each base type, product_<species>.png for each
+    product and ``puzzle.png`` (the first final) into ``out_dir``.
 
     Pieces are drawn in their type's colour, products on a halo in the
     product's colour, exactly as in the animation.
@@ -419,23 +437,13 @@ def render_puzzle_images(out_dir: str | Path, species: Sequence[str] = ()) -> li
     Returns:
         The files written.
     """
+    puzzle = puzzle if puzzle is not None else report_puzzle()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    species = tuple(species) or ("1", "2", "3", "4", *PRODUCTS)
-    written = []
-    for t in ("1", "2", "3", "4"):
-        fig, ax = _piece_figure(200, 200)
-        ax.set_xlim(-0.04, 0.04)
-        ax.set_ylim(-0.04, 0.04)
-        draw_scene(ax, product_scene(t), species=species, labels=True)
-        written.append(out_dir / f"piece_{t}.png")
-        _finish(fig, written[-1])
-    for s in PRODUCTS:
-        n = len(PRODUCTS[s])
-        fig, ax = _piece_figure(120 * n, 120)
-        ax.set_xlim(-0.035, (n - 1) * PIECE_SIZE + 0.035)
-        ax.set_ylim(-0.035, 0.035)
-        draw_scene(ax, product_scene(s), species=species, labels=True)
-        written.append(out_dir / f"product_{s}.png")
-        _finish(fig, written[-1])
+    plan = puzzle.plan
+    written = [render_species(t, out_dir / f"piece_{t}.png", puzzle) for t in plan.base_species]
+    for s in plan.species:
+        if s not in plan.base_species:
+            written.append(render_species(s, out_dir / f"product_{s}.png", puzzle))
+    written.append(render_species(plan.finals[0], out_dir / "puzzle.png", puzzle))
     return written

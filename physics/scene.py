@@ -24,9 +24,10 @@ class Scene:
         robot_poses: (x, y, heading) per robot, shape (R, 3).
         bar_armed: Whether each robot's bar magnet is armed, shape (R,).
         bar_piece: The piece each robot's bar magnet holds, -1 for none, shape (R,).
-        piece_types: Base type of each piece ("1".."4").
+        piece_types: Base type of each piece.
         piece_poses: (x, y, yaw) per piece, shape (P, 3).
         armed_faces: Each piece's armed side magnet, or None.
+        piece_faces: Each piece's side-magnet faces (its type's, from the puzzle).
         side_links: Each side bond once: (piece a, face a, piece b, face b), a < b.
         robot_states: Each robot's controller state (None: not known; drawn plain).
         piece_species: The species of each piece's assembly (None: its own type).
@@ -40,6 +41,7 @@ class Scene:
     piece_types: tuple[str, ...]
     piece_poses: np.ndarray
     armed_faces: tuple[str | None, ...]
+    piece_faces: tuple[tuple[str, ...], ...]
     side_links: tuple[tuple[int, str, int, str], ...] = ()
     robot_states: tuple[str, ...] | None = None
     piece_species: tuple[str, ...] | None = None

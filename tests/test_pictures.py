@@ -198,3 +198,16 @@ def test_gui_under_xvfb(tmp_path):
                env, wrap=["xvfb-run", "-a", "-s", "-screen 0 1024x768x24"])  # fmt: skip
     assert res.returncode == 0, res.stderr[-2000:]
     assert (out / "summary.json").exists()
+
+
+def test_another_plans_pieces_take_the_cycle_in_plan_order(tmp_path):
+    from physics.puzzle import Puzzle
+    from reactions.plan import load_plan
+
+    plan = load_plan(ROOT / "experiments" / "plans" / "ell.toml")
+    files = {p.stem: p for p in render_puzzle_images(tmp_path, Puzzle(plan))}
+    colours = palette.species_colours(plan.species)
+    for t in plan.base_species[:3]:
+        rgb = np.asarray(Image.open(files[f"piece_{t}"]).convert("RGB")).reshape(-1, 3).astype(int)
+        assert (np.abs(rgb - _rgb255(colours[t])).max(axis=1) <= 2).mean() > 0.2, t
+    assert colours[plan.base_species[0]] == palette.SPECIES_CYCLE[0]

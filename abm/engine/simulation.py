@@ -27,6 +27,7 @@ import numpy as np
 from abm.controllers.io import Received
 from abm.engine.assemblies import AssemblyBook
 from abm.engine.bodies import BodyInterface, PlanConnectorRule
+from abm.engine.mechanism import Mechanism, MechanismContext
 from abm.engine.piece_agents import PieceAgents
 from abm.engine.radio import RadioFaults, RadioMedium
 from abm.engine.scheduler import CONTROL_STEP_MS, ControlClock
@@ -49,27 +50,22 @@ RELEASE_GRACE_MS = 10_000
 
 
 def _controller_factories(scenario: Scenario):
-    """Robot and piece controller constructors for the scenario's strategy."""
-    from abm.controllers.piece import PieceController
-    from abm.controllers.robot import RobotController
-    from abm.controllers.strategy import make_strategy
+    """The strategy and the robot and piece controller constructors (the registry)."""
+    from abm.controllers.registry import entry
+    from abm.mechanisms.collision_bonding import strategy_params
 
-    if scenario.strategy == "stochastic":
-        from abm.controllers.stochastic import StochasticPieceController as PieceController
-        from abm.controllers.stochastic import StochasticRobotController as RobotController
-        from abm.mechanisms.collision_bonding import strategy_params
-
-        strategy = make_strategy("stochastic", scenario.plan, **strategy_params(scenario))
-    else:
-        strategy = make_strategy(scenario.strategy, scenario.plan)
+    parts = entry(scenario.strategy)
+    puzzle = scenario.puzzle
+    params = strategy_params(scenario) if parts.strategy.bonds_on_contact else {}
+    strategy = parts.strategy(puzzle, **params)
 
     def robot(r: int):
-        return RobotController(r, scenario.plan, strategy, stall_escape=scenario.stall_escape)
+        return parts.robot(r, scenario.plan, strategy, stall_escape=scenario.stall_escape)
 
     def piece(agent_id: int, piece_type: str):
-        return PieceController(agent_id, piece_type, scenario.plan)
+        return parts.piece(agent_id, piece_type, puzzle)
 
-    return robot, piece
+    return strategy, robot, piece
 
 
 class Simulation:
@@ -105,7 +101,8 @@ class Simulation:
         from physics.errors import PhysicsConfigError
 
         self.scenario = scenario
-        make_robot, make_piece = _controller_factories(scenario)
+        self.strategy, make_robot, make_piece = _controller_factories(scenario)
+        self.puzzle = scenario.puzzle
         seeds = np.random.SeedSequence(scenario.seed).spawn(4)
         world_rng, place_rng, radio_rng, self.agent_rng = (np.random.default_rng(s) for s in seeds)
         R, P = scenario.robots, scenario.n_pieces
@@ -127,10 +124,14 @@ class Simulation:
             self.piece_types,
             lambda p: self.book.species_of[p],
             lambda p: self.book.group_of[p],
-            _puzzle_face_pairs(self.plan),
+            self.puzzle.face_pairs(),
         )
         self.world = World(
-            arena, rng=world_rng, ir_noise=scenario.faults.ir_noise, connector_rule=self.rule,
+            arena,
+            rng=world_rng,
+            ir_noise=scenario.faults.ir_noise,
+            connector_rule=self.rule,
+            puzzle=self.puzzle,
             gui=gui,
         )
         try:
@@ -170,7 +171,18 @@ class Simulation:
         (before the radio): the plug for fault injection and the stochastic
         strategy's bonding (issue 5). They draw from ``sim.agent_rng`` and log
         with ``sim.recorder.event(now_ms, "fault", ...)``."""
-        self.hooks = _mechanism_hooks(self)
+        self.context = MechanismContext(
+            scenario=scenario, plan=self.plan, puzzle=self.puzzle, strategy=self.strategy,
+            world=self.world, body=self.body, book=self.book, robots=self.robots,
+            pieces=self.pieces, radio=self.radio, recorder=self.recorder, clock=self.clock,
+            agent_rng=self.agent_rng, n_robots=R,
+        )  # fmt: skip
+        self.hooks: list[Mechanism] = _mechanism_hooks(self.context)
+
+    @property
+    def broken_robots(self) -> set[int]:
+        """Robots broken down by the faults mechanism (empty without faults)."""
+        return self.context.broken_robots
 
     # -- the control step ------------------------------------------------
     def step(self, k: int) -> bool:
@@ -382,17 +394,13 @@ class Simulation:
         self.world.close()
 
 
-def _mechanism_hooks(sim) -> list:
-    """Per-step mechanism hooks: collision bonding and faults (``abm/mechanisms/``);
-    empty for a planned run without faults.
-
-    Each hook has ``before_step(k, now)``, ``after_world(k, now, events)``
-    (before the events are handled), ``after_events(k, now)`` and ``summary()``.
-    """
+def _mechanism_hooks(context: MechanismContext) -> list[Mechanism]:
+    """The run's mechanisms: collision bonding and faults (``abm/mechanisms/``);
+    empty for a planned run without faults."""
     from abm.mechanisms.collision_bonding import StochasticAssembly
     from abm.mechanisms.faults import FaultInjector
 
-    hooks = (FaultInjector.attach(sim), StochasticAssembly.attach(sim))
+    hooks = (FaultInjector.attach(context), StochasticAssembly.attach(context))
     return [h for h in hooks if h is not None]
 
 
@@ -412,18 +420,6 @@ def _paced(step):
 
 def _name(state) -> str:
     return getattr(state, "value", state)
-
-
-def _puzzle_face_pairs(plan):
-    """Bond name -> allowed face pairings from ``physics/puzzle.py`` (None: any faces)."""
-    try:
-        from physics import puzzle
-    except ImportError:  # pragma: no cover
-        return None
-    pairs = getattr(puzzle, "BOND_FACES", None)
-    if pairs is None:
-        return None
-    return {name: {(*a, *b)} for name, (a, b) in pairs.items()}
 
 
 def run_scenario(
