@@ -288,6 +288,7 @@ def legend_image(width_px: int, height_px: int, species: Sequence[str], base: Se
 def scene_figure(corners: np.ndarray, size_px: int = 600, *, legend: bool = False,
                  species: Sequence[str] = (), base: Sequence[str] = (),
                  states: Sequence[str] = (), raster_legend: bool = False,
+                 view: tuple[float, float, float] | None = None,
                  ) -> tuple[Figure, Axes]:  # fmt: skip
     """A figure with the arena, its scale bar and (optionally) the legend panel.
 
@@ -299,6 +300,8 @@ def scene_figure(corners: np.ndarray, size_px: int = 600, *, legend: bool = Fals
         raster_legend: draw the legend once into an image and show that (the
             animation: a legend of some thirty texts would otherwise be laid
             out again for every frame, most of a frame's drawing time).
+        view: ``(x, y, half width)`` of a close-up in metres (default: the
+            whole arena).
 
     Returns:
         ``(figure, arena axes)``; draw frames with :func:`draw_scene`.
@@ -312,9 +315,10 @@ def scene_figure(corners: np.ndarray, size_px: int = 600, *, legend: bool = Fals
     ax.axis("off")
     corners = np.asarray(corners, dtype=float)
     lim = float(np.hypot(*corners.T).max()) * 1.04
+    cx, cy, half = view if view is not None else (0.0, 0.0, lim)
     ax.add_patch(Polygon(corners, closed=True, fc=ARENA_FILL, ec=ARENA_EDGE, lw=3, zorder=0))
-    ax.set_xlim(-lim, lim)
-    ax.set_ylim(-lim, lim)
+    ax.set_xlim(cx - half, cx + half)
+    ax.set_ylim(cy - half, cy + half)
     draw_scale_bar(ax)
     if legend:
         if raster_legend:  # pixels placed as they are: no resampling per frame
@@ -350,7 +354,8 @@ def _finish(fig: Figure, path: str | Path | None) -> np.ndarray:
 def render_scene(scene: Scene, path: str | Path | None = None, size_px: int = 600, *,
                  legend: bool = False, species: Sequence[str] = (),
                  base: Sequence[str] = ("1", "2", "3", "4"),
-                 states: Sequence[str] = ()) -> np.ndarray:  # fmt: skip
+                 states: Sequence[str] = (),
+                 view: tuple[float, float, float] | None = None) -> np.ndarray:  # fmt: skip
     """A top-down RGB image of a scene, shape (size_px, width, 3); saved if ``path``.
 
     Args:
@@ -361,9 +366,10 @@ def render_scene(scene: Scene, path: str | Path | None = None, size_px: int = 60
         species: the plan's species (colours and the legend's assemblies).
         base: the base piece types (the legend's pieces).
         states: robot states for the legend.
+        view: ``(x, y, half width)`` of a close-up in metres (default: the arena).
     """
     fig, ax = scene_figure(scene.arena_corners, size_px, legend=legend, species=species,
-                           base=base, states=states)  # fmt: skip
+                           base=base, states=states, view=view)  # fmt: skip
     draw_scene(ax, scene, species=species)
     if scene.time_s is not None:
         time_label(ax).set_text(format_time(scene.time_s))

@@ -3,8 +3,9 @@
 ``python -m abm.outputs.gallery docs/img`` writes the puzzle's pieces and
 products (``physics.render.render_puzzle_images``), the report's scenario at
 its start (``world_4_robots.png``) and one frame of its animation
-(``animation_frame.png``: the first of the busiest frames, see :func:`_busy`),
-each in the palette of ``abm/outputs/palette.py``.
+(``animation_frame.png``: the first of the busiest frames, see :func:`_busy`,
+and ``animation_closeup.png``, the same around its held pieces), each in the
+palette of ``abm/outputs/palette.py``.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from physics.scene import Scene
 
 FRAME_SIZE_PX = 560
 """Side of the arena panel of the world pictures (as in the animation)."""
+CLOSEUP_HALF_M = 0.3
+"""Half width of the close-up of that frame, centred on its held pieces (m)."""
 
 
 def _busy(frame: Scene) -> tuple:
@@ -48,6 +51,10 @@ def write_gallery(out_dir: str | Path, scenario: Scenario | None = None) -> list
         best = max(frames, key=_busy)
         written.append(out_dir / "animation_frame.png")
         render_scene(best, written[-1], FRAME_SIZE_PX, **legend)
+        held = best.bar_piece[best.bar_piece >= 0]
+        centre = best.piece_poses[held, :2].mean(axis=0) if len(held) else (0.0, 0.0)
+        written.append(out_dir / "animation_closeup.png")
+        render_scene(best, written[-1], FRAME_SIZE_PX, view=(*centre, CLOSEUP_HALF_M), **legend)
     finally:
         sim.close()
     return written
