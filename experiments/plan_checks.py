@@ -1,8 +1,8 @@
 """Acceptance checks of the shipped plans in the robot simulation.
 
 ``python -m experiments.plan_checks [--seeds 10] [--duration 1800] [PLAN ...]`` runs
-every shipped plan (``experiments/plans/*.toml``) with both strategies, as many
-robots as the plan needs and one puzzle's worth of pieces, and prints one line
+every shipped plan (``experiments/plans/*.toml``) with both strategies (the
+populations of :func:`population`), and prints one line
 per (plan, strategy): completed seeds, median completion time and bonds formed.
 Every run checks that its bonds are all in the plan and that the base pieces
 are conserved at every sample (species.csv).
@@ -46,12 +46,26 @@ def check_run(plan: AssemblyPlan, summary: dict) -> list[str]:
     return problems
 
 
+STOCHASTIC_PUZZLES = 3
+"""Puzzles' worth of the stochastic runs: bonds form only where carried loads touch,
+so a lone puzzle's few carriers may wander for minutes without meeting."""
+
+
+def population(plan: AssemblyPlan, strategy: str) -> tuple[int, dict[str, int]]:
+    """Robots and pieces of a check: one puzzle's worth with the robots it needs
+    (planned); three puzzles' worth and twice the robots (stochastic)."""
+    if strategy == "planned":
+        return robots_needed(plan), plan.puzzles_worth(1)
+    return 2 * robots_needed(plan), plan.puzzles_worth(STOCHASTIC_PUZZLES)
+
+
 def run_plan(path: Path, strategy: str, seeds: range, duration_s: float) -> dict:
     """Run one plan over ``seeds``; returns counts and completion times."""
     plan = load_plan(path)
     done, times, bonded, problems = 0, [], 0, []
+    robots, pieces = population(plan, strategy)
     for seed in seeds:
-        sc = Scenario(robots=robots_needed(plan), pieces=plan.puzzles_worth(1), plan=plan,
+        sc = Scenario(robots=robots, pieces=pieces, plan=plan,
                       strategy=strategy, seed=seed, duration_s=duration_s)  # fmt: skip
         s = run_scenario(sc, None, plot=False)
         problems += check_run(plan, s)
@@ -76,8 +90,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     names = args.plans or sorted(p.stem for p in plans_dir().glob("*.toml"))
     bad = 0
-    for name in names:
-        for strategy in args.strategies.split(","):
+    for strategy in args.strategies.split(","):
+        for name in names:
             seeds = range(args.first_seed, args.first_seed + args.seeds)
             r = run_plan(plans_dir() / f"{name}.toml", strategy, seeds, args.duration)
             med = "-" if r["median_s"] is None else f"{r['median_s']:.0f} s"
