@@ -17,6 +17,7 @@ import argparse
 import multiprocessing
 import os
 import re
+import signal
 import sys
 import threading
 import time
@@ -134,7 +135,13 @@ def _run_pool(tasks: list[ReplicateTask], workers: int) -> Iterator[ReplicateRes
                                    initializer=_pool_worker_init, initargs=(os.getpid(),))
     finished = False
     try:
-        pending = {executor.submit(run_replicate, task) for task in tasks}
+        # Workers start with SIGINT ignored (inherited), so a Ctrl-C to the whole
+        # process group reaches only this process, which stops the pool.
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            pending = {executor.submit(run_replicate, task) for task in tasks}
+        finally:
+            signal.signal(signal.SIGINT, previous)
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
             for future in done:

@@ -24,16 +24,16 @@ def _one_line_error(capsys, argv):
     ("argv", "fragment"),
     [
         ([], "a command is required"),
-        (["run", "--robots", "x", "--out", "o"], "--robots must be an integer >= 1, got 'x'"),
-        (["run", "--robots", "0", "--out", "o"], "--robots must be an integer >= 1, got 0"),
-        (["run", "--puzzles", "-1", "--out", "o"], "--puzzles must be an integer >= 0"),
-        (["run", "--duration", "0", "--out", "o"], "--duration must be a finite number > 0"),
-        (["run", "--bond-prob", "1.5", "--out", "o"], "probability in [0, 1]"),
+        (["run", "--robots", "x", "--out", "o"], "integer in [1, 256], got 'x'"),
+        (["run", "--robots", "0", "--out", "o"], "--robots must be an integer in [1, 256], got 0"),
+        (["run", "--puzzles", "-1", "--out", "o"], "--puzzles must be an integer in [0, 1024]"),
+        (["run", "--duration", "0", "--out", "o"], "--duration must be a finite number in [0.032"),
+        (["run", "--bond-prob", "1.5", "--out", "o"], "finite number in [0, 1]"),
         (["run"], "--out"),
         (["bench", "nothing"], "unknown bench target 'nothing'"),
         (["bench", "physics", "--sizes", "a,b"], "--sizes must be comma-separated"),
         (["nonsense"], "invalid choice"),
-        (["plan", "--plan", "/no/such/plan.toml"], "cannot read plan file"),
+        (["plan", "--plan", "/no/such/plan.toml"], "'/no/such/plan.toml' does not exist"),
     ],
 )
 def test_bad_input_is_one_line_exit_2(capsys, tmp_path, argv, fragment):
