@@ -185,12 +185,24 @@ def connect_scheduler(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Any
     except ImportError:
         raise ConfigError("--scheduler needs dask[distributed]: pip install "
                           "'swarm-assembly[dask]'") from None
+    _quiet_dask_logs()
     try:
         return Client(address, timeout=timeout_s, set_as_default=False)
     except (OSError, TimeoutError, ValueError) as err:
         reason = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise ConfigError(f"scheduler {address!r} is unreachable within {timeout_s:g} s: "
                           f"{reason}") from None
+
+
+def _quiet_dask_logs() -> None:
+    """Silence Dask's loggers in this process: the sweep reports a lost scheduler
+    or worker in one line of its own (the scheduler and workers keep their logs)."""
+    import logging
+
+    for name in [*logging.root.manager.loggerDict, "distributed", "tornado", "asyncio"]:
+        if name in ("distributed", "tornado", "asyncio") or name.startswith(
+                ("distributed.", "tornado.")):
+            logging.getLogger(name).setLevel(logging.CRITICAL + 1)
 
 
 def _lost_scheduler(address: str, why: str) -> ResumableError:
@@ -209,7 +221,7 @@ def _worker_count(client: Any) -> int | None:
 
 
 def _run_dask(tasks: list[ReplicateTask], client: Any, fingerprint: str,
-              no_workers_timeout_s: float = NO_WORKERS_TIMEOUT_S) -> Iterator[ReplicateResult]:
+              no_workers_timeout_s: float | None = None) -> Iterator[ReplicateResult]:
     """Run replicates on Dask; yield each result as it finishes.
 
     A replicate whose worker dies is rescheduled by Dask on another worker;
@@ -220,6 +232,8 @@ def _run_dask(tasks: list[ReplicateTask], client: Any, fingerprint: str,
     """
     from distributed import KilledWorker
 
+    if no_workers_timeout_s is None:
+        no_workers_timeout_s = NO_WORKERS_TIMEOUT_S
     address = client.scheduler.address
     by_key = {}
     futures = []
