@@ -419,3 +419,22 @@ def test_bad_input_through_the_installed_command(case, case_root):
     elapsed = time.monotonic() - start
     _check(case, done.returncode, done.stderr, elapsed, before, _snapshot(case_root))
     assert "pybullet build time" not in done.stderr
+
+
+NET_FILE = NETWORK
+
+
+def test_rerun_into_a_used_folder_names_the_earlier_files(tmp_path, capsys):
+    network = tmp_path / "net.toml"
+    network.write_text(NET_FILE)
+    out = tmp_path / "out"
+    common = ["--network", str(network), "--t-end", "1", "--points", "3", "--out", str(out)]
+    assert main(["crn", "ode", *common]) == 0
+    assert "note:" not in capsys.readouterr().out
+    mask = os.umask(0)
+    os.umask(mask)
+    assert out.stat().st_mode & 0o777 == 0o777 & ~mask, "not the usual permissions"
+    assert main(["crn", "lna", *common]) == 0
+    stdout = capsys.readouterr().out
+    assert "note:" in stdout and "ode.png" in stdout
+    assert (out / "ode.png").exists() and (out / "lna.png").exists()
