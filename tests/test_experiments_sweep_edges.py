@@ -3,7 +3,10 @@ damaged parts found on resume, malformed scheduler addresses."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import pandas as pd
 import pytest
@@ -87,3 +90,24 @@ def test_malformed_scheduler_address_is_one_line_within_a_second(tmp_path, capsy
     assert status == 2
     assert err.count("\n") == 1 and address in err and "tcp://HOST:PORT" in err
     assert not (tmp_path / "out").exists()
+
+
+EXE = str(Path(sys.executable).with_name("swarm-assembly"))
+
+
+def test_stderr_of_a_run_holds_nothing_from_pybullet(tmp_path):
+    run = subprocess.run([EXE, "run", "--duration", "1", "--quiet", "--no-plot", "--out",
+                          str(tmp_path / "run")], capture_output=True, text=True, timeout=120,
+                         check=False)
+    assert run.returncode == 0 and run.stderr == "", run.stderr
+
+
+@pytest.mark.slow
+def test_stderr_of_an_abm_sweep_on_a_pool_holds_nothing(tmp_path):
+    config = tmp_path / "abm.toml"
+    config.write_text('kind = "abm"\nreplicates = 2\n[base]\nduration_s = 1.0\n')
+    sweep = subprocess.run([EXE, "sweep", str(config), "--out", str(tmp_path / "sweep"),
+                            "--workers", "2", "--quiet"], capture_output=True, text=True,
+                           timeout=300, check=False)
+    assert sweep.returncode == 0 and sweep.stderr == "", sweep.stderr
+    assert "2 runs, 2 ok, 0 failed" in sweep.stdout
