@@ -3,7 +3,7 @@
 Subcommands:
 
 * ``run``: the agent-based simulation (the report's scenario by default);
-* ``crn``: a reaction network by ODE, SSA or LNA;
+* ``crn``: a reaction network by ODE, SSA or LNA, or its export to SBML / TOML;
 * ``sweep``: a grid of scenarios crossed with replicates, local or on Dask;
 * ``report``: one offline HTML page from a results folder;
 * ``bench``: the benchmarks of the reaction, physics and robot layers;
@@ -155,18 +155,22 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     run.add_argument("--out", type=_path("--out"), required=True, help="output folder")
 
-    crn = sub.add_parser("crn", help="solve a reaction network (ODE, SSA or LNA)")
-    crn.add_argument("method", help="ode, ssa or lna")
-    crn.add_argument("--network", type=_path("--network"), required=True, help="network TOML file")
+    crn = sub.add_parser("crn", help="solve a reaction network (ODE, SSA or LNA), or export it")
+    crn.add_argument("method", help="ode, ssa or lna; or export (write --sbml and/or --toml)")
+    crn.add_argument("--network", type=_path("--network"), required=True,
+                     help="network file: TOML, or SBML (.xml, .sbml)")
     crn.add_argument("--t-end", type=bounded_float("--t-end", 0.0, limits.MAX_T_END_S,
                                                    low_open=True, unit="s"),
-                     required=True, help="end time, s")
+                     help="end time, s (ode, ssa, lna)")
     crn.add_argument("--points", type=bounded_int("--points", limits.MIN_POINTS,
-                                                  limits.MAX_POINTS), required=True)
+                                                  limits.MAX_POINTS),
+                     help="output times, 0 to T (ode, ssa, lna)")
     crn.add_argument("--trajectories", default=1000,
                      type=bounded_int("--trajectories", 1, limits.MAX_TRAJECTORIES))
     crn.add_argument("--seed", type=seed, default=0)
-    crn.add_argument("--out", type=_path("--out"), required=True, help="output folder")
+    crn.add_argument("--out", type=_path("--out"), help="output folder (ode, ssa, lna)")
+    crn.add_argument("--sbml", type=_path("--sbml"), help="export: SBML file to write")
+    crn.add_argument("--toml", type=_path("--toml"), help="export: network TOML file to write")
 
     sweep = sub.add_parser("sweep", help="a parameter grid crossed with replicates")
     sweep.add_argument("config", type=_path("sweep config"), help="sweep TOML file")
@@ -233,8 +237,22 @@ def _print_kept(out: Path, kept: list[str]) -> None:
 def _cmd_crn(args: argparse.Namespace) -> int:
     from reactions.commands import METHODS, solve, write_crn
 
+    if args.method == "export":
+        return _cmd_crn_export(args)
     if args.method not in METHODS:
-        raise UsageError(f"unknown crn method {args.method!r}; valid: {', '.join(METHODS)}")
+        raise UsageError(
+            f"unknown crn method {args.method!r}; valid: {', '.join(METHODS)}, export"
+        )
+    given = [f"--{n}" for n in ("sbml", "toml") if getattr(args, n) is not None]
+    if given:
+        raise UsageError(f"swarm-assembly crn {args.method}: {', '.join(given)} only with export")
+    missing = [f"--{n.replace('_', '-')}" for n in ("t_end", "points", "out")
+               if getattr(args, n) is None]  # fmt: skip
+    if missing:
+        raise UsageError(
+            f"swarm-assembly crn {args.method}: the following arguments are required: "
+            + ", ".join(missing)
+        )
     read_input_file(args.network, "--network")
     check_output_target(args.out)
     result = solve(args.method, args.network, args.t_end, args.points, args.trajectories,
@@ -244,6 +262,22 @@ def _cmd_crn(args: argparse.Namespace) -> int:
         write_crn(result, args.method, args.network, tmp)
     print(f"{args.method}: wrote moments.csv, summary.json and the plot to {args.out}")
     _print_kept(args.out, kept)
+    return 0
+
+
+def _cmd_crn_export(args: argparse.Namespace) -> int:
+    """``crn export``: the network file as SBML (``--sbml``) and/or TOML (``--toml``)."""
+    from reactions.commands import export_network
+
+    unused = [f"--{n.replace('_', '-')}" for n in ("t_end", "points", "out")
+              if getattr(args, n) is not None]  # fmt: skip
+    if unused:
+        raise UsageError(
+            f"swarm-assembly crn export: {', '.join(unused)} not used; export writes --sbml "
+            "and/or --toml"
+        )
+    written = export_network(args.network, sbml=args.sbml, toml=args.toml)
+    print("export: wrote " + ", ".join(str(p) for p in written))
     return 0
 
 
