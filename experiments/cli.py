@@ -253,7 +253,7 @@ def _cmd_crn(args: argparse.Namespace) -> int:
             f"swarm-assembly crn {args.method}: the following arguments are required: "
             + ", ".join(missing)
         )
-    read_input_file(args.network, "--network")
+    read_input_file(args.network, "--network", fmt="network")
     check_output_target(args.out)
     result = solve(args.method, args.network, args.t_end, args.points, args.trajectories,
                    args.seed)
@@ -276,6 +276,7 @@ def _cmd_crn_export(args: argparse.Namespace) -> int:
             f"swarm-assembly crn export: {', '.join(unused)} not used; export writes --sbml "
             "and/or --toml"
         )
+    read_input_file(args.network, "--network", fmt="network")
     written = export_network(args.network, sbml=args.sbml, toml=args.toml)
     print("export: wrote " + ", ".join(str(p) for p in written))
     return 0

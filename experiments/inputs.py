@@ -27,6 +27,10 @@ MAX_INPUT_BYTES = 1 << 20
 """Largest input file read (1 MiB): configs, plans and networks are a few kB."""
 
 
+SBML_SUFFIXES = (".xml", ".sbml")
+"""Suffixes of network files read as SBML."""
+
+
 class InputError(ExperimentError):
     """An input file that cannot be used (one line, exit status 2)."""
 
@@ -37,17 +41,20 @@ def read_input_file(path: Path | str, option: str, fmt: str = "toml") -> Any:
     Args:
         path: The file.
         option: How the command line names it (``--config``, ``sweep config``).
-        fmt: ``"toml"`` or ``"json"``.
+        fmt: ``"toml"``, ``"json"``, or ``"network"`` (SBML by suffix ``.xml``
+            / ``.sbml`` or XML content, left to the network loader to parse;
+            TOML otherwise).
 
     Returns:
-        The parsed document.
+        The parsed document (the text, for an SBML network).
 
     Raises:
         InputError: if the file is missing, not a regular file, too large, not
             UTF-8, or does not parse; the message names the file.
     """
     text = str(path)
-    valid = f"valid: a UTF-8 {fmt.upper()} file"
+    label = "TOML or SBML" if fmt == "network" else fmt.upper()
+    valid = f"valid: a UTF-8 {label} file"
     if not text.strip():
         raise InputError(f"{option} {text!r} is empty; {valid}")
     try:
@@ -63,7 +70,7 @@ def read_input_file(path: Path | str, option: str, fmt: str = "toml") -> Any:
         raise InputError(f"{option} {text!r} is not a regular file; {valid}")
     if info.st_size > MAX_INPUT_BYTES:
         raise InputError(f"{option} {text!r} has {info.st_size} bytes; "
-                         f"valid: a {fmt.upper()} file of at most {MAX_INPUT_BYTES} bytes")
+                         f"valid: a {label} file of at most {MAX_INPUT_BYTES} bytes")
     try:
         data = Path(text).read_bytes()
     except OSError as err:
@@ -75,6 +82,10 @@ def read_input_file(path: Path | str, option: str, fmt: str = "toml") -> Any:
     except UnicodeDecodeError as err:
         raise InputError(f"{option} {text!r} is not UTF-8 text (byte {err.start}: "
                          f"{data[err.start:err.start + 1]!r}); {valid}") from None
+    if fmt == "network":
+        if Path(text).suffix.lower() in SBML_SUFFIXES or decoded.lstrip().startswith("<"):
+            return decoded
+        fmt = "toml"
     try:
         return tomllib.loads(decoded) if fmt == "toml" else json.loads(decoded)
     except (tomllib.TOMLDecodeError, json.JSONDecodeError, RecursionError) as err:
