@@ -106,7 +106,7 @@ def check_number(key: str, value, name: str | None = None):
 
 @dataclass(frozen=True)
 class Faults:
-    """Fault injection (issue 5), all off by default.
+    """Fault injection, all off by default.
 
     Attributes:
         packet_loss: Probability that a radio packet is lost (per receiver).

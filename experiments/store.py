@@ -46,15 +46,21 @@ def part_name(run: int) -> str:
 
 def _write_parquet(frame: pd.DataFrame, path: Path) -> None:
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    frame.to_parquet(tmp, index=False)
-    os.replace(tmp, path)
+    try:
+        frame.to_parquet(tmp, index=False)
+        os.replace(tmp, path)
+    finally:  # interrupted (Ctrl-C, SIGTERM) or failed: no stray temporary file
+        tmp.unlink(missing_ok=True)
 
 
 def _write_json(data: Any, path: Path) -> None:
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")
-    tmp.write_text(json.dumps(data, indent=2, sort_keys=True, default=str) + "\n",
-                   encoding="utf-8")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(json.dumps(data, indent=2, sort_keys=True, default=str) + "\n",
+                       encoding="utf-8")
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 class SweepStore:
@@ -110,6 +116,8 @@ class SweepStore:
                         meta_path)
         for stale in self.parts.glob(".tmp-*"):
             shutil.rmtree(stale, ignore_errors=True)
+        for stale in self.out_dir.glob(".*.tmp"):  # of a consolidation killed outright
+            stale.unlink(missing_ok=True)
 
     def part_problem(self, run: int) -> str | None:
         """Why the stored part of run ``run`` is unusable, or None if it is whole."""
