@@ -253,7 +253,7 @@ def _cmd_crn(args: argparse.Namespace) -> int:
             f"swarm-assembly crn {args.method}: the following arguments are required: "
             + ", ".join(missing)
         )
-    read_input_file(args.network, "--network")
+    _check_network_file(args.network)
     check_output_target(args.out)
     result = solve(args.method, args.network, args.t_end, args.points, args.trajectories,
                    args.seed)
@@ -263,6 +263,19 @@ def _cmd_crn(args: argparse.Namespace) -> int:
     print(f"{args.method}: wrote moments.csv, summary.json and the plot to {args.out}")
     _print_kept(args.out, kept)
     return 0
+
+
+def _check_network_file(path: Path) -> None:
+    """One-line errors for a missing, unreadable or (TOML) unparsable network file.
+
+    SBML files (see :func:`reactions.sbml.is_sbml`) get the file checks here
+    and are validated by libsbml when the network loads.
+    """
+    from reactions.sbml import is_sbml
+
+    text = read_input_file(path, "--network", fmt="text", kind="TOML or SBML")
+    if not is_sbml(Path(path), text[:200]):
+        read_input_file(path, "--network")
 
 
 def _cmd_crn_export(args: argparse.Namespace) -> int:
@@ -276,6 +289,7 @@ def _cmd_crn_export(args: argparse.Namespace) -> int:
             f"swarm-assembly crn export: {', '.join(unused)} not used; export writes --sbml "
             "and/or --toml"
         )
+    _check_network_file(args.network)
     written = export_network(args.network, sbml=args.sbml, toml=args.toml)
     print("export: wrote " + ", ".join(str(p) for p in written))
     return 0

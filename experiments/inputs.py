@@ -31,13 +31,16 @@ class InputError(ExperimentError):
     """An input file that cannot be used (one line, exit status 2)."""
 
 
-def read_input_file(path: Path | str, option: str, fmt: str = "toml") -> Any:
+def read_input_file(path: Path | str, option: str, fmt: str = "toml",
+                    kind: str | None = None) -> Any:  # fmt: skip
     """Read and parse an input file, or fail with one line.
 
     Args:
         path: The file.
         option: How the command line names it (``--config``, ``sweep config``).
-        fmt: ``"toml"`` or ``"json"``.
+        fmt: ``"toml"`` or ``"json"``; or ``"text"``: every check but the parse
+            (the decoded text is returned, for formats parsed elsewhere, e.g. SBML).
+        kind: How the messages name a valid file (default: the format).
 
     Returns:
         The parsed document.
@@ -47,7 +50,7 @@ def read_input_file(path: Path | str, option: str, fmt: str = "toml") -> Any:
             UTF-8, or does not parse; the message names the file.
     """
     text = str(path)
-    valid = f"valid: a UTF-8 {fmt.upper()} file"
+    valid = f"valid: a UTF-8 {kind or fmt.upper()} file"
     if not text.strip():
         raise InputError(f"{option} {text!r} is empty; {valid}")
     try:
@@ -63,7 +66,7 @@ def read_input_file(path: Path | str, option: str, fmt: str = "toml") -> Any:
         raise InputError(f"{option} {text!r} is not a regular file; {valid}")
     if info.st_size > MAX_INPUT_BYTES:
         raise InputError(f"{option} {text!r} has {info.st_size} bytes; "
-                         f"valid: a {fmt.upper()} file of at most {MAX_INPUT_BYTES} bytes")
+                         f"valid: a {kind or fmt.upper()} file of at most {MAX_INPUT_BYTES} bytes")
     try:
         data = Path(text).read_bytes()
     except OSError as err:
@@ -75,6 +78,8 @@ def read_input_file(path: Path | str, option: str, fmt: str = "toml") -> Any:
     except UnicodeDecodeError as err:
         raise InputError(f"{option} {text!r} is not UTF-8 text (byte {err.start}: "
                          f"{data[err.start:err.start + 1]!r}); {valid}") from None
+    if fmt == "text":
+        return decoded
     try:
         return tomllib.loads(decoded) if fmt == "toml" else json.loads(decoded)
     except (tomllib.TOMLDecodeError, json.JSONDecodeError, RecursionError) as err:

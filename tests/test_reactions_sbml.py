@@ -252,7 +252,10 @@ def test_bad_sbml_is_one_line_exit_2_nothing_written(case, tmp_path, capsys):
         (["crn", "export", "--network", "{net}", "--out", "{tmp}/o"], "--out not used"),
         (["crn", "ode", "--network", "{net}", "--sbml", "{tmp}/x.xml"], "--sbml only with export"),
         (["crn", "ode", "--network", "{net}", "--points", "3"], "required: --t-end, --out"),
-        (["crn", "export", "--network", "{tmp}/missing.xml", "--sbml", "{tmp}/x.xml"], "not found"),
+        (
+            ["crn", "export", "--network", "{tmp}/missing.xml", "--sbml", "{tmp}/x.xml"],
+            "does not exist; valid: a UTF-8 TOML or SBML file",
+        ),
     ],
 )
 def test_export_usage_errors(argv, match, tmp_path, capsys):
