@@ -51,10 +51,12 @@ from reactions.plan import AssemblyPlan, load_plan, report_plan
 STRATEGIES = STRATEGY_NAMES
 _REPORT_PIECES = {"1": 1, "2": 2, "3": 1, "4": 1}
 
-MAX_ROBOTS = 256
-"""Most robots a run may have: beyond, set-up alone takes minutes of silence."""
-MAX_PIECES = 1024
-"""Most pieces (all types together) a run may have."""
+MAX_ROBOTS = 10_000
+"""Most robots a run may have: the largest population of ``bench abm`` (a run of
+that size runs slower than real time and shows its progress bar)."""
+MAX_PIECES = 12_500
+"""Most pieces (all types together) a run may have: 1.25 pieces per robot at
+:data:`MAX_ROBOTS`, the benchmarks' density."""
 MAX_DURATION_S = 1e6
 """Longest simulated time, s (11.6 days): far beyond any experiment, and
 representable in whole milliseconds."""
