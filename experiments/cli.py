@@ -295,7 +295,7 @@ def _crn_source(args: argparse.Namespace):
         stray = [f for f, v in (("--puzzles", args.puzzles),) if v is not None]
         if stray:
             raise UsageError(f"crn: {', '.join(stray)} only with --plan")
-        read_input_file(args.network, "--network")
+        read_input_file(args.network, "--network", fmt="network")
         return args.network
     if args.model not in MODELS:
         raise UsageError(f"--model {args.model!r} is unknown; valid: {', '.join(MODELS)}")
@@ -316,6 +316,7 @@ def _cmd_crn_export(args: argparse.Namespace) -> int:
             f"swarm-assembly crn export: {', '.join(unused)} not used; export writes --sbml "
             "and/or --toml"
         )
+    read_input_file(args.network, "--network", fmt="network")
     written = export_network(args.network, sbml=args.sbml, toml=args.toml)
     print("export: wrote " + ", ".join(str(p) for p in written))
     return 0
