@@ -31,17 +31,20 @@ def test_toml_and_overrides(tmp_path):
 
 def test_pieces_table(tmp_path):
     cfg = tmp_path / "s.toml"
-    cfg.write_text('[pieces]\n"1" = 2\n"2" = 4\n')
+    cfg.write_text('[pieces]\n"1" = 2\n"2" = 4\n"3" = 1\n')
+    with pytest.raises(ScenarioError, match=r"make no final product: no pieces of \['4'\]"):
+        Scenario.from_toml(cfg)
+    cfg.write_text('[pieces]\n"1" = 2\n"2" = 4\n"3" = 1\n"4" = 2\n')
     s = Scenario.from_toml(cfg)
-    assert dict(s.pieces) == {"1": 2, "2": 4, "3": 0, "4": 0} and s.possible == 0
+    assert dict(s.pieces) == {"1": 2, "2": 4, "3": 1, "4": 2} and s.possible == 1
 
 
 @pytest.mark.parametrize(
     ("text", "needle"),
     [
         ("robotz = 3", "unknown scenario keys ['robotz']"),
-        ("robots = 0", "robots=0 is invalid; valid: an integer in [1, 256]"),
-        ("robots = 100000", "robots=100000 is invalid; valid: an integer in [1, 256]"),
+        ("robots = 0", "robots=0 is invalid; valid: an integer in [1, 10000]"),
+        ("robots = 100000", "robots=100000 is invalid; valid: an integer in [1, 10000]"),
         ("duration_s = 1e308", "duration_s=1e+308 is invalid"),
         ("duration_s = inf", "duration_s=inf is invalid"),
         ("[faults]\ndirection_noise = nan", "faults.direction_noise=nan"),

@@ -76,6 +76,7 @@ def test_load_plan_from_toml(tmp_path):
         '[plan]\nbase = ["1", "2", "3", "4"]\n'
         'bonds = ["1 + 2 -> 5", "3 + 4 -> 6", "5 + 6 -> 7", "7 + 2 -> 8"]\n'
         '[composition]\n"8" = { "1" = 1, "2" = 2, "3" = 1, "4" = 1 }\n'
+        '[layout]\n"8" = ["1 2 3 4", ". 2 . ."]\n'
     )
     assert load_plan(path) == report_plan()
     round_trip = plan_from_dict(report_plan().to_dict())
