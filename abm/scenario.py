@@ -1,34 +1,20 @@
 """Scenarios: what a run simulates (populations, arena, strategy, duration, seed).
 
-A scenario is plain, validated data; :func:`abm.engine.simulation.run_scenario` runs
-any of them. The defaults are the report's scenario: 4 robots, pieces
-1, 2, 3, 4, 2 (one puzzle's worth), the planned strategy, seed 0, 20 minutes.
+A scenario is plain, validated data; :func:`abm.run` runs any of them. The
+defaults are the report's scenario: 4 robots, pieces 1, 2, 3, 4, 2 (one
+puzzle's worth), the planned strategy, seed 0, 20 minutes.
 
-TOML layout (every key optional; unknown keys are an error)::
+Every key of the TOML layout is a keyword of :class:`Scenario` (and the other
+way round): ``Scenario(puzzles=2)``, ``Scenario(plan="plan.toml")`` and
+``Scenario(faults={"packet_loss": 0.1})`` all work. ``docs/scenario.md`` lists
+every key with its type, default, bounds and meaning; it is generated from the
+field metadata below by :func:`abm.scenario_docs.scenario_reference` (a test
+fails when the two drift). Example files ship in ``abm/examples/``.
 
-    robots = 4
-    puzzles = 1                 # K puzzles' worth; or a [pieces] table, not both
-    arena_radius = 0.9          # metres; omit for the physics default / scaling
-    strategy = "planned"        # or "stochastic"
-    duration_s = 1200.0
-    seed = 0
-    sample_interval_s = 1.0
-    plan = "plan.toml"          # path relative to this file; default: the report's
-    bond_prob = 0.5             # stochastic strategy only: one number or a table per bond
-    detach_rate = 3.125e-4      # stochastic: detachment rate (1/s), one or per bond
-    release_final = true        # stochastic: completed assemblies leave circulation
-    stall_escape = false        # opt-in, not in the report: wander robots escape stalls
-
-    [pieces]
-    "1" = 1
-    "2" = 2
-
-    [faults]
-    packet_loss = 0.0
-    direction_noise = 0.0
-    ir_noise = false
-    magnet_failure_rate = 0.0   # 1/s per magnet lock (abm/mechanisms/faults.py)
-    breakdown_rate = 0.0        # 1/s per robot
+:meth:`Scenario.to_toml` writes the fully resolved scenario (every key, the
+defaults included, the arena radius computed, the plan inlined): every run
+folder holds it as ``scenario.toml``, and ``swarm-assembly run --config
+scenario.toml`` repeats the run byte for byte.
 """
 
 from __future__ import annotations
@@ -38,36 +24,74 @@ import math
 import numbers
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import InitVar, dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 
+from abm.controllers.stochastic import DEFAULT_BOND_PROB, DEFAULT_DETACH_RATE
 from abm.errors import ScenarioError
 from reactions.errors import PlanError
-from reactions.plan import AssemblyPlan, load_plan, report_plan
+from reactions.plan import AssemblyPlan, load_plan, plan_from_dict, report_plan
 
 STRATEGIES = ("planned", "stochastic")
-_REPORT_PIECES = {"1": 1, "2": 2, "3": 1, "4": 1}
+"""Names of the assembly strategies (scenario key ``strategy``)."""
+
+
+EXAMPLES_DIR = Path(__file__).resolve().parent / "examples"
+"""Example scenario files shipped with the package (``abm/examples/*.toml``)."""
+
+
+def _key(default=dataclasses.MISSING, *, toml: str, doc: str, bounds: str = "", **kw):
+    """A dataclass field with the metadata ``docs/scenario.md`` is generated from."""
+    meta = {"toml": toml, "doc": doc, "bounds": bounds}
+    if default is dataclasses.MISSING:
+        return field(metadata=meta, **kw)
+    return field(default=default, metadata=meta, **kw)
 
 
 @dataclass(frozen=True)
 class Faults:
-    """Fault injection (issue 5), all off by default.
+    """Fault injection, all off by default (``abm/mechanisms/faults.py``).
 
     Attributes:
         packet_loss: Probability that a radio packet is lost (per receiver).
         direction_noise: Std of Gaussian noise on emitter-direction components.
         ir_noise: Draw IR noise from the response table's third column.
-        magnet_failure_rate: Rate (1/s) at which each magnet lock releases
-            spontaneously (see ``abm/mechanisms/faults.py``).
+        magnet_failure_rate: Rate (1/s) at which each magnet lock releases spontaneously.
         breakdown_rate: Rate (1/s) at which each robot breaks down for good.
     """
 
-    packet_loss: float = 0.0
-    direction_noise: float = 0.0
-    ir_noise: bool = False
-    magnet_failure_rate: float = 0.0
-    breakdown_rate: float = 0.0
+    packet_loss: float = _key(
+        0.0,
+        toml="float",
+        bounds="0 <= p <= 1",
+        doc="Probability that a radio packet is lost, drawn per packet and receiver.",
+    )
+    direction_noise: float = _key(
+        0.0,
+        toml="float",
+        bounds=">= 0",
+        doc="Standard deviation of the Gaussian noise added to each component of the "
+        "emitter direction a receiver reports.",
+    )
+    ir_noise: bool = _key(
+        False,
+        toml="boolean",
+        doc="Draw IR sensor noise from the third column of the Khepera III response table.",
+    )
+    magnet_failure_rate: float = _key(
+        0.0,
+        toml="float",
+        bounds=">= 0, finite",
+        doc="Rate (1/s) at which each magnet lock (bar or the side link of an unfinished "
+        "assembly) releases spontaneously.",
+    )
+    breakdown_rate: float = _key(
+        0.0,
+        toml="float",
+        bounds=">= 0, finite",
+        doc="Rate (1/s) at which each robot breaks down for good, dropping its load.",
+    )
 
     def __post_init__(self) -> None:
         _check_prob("faults.packet_loss", self.packet_loss)
@@ -82,66 +106,178 @@ class Faults:
             if not _is_number(v) or not 0 <= v < math.inf:
                 raise ScenarioError(f"faults.{name}={v!r} is invalid; valid: a number >= 0 (1/s)")
 
+    @classmethod
+    def from_dict(cls, data) -> Faults:
+        """Faults from a ``[faults]`` table (a :class:`Faults` passes through).
+
+        Raises:
+            ScenarioError: not a table, or unknown keys.
+        """
+        if isinstance(data, Faults):
+            return data
+        if not isinstance(data, Mapping):
+            raise ScenarioError(f"faults={data!r} is invalid; valid: a [faults] table")
+        bad = set(data) - FAULT_KEYS
+        if bad:
+            raise ScenarioError(f"unknown [faults] keys {sorted(bad)}; valid: {sorted(FAULT_KEYS)}")
+        return cls(**data)
+
+    def to_dict(self) -> dict:
+        """Every key, as the ``[faults]`` table."""
+        return dataclasses.asdict(self)
+
+
+FAULT_KEYS = frozenset(f.name for f in dataclasses.fields(Faults))
+"""Every key of the ``[faults]`` table."""
+
+PUZZLES_KEY = {
+    "toml": "integer",
+    "bounds": ">= 0",
+    "doc": "Shorthand for `pieces`: K puzzles' worth of base pieces (K of each final "
+    "product). Give `puzzles` or a `[pieces]` table, not both.",
+}
+"""Metadata of the ``puzzles`` key (an init-only keyword, not a stored field)."""
+
 
 @dataclass(frozen=True)
 class Scenario:
     """One run's settings, validated on construction.
 
+    Every key of the TOML layout is a keyword; ``docs/scenario.md`` documents
+    them all (generated from the field metadata). ``puzzles=K`` is an
+    init-only keyword: K puzzles' worth of pieces.
+
     Attributes:
         robots: Number of robots (>= 1).
-        pieces: Base piece type -> count.
-        arena_radius: Hexagon circumradius in metres; ``None`` picks the
-            physics default (or its population scaling).
-        strategy: ``"planned"`` (the report's) or ``"stochastic"``.
+        pieces: Base piece type -> count (every base type of the plan, zeros included).
+        arena_radius: Hexagon circumradius in metres; ``None`` scales the
+            physics default with the population (:meth:`resolved_arena_radius`).
+        strategy: One of :data:`STRATEGIES`.
         duration_s: Simulated seconds at most; the run ends earlier once
             every possible final assembly is complete.
         seed: Seed of the run's generator.
         sample_interval_s: Sampling interval of ``species.csv``.
-        plan: The assembly plan.
-        faults: Fault injection settings.
-        bond_prob: Stochastic strategy: bond probability, one for every
-            reaction or a table per bond name (``abm/mechanisms/collision_bonding.py``).
+        plan: The assembly plan (given as a plan, a TOML path or an inline table).
+        faults: Fault injection settings (a :class:`Faults` or a table).
+        bond_prob: Stochastic strategy: bond probability, one or per bond.
         detach_rate: Stochastic strategy: detachment rate (1/s), one or per bond.
-        release_final: Stochastic strategy: completed assemblies are released
-            and leave circulation.
-        stall_escape: Opt-in, not in the report: a robot stalled in a wander
-            state backs up and spins (``docs/controllers.md``); off by default.
+        release_final: Stochastic strategy: completed assemblies leave circulation.
+        stall_escape: Opt-in, not in the report: wander robots escape stalls.
     """
 
-    robots: int = 4
-    pieces: Mapping[str, int] = field(default_factory=lambda: dict(_REPORT_PIECES))
-    arena_radius: float | None = None
-    strategy: str = "planned"
-    duration_s: float = 1200.0
-    seed: int = 0
-    sample_interval_s: float = 1.0
-    plan: AssemblyPlan = field(default_factory=report_plan, repr=False)
-    faults: Faults = field(default_factory=Faults)
-    bond_prob: float | Mapping[str, float] | None = None
-    detach_rate: float | Mapping[str, float] | None = None
-    release_final: bool = True
-    stall_escape: bool = False
+    robots: int = _key(4, toml="integer", bounds=">= 1", doc="Number of robots.")
+    pieces: Mapping[str, int] | None = _key(
+        None,
+        toml="table of piece type -> integer",
+        bounds="counts >= 0; types of the plan's base species",
+        doc="How many pieces of each base type. Types left out get 0. Default: one "
+        "puzzle's worth of the plan (the report's: 1 of `1`, 2 of `2`, 1 of `3`, 1 of `4`).",
+    )
+    arena_radius: float | None = _key(
+        None,
+        toml="float",
+        bounds="> 0 (metres)",
+        doc="Circumradius of the hexagonal arena in metres. Default: 0.9 m for the report's "
+        "4 robots and 5 pieces, scaled so that the floor area grows with the bodies' "
+        "footprint, never below 0.5 m. `scenario.toml` records the value used.",
+    )
+    strategy: str = _key(
+        "planned",
+        toml="string",
+        bounds="`planned` or `stochastic`",
+        doc="`planned`: the report's robots follow the assembly plan. `stochastic`: "
+        "carried assemblies bond by chance when they touch (`docs/stochastic.md`).",
+    )
+    duration_s: float = _key(
+        1200.0,
+        toml="float",
+        bounds="> 0, finite (seconds)",
+        doc="Simulated time at most (rounded down to whole 32 ms control steps). The run "
+        "ends earlier once every possible final assembly is complete and released.",
+    )
+    seed: int = _key(
+        0, toml="integer", bounds=">= 0", doc="Seed of the run; same seed, same files."
+    )
+    sample_interval_s: float = _key(
+        1.0,
+        toml="float",
+        bounds=">= 0.001, finite (seconds)",
+        doc="Interval between the species counts of `species.csv`.",
+    )
+    plan: AssemblyPlan | str | Path | Mapping | None = _key(
+        None,
+        toml="string (path) or table",
+        bounds="a valid assembly plan",
+        doc="The assembly plan: a path to a plan TOML file (relative to the scenario "
+        "file), or an inline `[plan]` table with `base`, `bonds` (and optionally "
+        "`composition`). Default: the report's plan 1+2->5, 3+4->6, 5+6->7, 7+2->8 "
+        "(`docs/puzzle.md`).",
+        repr=False,
+    )
+    faults: Faults | Mapping | None = _key(
+        None,
+        toml="table",
+        bounds="see [faults] below",
+        doc="Fault injection, all off by default (`[faults]` below).",
+    )
+    bond_prob: float | Mapping[str, float] = _key(
+        DEFAULT_BOND_PROB,
+        toml="float or table of bond -> float",
+        bounds="0 <= p <= 1",
+        doc="Stochastic strategy: probability that a bond holds when two matching carried "
+        "assemblies touch; one number for every bond or a table keyed by bond name "
+        '(`"1+2->5"`). Unused by the planned strategy.',
+    )
+    detach_rate: float | Mapping[str, float] = _key(
+        DEFAULT_DETACH_RATE,
+        toml="float or table of bond -> float",
+        bounds=">= 0 (1/s)",
+        doc="Stochastic strategy: rate at which an assembly breaks back into its two parts; "
+        "one number or a table keyed by bond name. Unused by the planned strategy.",
+    )
+    release_final: bool = _key(
+        True,
+        toml="boolean",
+        doc="Stochastic strategy: completed assemblies are released and leave "
+        "circulation (they never break and are never picked up again).",
+    )
+    stall_escape: bool = _key(
+        False,
+        toml="boolean",
+        doc="Opt-in, not in the report: a robot stalled in a wander state backs up and "
+        "spins (`docs/controllers.md`).",
+    )
+    puzzles: InitVar[int | None] = None
 
-    def __post_init__(self) -> None:
-        if not isinstance(self.plan, AssemblyPlan):
-            raise ScenarioError(f"plan={self.plan!r} is invalid; valid: an AssemblyPlan")
+    def __post_init__(self, puzzles: int | None) -> None:
+        set_ = object.__setattr__
+        set_(self, "plan", _resolve_plan(self.plan, Path.cwd()))
+        plan = self.plan
         _check_int("robots", self.robots, 1)
-        if not isinstance(self.pieces, Mapping):
+        if puzzles is not None:
+            if self.pieces is not None:
+                raise ScenarioError("give either 'puzzles' or a [pieces] table, not both")
+            _check_int("puzzles", puzzles, 0)
+            pieces = plan.puzzles_worth(int(puzzles))
+        else:
+            pieces = plan.puzzles_worth(1) if self.pieces is None else self.pieces
+        if not isinstance(pieces, Mapping):
             raise ScenarioError(
-                f"pieces={self.pieces!r} is invalid; valid: a table of piece type -> count"
+                f"pieces={pieces!r} is invalid; valid: a table of piece type -> count"
             )
         clean = {}
-        for t, n in self.pieces.items():
-            if str(t) not in self.plan.base_species:
+        for t, n in pieces.items():
+            if str(t) not in plan.base_species:
                 raise ScenarioError(
-                    f"piece type {t!r} is unknown; valid: {list(self.plan.base_species)}"
+                    f"piece type {t!r} is unknown; valid: {list(plan.base_species)}"
                 )
             _check_int(f"pieces[{t!r}]", n, 0)
             clean[str(t)] = int(n)
-        full = {b: clean.get(b, 0) for b in self.plan.base_species}
-        object.__setattr__(self, "pieces", MappingProxyType(full))
+        set_(self, "pieces", MappingProxyType({b: clean.get(b, 0) for b in plan.base_species}))
         if self.arena_radius is not None and (
-            not _is_number(self.arena_radius) or not self.arena_radius > 0
+            not _is_number(self.arena_radius)
+            or not self.arena_radius > 0
+            or not math.isfinite(self.arena_radius)
         ):
             raise ScenarioError(
                 f"arena_radius={self.arena_radius!r} is invalid; valid: a number > 0 (metres)"
@@ -159,16 +295,16 @@ class Scenario:
                 f"sample_interval_s={self.sample_interval_s!r} is invalid; valid: >= 0.001 s"
             )
         _check_int("seed", self.seed, 0)
-        if not isinstance(self.faults, Faults):
-            raise ScenarioError(f"faults={self.faults!r} is invalid; valid: a Faults table")
-        if self.bond_prob is not None and not isinstance(self.bond_prob, Mapping):
+        set_(self, "faults", Faults() if self.faults is None else Faults.from_dict(self.faults))
+        for name in ("bond_prob", "detach_rate"):
+            v = getattr(self, name)
+            if isinstance(v, Mapping):
+                set_(self, name, MappingProxyType({str(k): x for k, x in v.items()}))
+        if not isinstance(self.bond_prob, Mapping):
             _check_prob("bond_prob", self.bond_prob)
-        if not isinstance(self.release_final, bool):
-            raise ScenarioError(
-                f"release_final={self.release_final!r} is invalid; valid: true/false"
-            )
-        if not isinstance(self.stall_escape, bool):
-            raise ScenarioError(f"stall_escape={self.stall_escape!r} is invalid; valid: true/false")
+        for name in ("release_final", "stall_escape"):
+            if not isinstance(getattr(self, name), bool):
+                raise ScenarioError(f"{name}={getattr(self, name)!r} is invalid; valid: true/false")
         from abm.mechanisms.collision_bonding import strategy_params
 
         strategy_params(self)  # validates the stochastic parameters (ScenarioError)
@@ -198,34 +334,61 @@ class Scenario:
         """Sampling interval in integer milliseconds."""
         return round(self.sample_interval_s * 1000)
 
+    def resolved_arena_radius(self) -> float:
+        """The arena circumradius the run uses (metres): the given one or the scaled default."""
+        if self.arena_radius is not None:
+            return float(self.arena_radius)
+        from physics.arena import HexArena
+
+        return HexArena.for_population(self.robots, self.n_pieces).circumradius
+
     def replace(self, **changes) -> Scenario:
-        """A copy with some fields changed (validated again)."""
+        """A copy with some fields changed (validated again); ``puzzles=K`` replaces the pieces."""
+        if changes.get("puzzles") is not None and "pieces" not in changes:
+            changes["pieces"] = None
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict:
-        """Plain description for summaries (plan as its bonds)."""
+        """The fully resolved scenario as plain data: every key, in field order.
+
+        The arena radius is the one the run uses and the plan is inlined as
+        a table, so ``Scenario.from_dict(s.to_dict()) == s`` up to the arena
+        radius, which the copy fixes. This is ``scenario.toml``'s content and
+        ``summary.json``'s ``scenario`` entry.
+        """
         return {
             "robots": self.robots,
             "pieces": dict(self.pieces),
-            "arena_radius": self.arena_radius,
+            "arena_radius": self.resolved_arena_radius(),
             "strategy": self.strategy,
-            "duration_s": self.duration_s,
+            "duration_s": float(self.duration_s),
             "seed": self.seed,
-            "sample_interval_s": self.sample_interval_s,
-            "plan": [b.name for b in self.plan.bonds],
-            "faults": dataclasses.asdict(self.faults),
+            "sample_interval_s": float(self.sample_interval_s),
+            "plan": plan_table(self.plan),
+            "faults": self.faults.to_dict(),
             "bond_prob": _plain(self.bond_prob),
             "detach_rate": _plain(self.detach_rate),
             "release_final": self.release_final,
             "stall_escape": self.stall_escape,
         }
 
+    def to_toml(self) -> str:
+        """The fully resolved scenario as TOML text (``scenario.toml``), via tomli-w."""
+        import tomli_w
+
+        head = (
+            "# The fully resolved scenario of a swarm-assembly run (every key, defaults\n"
+            "# included). `swarm-assembly run --config scenario.toml` repeats the run.\n"
+        )
+        return head + tomli_w.dumps(self.to_dict())
+
     @classmethod
     def from_toml(cls, path: str | Path | None = None, **overrides) -> Scenario:
         """Load a scenario from TOML (or the defaults when ``path`` is None).
 
         Overrides (the command line's options) replace file values; ``None``
-        values are ignored. ``puzzles=K`` sets K puzzles' worth of pieces.
+        values are ignored. ``puzzles=K`` replaces the file's pieces (and its
+        ``puzzles``), a ``pieces`` override its ``puzzles``.
 
         Args:
             path: TOML file, or ``None``.
@@ -250,71 +413,70 @@ class Scenario:
             except tomllib.TOMLDecodeError as err:
                 raise ScenarioError(f"config file {str(path)!r} is not valid TOML: {err}") from err
             base = path.parent
-        data.update({k: v for k, v in overrides.items() if v is not None})
+        given = {k: v for k, v in overrides.items() if v is not None}
+        if "puzzles" in given:
+            data.pop("pieces", None)
+        if "pieces" in given:
+            data.pop("puzzles", None)
+        data.update(given)
         return cls.from_dict(data, base_dir=base)
 
     @classmethod
     def from_dict(cls, data: Mapping, *, base_dir: Path | None = None) -> Scenario:
-        """Build a scenario from a parsed TOML document (see the module docstring).
+        """Build a scenario from a parsed TOML document (see ``docs/scenario.md``).
 
         Args:
             data: Keys of the TOML layout.
-            base_dir: Folder that relative plan paths are resolved against.
+            base_dir: Folder that a relative plan path is resolved against
+                (default: the working directory).
 
         Raises:
             ScenarioError: on unknown keys or bad values.
         """
-        unknown = set(data) - _KEYS
+        unknown = set(data) - SCENARIO_KEYS
         if unknown:
-            raise ScenarioError(f"unknown scenario keys {sorted(unknown)}; valid: {sorted(_KEYS)}")
-        kw = {k: data[k] for k in _SIMPLE if k in data}
-        plan = report_plan()
-        if "plan" in data:
-            plan = _load_plan(data["plan"], base_dir or Path.cwd())
-        kw["plan"] = plan
-        if "puzzles" in data and "pieces" in data:
-            raise ScenarioError("give either 'puzzles' or a [pieces] table, not both")
-        if "puzzles" in data:
-            _check_int("puzzles", data["puzzles"], 0)
-            kw["pieces"] = plan.puzzles_worth(int(data["puzzles"]))
-        elif "pieces" in data:
-            kw["pieces"] = data["pieces"]
-        if "faults" in data:
-            f = data["faults"]
-            if not isinstance(f, Mapping):
-                raise ScenarioError(f"faults={f!r} is invalid; valid: a [faults] table")
-            bad = set(f) - _FAULT_KEYS
-            if bad:
-                raise ScenarioError(
-                    f"unknown [faults] keys {sorted(bad)}; valid: {sorted(_FAULT_KEYS)}"
-                )
-            kw["faults"] = Faults(**f)
+            raise ScenarioError(
+                f"unknown scenario keys {sorted(unknown)}; valid: {sorted(SCENARIO_KEYS)}"
+            )
+        kw = dict(data)
+        if "plan" in kw:
+            kw["plan"] = _resolve_plan(kw["plan"], base_dir or Path.cwd())
         return cls(**kw)
 
 
-_SIMPLE = (
-    "robots",
-    "arena_radius",
-    "strategy",
-    "duration_s",
-    "seed",
-    "sample_interval_s",
-    "bond_prob",
-    "detach_rate",
-    "release_final",
-    "stall_escape",
-)
-_KEYS = {*_SIMPLE, "puzzles", "pieces", "plan", "faults"}
-SCENARIO_KEYS = frozenset(_KEYS)
+SCENARIO_FIELDS = tuple(f.name for f in dataclasses.fields(Scenario))
+"""The stored fields of :class:`Scenario`, in order (the keys of ``scenario.toml``)."""
+SCENARIO_KEYS = frozenset({*SCENARIO_FIELDS, "puzzles"})
 """Every top-level key of the TOML layout."""
-_FAULT_KEYS = {f.name for f in dataclasses.fields(Faults)}
 
 
-def _load_plan(value, base_dir: Path) -> AssemblyPlan:
+def plan_table(plan: AssemblyPlan) -> dict:
+    """The plan as the scenario's inline ``[plan]`` table (``base``, ``bonds``, ...)."""
+    doc = plan.to_dict()
+    table = dict(doc["plan"])
+    table.update({k: v for k, v in doc.items() if k != "plan"})
+    return table
+
+
+def _resolve_plan(value, base_dir: Path) -> AssemblyPlan:
+    """A plan from a plan, ``None`` (the report's), a TOML path or an inline table."""
+    if value is None:
+        return report_plan()
     if isinstance(value, AssemblyPlan):
         return value
+    if isinstance(value, Mapping):
+        table = dict(value)
+        doc = {"plan": {k: v for k, v in table.items() if k != "composition"}}
+        if "composition" in table:
+            doc["composition"] = table["composition"]
+        try:
+            return plan_from_dict(doc)
+        except PlanError as err:
+            raise ScenarioError(f"inline [plan] table: {err}") from err
     if not isinstance(value, str | Path):
-        raise ScenarioError(f"plan={value!r} is invalid; valid: a path to a plan TOML file")
+        raise ScenarioError(
+            f"plan={value!r} is invalid; valid: a path to a plan TOML file or a [plan] table"
+        )
     p = Path(value)
     if not p.is_absolute():
         p = base_dir / p
@@ -324,8 +486,13 @@ def _load_plan(value, base_dir: Path) -> AssemblyPlan:
         raise ScenarioError(f"plan {str(p)!r}: {err}") from err
 
 
+def example_scenarios() -> dict[str, Path]:
+    """The example scenario files shipped in ``abm/examples/``, by name."""
+    return {p.stem: p for p in sorted(EXAMPLES_DIR.glob("*.toml"))}
+
+
 def _plain(v):
-    return dict(v) if isinstance(v, Mapping) else v
+    return dict(v) if isinstance(v, Mapping) else float(v)
 
 
 def _is_number(v) -> bool:

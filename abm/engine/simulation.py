@@ -46,7 +46,6 @@ RELEASE_GRACE_MS = 10_000
 """Longest wait after the last completion for the robots to release it (ms)."""
 
 
-
 def _controller_factories(scenario: Scenario):
     """Robot and piece controller constructors for the scenario's strategy."""
     from abm.controllers.piece import PieceController
@@ -164,7 +163,7 @@ class Simulation:
         self.step_hooks: list = []
         """Callables ``hook(sim, k, now_ms)`` run after each world step's events
         (before the radio): the plug for fault injection and the stochastic
-        strategy's bonding (issue 5). They draw from ``sim.agent_rng`` and log
+        strategy's bonding. They draw from ``sim.agent_rng`` and log
         with ``sim.recorder.event(now_ms, "fault", ...)``."""
         self.hooks = _mechanism_hooks(self)
 
@@ -269,23 +268,23 @@ class Simulation:
             if kind == "bar":
                 book.bar_unlock(a, b)
                 self.pieces.touch(b)
-                rec.event(now, "unlock", robot=a, piece=b, reactants="bar")
+                rec.event(now, "unlock", robot=a, piece=b, magnet="bar")
             else:
                 side_changed = True
                 self.pieces.touch(a)
                 self.pieces.touch(b)
-                rec.event(now, "unlock", piece=a, reactants="side", product=str(b))
+                rec.event(now, "unlock", piece=a, other_piece=b, magnet="side")
         for kind, a, b in events.locks:
             if kind == "bar":
                 book.bar_lock(k, a, b)
                 self.pieces.touch(b)
-                rec.event(now, "lock", robot=a, piece=b, reactants="bar")
+                rec.event(now, "lock", robot=a, piece=b, magnet="bar")
             else:
                 side_locks.append((a, b))
                 side_changed = True
                 self.pieces.touch(a)
                 self.pieces.touch(b)
-                rec.event(now, "lock", piece=a, reactants="side", product=str(b))
+                rec.event(now, "lock", piece=a, other_piece=b, magnet="side")
         if side_changed:
             for bond in book.regroup(k, self.world.groups(), side_locks):
                 rec.event(
@@ -362,6 +361,7 @@ class Simulation:
             "species_final": self.book.species_counts(),
             "packets_lost": self.radio.lost,
             "version": VERSION,
+            "scenario": self.scenario.to_dict(),
             **(
                 {"stall_escapes": sum(c.n_escapes for c in self.robots)}
                 if self.scenario.stall_escape
@@ -422,13 +422,12 @@ def run_scenario(
     plot: bool = True,
     progress: bool = False,
 ) -> dict:
-    """Run a scenario and write its outputs.
+    """Run a scenario and write its outputs (a thin wrapper of :func:`abm.run`).
 
     Args:
         scenario: What to simulate.
-        out_dir: Existing folder for ``summary.json``, ``species.csv``,
-            ``events.csv``, ``yield.png`` (unless ``plot=False``) and
-            ``run.gif`` (if ``animate``); ``None`` writes nothing and adds
+        out_dir: Existing folder for the run's files
+            (:meth:`abm.RunResult.write`); ``None`` writes nothing and adds
             ``species_table`` and ``events_table`` (DataFrames) to the summary.
         animate: Also write ``run.gif``.
         plot: Write ``yield.png``.
@@ -441,27 +440,10 @@ def run_scenario(
         ScenarioError: bodies that do not fit, or a bad arena.
         InvariantError: an invariant violated during the run.
     """
-    sim = Simulation(scenario, animate=animate and out_dir is not None)
-    try:
-        summary = sim.run(progress=progress)
-    finally:
-        sim.close()
-    if out_dir is None:
-        summary["species_table"] = sim.recorder.species_table()
-        summary["events_table"] = sim.recorder.events_table()
-        return summary
-    out_dir = Path(out_dir)
-    sim.recorder.write(out_dir, summary)
-    if plot:
-        from abm.outputs.plots import plot_yield
+    from abm.results import run
 
-        plot_yield(
-            sim.recorder.species_table(),
-            scenario.plan.finals,
-            sim.possible,
-            out_dir / "yield.png",
-            title=f"{scenario.robots} robots, {scenario.n_pieces} pieces, seed {scenario.seed}",
-        )
-    if sim.animator is not None:
-        sim.animator.write(out_dir / "run.gif")
-    return summary
+    result = run(scenario, progress, frames=animate and out_dir is not None)
+    if out_dir is None:
+        return {**result.summary, "species_table": result.species, "events_table": result.events}
+    result.write(out_dir, plot=plot, animate=animate)
+    return result.summary

@@ -24,8 +24,8 @@ pair). This module decides, each control step, from the physics:
   first-order reaction ``p -> a + b`` at rate ``detach_rate`` of
   ``reactions.builders.stochastic_network``. The part under a robot's bar
   stays with it; the other falls and its handle piece turns FREE, so robots
-  pick it up again. Logged as ``unbond`` (``reactants`` the assembly,
-  ``product`` its parts, e.g. ``7`` -> ``5+6``).
+  pick it up again. Logged as ``unbond`` with the plan bond it reverses
+  (``reactants = 5+6``, ``product = 7``: 7 splits into 5 and 6).
 - **Completed assemblies** are released and leave circulation (they never
   break and are never picked up) unless ``release_final = false``.
 
@@ -210,7 +210,7 @@ class StochasticAssembly:
             split_assembly(self.sim, k, split, tell_controllers=True)
             touched |= g
             self.unbonds += 1
-            self._rows.append((min(g), split.species, split.product_label))
+            self._rows.append((min(g), split.product_label, split.species))
         return touched
 
     # -- bonding -----------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Fault injection for both strategies (issue 5), all off by default.
+"""Fault injection for both strategies, all off by default.
 
 Scenario ``[faults]`` keys and where each is drawn:
 
@@ -27,12 +27,14 @@ In the stochastic strategy a dropped assembly's handle piece turns FREE (it
 goes back into circulation); the report's planned controllers have no such
 recovery (a dropped product's pieces stay in their PIECE_n / NULL_STATE).
 
-Every fault is logged as kind ``fault`` in ``events.csv``: ``reactants`` the
-fault (``breakdown``, ``magnet_bar``, ``magnet_side``, ``packet_loss``,
-``direction_noise``, ``ir_noise``), ``product`` its detail (the dropped
-species, the split ``7->5+6``, the number of packets lost since the last
-row: one row per sampling interval with losses; the noise settings in one
-row at the first step). A side failure also logs its ``unbond``.
+Every fault is logged as kind ``fault`` in ``events.csv`` with ``detail``
+``name`` or ``name:value``: ``breakdown:7`` (the dropped species, none if
+the robot held nothing; ``to_state = BROKEN``), ``magnet_bar:7`` (``magnet
+= bar``), ``magnet_side:7->5+6`` (``magnet = side``, the split),
+``packet_loss:12`` (packets lost since the last such row: one row per
+sampling interval with losses), ``direction_noise:0.05`` and
+``ir_noise:True`` (the noise settings, one row each at the first step). A
+side failure also logs its ``unbond``.
 
 Draws come from generators spawned from the run's seed
 (``SeedSequence(seed, spawn_key=(4,))``: breakdowns, magnet failures), apart
@@ -139,7 +141,7 @@ class FaultInjector:
             for name in ("packet_loss", "direction_noise", "ir_noise"):
                 v = getattr(self.faults, name)
                 if v:
-                    self._rows.append(({}, name, str(v)))
+                    self._rows.append(({}, f"{name}:{v}"))
         while self._next < len(self.breakdowns) and self.breakdowns[self._next][0] <= k:
             self._break(k, self.breakdowns[self._next][1])
             self._next += 1
@@ -152,8 +154,8 @@ class FaultInjector:
     def after_events(self, k: int, now: int) -> None:
         """Write this step's fault rows; packet losses once per sampling interval."""
         rec = self.sim.recorder
-        for who, kind, detail, *extra in self._rows:
-            rec.event(now, "fault", reactants=kind, product=detail, **who)
+        for who, detail, *extra in self._rows:
+            rec.event(now, "fault", detail=detail, **who)
             if extra:
                 piece, reactants, product = extra[0]
                 rec.event(now, "unbond", piece=piece, reactants=reactants, product=product)
@@ -167,8 +169,7 @@ class FaultInjector:
     def _log_losses(self, now: int) -> None:
         lost = self.sim.radio.lost
         if lost > self._lost_logged:
-            self.sim.recorder.event(now, "fault", reactants="packet_loss",
-                                    product=str(lost - self._lost_logged))  # fmt: skip
+            self.sim.recorder.event(now, "fault", detail=f"packet_loss:{lost - self._lost_logged}")
             self._lost_logged = lost
 
     def summary(self) -> dict:
@@ -187,7 +188,7 @@ class FaultInjector:
         species = "" if held is None else sim.book.species_of[held]
         self._rows.append(
             ({"robot": r, "piece": held, "from_state": ctrl.state.value, "to_state": BROKEN},
-             "breakdown", species)
+             f"breakdown:{species}" if species else "breakdown")
         )  # fmt: skip
         sim.robots[r] = BrokenRobot(ctrl)
         if held is not None:
@@ -239,14 +240,16 @@ class FaultInjector:
                 species = sim.book.species_of[b]
                 release_bar(sim, a)
                 self._dropped(k, b, species)
-                self._rows.append(({"robot": a, "piece": b}, "magnet_bar", species))
+                self._rows.append(
+                    ({"robot": a, "piece": b, "magnet": "bar"}, f"magnet_bar:{species}")
+                )
                 self.counts["magnet_bar"] += 1
             else:
                 split = reverse_link(sim.world, sim.book, sim.plan, b)
                 if split is None:
                     continue
                 split_assembly(sim, k, split, tell_controllers=self.stochastic)
-                label = f"{split.species}->{split.product_label}"
-                unbond = (a, split.species, split.product_label)
-                self._rows.append(({"piece": a}, "magnet_side", label, unbond))
+                label = f"magnet_side:{split.species}->{split.product_label}"
+                unbond = (a, split.product_label, split.species)
+                self._rows.append(({"piece": a, "magnet": "side"}, label, unbond))
                 self.counts["magnet_side"] += 1

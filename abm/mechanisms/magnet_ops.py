@@ -44,7 +44,7 @@ class Split:
 
     @property
     def product_label(self) -> str:
-        """``"5+6"``: the parts, as ``events.csv`` writes an unbond's product."""
+        """``"5+6"``: the parts, as ``events.csv`` writes an unbond's reactants."""
         return "+".join(self.parts)
 
 

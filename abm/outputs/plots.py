@@ -11,25 +11,23 @@ import matplotlib.pyplot as plt
 import pandas as pd
 
 
-def plot_yield(
+def yield_figure(
     species: pd.DataFrame,
     finals: tuple[str, ...],
     possible: int,
-    path: Path,
     *,
     title: str = "",
-) -> Path:
-    """Plot every species' count and the final yield against time.
+):
+    """Every species' count and the final yield against time, as a figure.
 
     Args:
         species: Long table ``time_s, species, count``.
         finals: Final species of the plan (their sum over ``possible`` is the yield).
         possible: Number of final assemblies the pieces allow.
-        path: Output PNG path.
         title: Figure title.
 
     Returns:
-        The path written.
+        The matplotlib figure (two panels: counts, yield).
     """
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True, constrained_layout=True)
     wide = species.pivot(index="time_s", columns="species", values="count")
@@ -47,6 +45,19 @@ def plot_yield(
     ax2.grid(alpha=0.3)
     if title:
         ax1.set_title(title)
+    return fig
+
+
+def plot_yield(
+    species: pd.DataFrame,
+    finals: tuple[str, ...],
+    possible: int,
+    path: Path,
+    *,
+    title: str = "",
+) -> Path:
+    """Write :func:`yield_figure` as a PNG (``yield.png``); returns the path."""
+    fig = yield_figure(species, finals, possible, title=title)
     fig.savefig(path, dpi=100)
     plt.close(fig)
     return Path(path)

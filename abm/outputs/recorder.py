@@ -3,13 +3,51 @@
 - ``species.csv``: ``time_s,species,count``, every plan species (free, carried
   or bonded, each assembly counted once) at every sampling instant and at the
   end;
-- ``events.csv``: ``time_s,kind,robot,piece,from_state,to_state,reactants,product``
-  with kinds ``robot_state``, ``piece_state``, ``lock``, ``unlock``, ``bond``
-  (and ``fault``/``unbond`` from issue 5); empty fields where not applicable;
-- ``summary.json``: the figures of the run.
+- ``events.csv`` (and the same table as ``events.parquet``): one row per
+  event, :data:`EVENT_COLUMNS`, each column with one meaning (below); empty
+  fields where not applicable;
+- ``summary.json``: the figures of the run (:mod:`abm.results`).
+
+Event columns:
+
+============  ========  ====================================================
+column        dtype     meaning
+============  ========  ====================================================
+time_s        float64   simulated time of the event (s, written with 3 decimals)
+kind          str       ``robot_state``, ``piece_state``, ``lock``, ``unlock``,
+                        ``bond``, ``unbond``, ``fault``, ``escape``
+robot         Int64     the robot concerned
+piece         Int64     the piece concerned (a bond's: its smallest piece)
+other_piece   Int64     the second piece of a side-magnet lock or unlock
+magnet        str       ``bar`` (robot's bar magnet) or ``side`` (piece to piece)
+from_state    str       state before a ``robot_state``/``piece_state``/``fault``
+to_state      str       state after it
+reactants     str       the plan bond's two reactants, ``"1+2"``
+product       str       the plan bond's product, ``"5"``
+detail        str       what else the row says (faults: ``name`` or ``name:value``)
+============  ========  ====================================================
+
+Which kinds fill which columns:
+
+- ``lock``/``unlock`` of a bar: ``robot``, ``piece``, ``magnet = bar``; of a
+  side magnet: ``piece``, ``other_piece``, ``magnet = side``;
+- ``bond``/``unbond``: ``piece``, ``reactants``, ``product``. Both name the
+  plan bond ``reactants -> product``: a bond forms the product, an unbond
+  splits it back into the reactants;
+- ``robot_state``/``piece_state``: ``robot`` or ``piece``, ``from_state``,
+  ``to_state``;
+- ``fault``: ``robot`` and/or ``piece``, ``detail`` (``breakdown:7`` with
+  ``to_state = BROKEN``; ``magnet_bar:7`` with ``magnet = bar``;
+  ``magnet_side:7->5+6`` with ``magnet = side``; ``packet_loss:12``, the
+  packets lost since the last such row; ``direction_noise:0.05`` and
+  ``ir_noise:True`` once at the start); ``escape``: ``robot``, ``from_state``.
+
+Integer columns are pandas' nullable ``Int64`` (an empty cell is ``<NA>``);
+text columns (pandas' ``str`` dtype) hold ``""`` where not applicable. Read the files with
+:func:`read_events`, which gives exactly these dtypes.
 
 Only ``wall_time_s`` and ``real_time_factor`` in ``summary.json`` depend on
-the machine; the two CSV files are byte-identical for the same seed. Times are
+the machine; the data files are byte-identical for the same seed. Times are
 written from the integer-millisecond clock with three decimals.
 """
 
@@ -23,21 +61,84 @@ from pathlib import Path
 import pandas as pd
 
 SPECIES_COLUMNS = ("time_s", "species", "count")
+SPECIES_DTYPES = {"time_s": "float64", "species": "str", "count": "int64"}
+"""Column dtypes of the species table (``species`` holds names such as ``"8"``)."""
+
 EVENT_COLUMNS = (
     "time_s",
     "kind",
     "robot",
     "piece",
+    "other_piece",
+    "magnet",
     "from_state",
     "to_state",
     "reactants",
     "product",
+    "detail",
 )
+EVENT_INT_COLUMNS = ("robot", "piece", "other_piece")
+"""Integer columns of the event table: pandas nullable ``Int64``."""
+EVENT_DTYPES = {
+    c: "float64" if c == "time_s" else "Int64" if c in EVENT_INT_COLUMNS else "str"
+    for c in EVENT_COLUMNS
+}
+"""Column dtypes of the event table as :func:`read_events` gives it."""
+
+POSE_COLUMNS = ("time_s", "body", "id", "x_m", "y_m", "yaw_rad")
+"""Columns of the optional pose table (empty unless the engine records poses)."""
 
 
 def ms_to_s(ms: int) -> str:
     """Integer milliseconds as a fixed three-decimal seconds string."""
     return f"{ms // 1000}.{ms % 1000:03d}"
+
+
+def _typed_events(df: pd.DataFrame) -> pd.DataFrame:
+    """The event table with :data:`EVENT_DTYPES` (text columns ``""`` where empty)."""
+    out = pd.DataFrame(index=df.index)
+    for c in EVENT_COLUMNS:
+        col = df[c]
+        if c == "time_s":
+            out[c] = col.astype("float64")
+        elif c in EVENT_INT_COLUMNS:
+            out[c] = pd.array(col.tolist(), dtype="Int64") if len(col) else col.astype("Int64")
+        else:
+            out[c] = col.fillna("").astype(str)
+    return out.reset_index(drop=True)
+
+
+def read_events(path: str | Path) -> pd.DataFrame:
+    """Read ``events.csv`` or ``events.parquet`` with the documented dtypes.
+
+    Args:
+        path: The file, or a run folder (its ``events.csv``).
+
+    Returns:
+        A DataFrame with :data:`EVENT_COLUMNS` and :data:`EVENT_DTYPES`:
+        ``time_s`` float64, ``robot``/``piece``/``other_piece`` nullable
+        ``Int64``, the rest text (``""`` where not applicable).
+    """
+    path = Path(path)
+    if path.is_dir():
+        path = path / "events.csv"
+    if path.suffix == ".parquet":
+        df = pd.read_parquet(path)
+    else:
+        text = {c: str for c, t in EVENT_DTYPES.items() if t == "str"}
+        df = pd.read_csv(
+            path, dtype={**text, "time_s": "float64", **dict.fromkeys(EVENT_INT_COLUMNS, "Int64")},
+            keep_default_na=False, na_values={c: [""] for c in EVENT_INT_COLUMNS},
+        )  # fmt: skip
+    return _typed_events(df)
+
+
+def read_species(path: str | Path) -> pd.DataFrame:
+    """Read ``species.csv`` (a file or a run folder) with :data:`SPECIES_DTYPES`."""
+    path = Path(path)
+    if path.is_dir():
+        path = path / "species.csv"
+    return pd.read_csv(path, dtype={"time_s": "float64", "species": str, "count": "int64"})
 
 
 class Recorder:
@@ -52,6 +153,8 @@ class Recorder:
         self.sample_rows: list[tuple[int, str, int]] = []
         self.event_rows: list[tuple] = []
         self.last_sample_ms: int | None = None
+        self.pose_rows: list[tuple] = []
+        """Optional ``(time_ms, body, id, x, y, yaw)`` rows (:data:`POSE_COLUMNS`)."""
 
     def sample(self, now_ms: int, counts: dict[str, int]) -> None:
         """Record the species counts at ``now_ms`` (once per instant)."""
@@ -67,30 +170,39 @@ class Recorder:
         kind: str,
         robot: int | None = None,
         piece: int | None = None,
+        other_piece: int | None = None,
+        magnet: str = "",
         from_state: str = "",
         to_state: str = "",
         reactants: str = "",
         product: str = "",
+        detail: str = "",
     ) -> None:
-        """Append one event row."""
+        """Append one event row (columns as in the module docstring)."""
         self.event_rows.append(
-            (now_ms, kind, robot, piece, from_state, to_state, reactants, product)
-        )
+            (now_ms, kind, robot, piece, other_piece, magnet, from_state, to_state,
+             reactants, product, detail)
+        )  # fmt: skip
 
     # -- tables ------------------------------------------------------------
     def species_table(self) -> pd.DataFrame:
-        """Samples as a DataFrame ``time_s, species, count``."""
+        """Samples as a DataFrame ``time_s, species, count`` (:data:`SPECIES_DTYPES`)."""
         df = pd.DataFrame(self.sample_rows, columns=["time_ms", "species", "count"])
         df.insert(0, "time_s", df.pop("time_ms") / 1000.0)
-        return df
+        return df.astype({"time_s": "float64", "count": "int64"})
 
     def events_table(self) -> pd.DataFrame:
-        """Events as a DataFrame with :data:`EVENT_COLUMNS`."""
-        df = pd.DataFrame(self.event_rows, columns=["time_ms", *EVENT_COLUMNS[1:]])
-        df.insert(0, "time_s", df.pop("time_ms") / 1000.0)
-        for c in ("robot", "piece"):
-            df[c] = df[c].astype("Int64")
-        return df
+        """Events as a DataFrame with :data:`EVENT_COLUMNS` and :data:`EVENT_DTYPES`."""
+        df = pd.DataFrame(self.event_rows, columns=["time_ms", *EVENT_COLUMNS[1:]], dtype=object)
+        df.insert(0, "time_s", df.pop("time_ms").astype("int64") / 1000.0)
+        return _typed_events(df)
+
+    def poses_table(self) -> pd.DataFrame:
+        """Recorded poses (:data:`POSE_COLUMNS`); empty when the engine records none."""
+        df = pd.DataFrame(self.pose_rows, columns=["time_ms", *POSE_COLUMNS[1:]])
+        df.insert(0, "time_s", df.pop("time_ms").astype("int64") / 1000.0)
+        return df.astype({"body": str, "id": "int64", "x_m": "float64", "y_m": "float64",
+                          "yaw_rad": "float64"})  # fmt: skip
 
     # -- files -------------------------------------------------------------
     def species_csv(self) -> str:
@@ -107,17 +219,20 @@ class Recorder:
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(EVENT_COLUMNS)
-        for ms, kind, r, p, fs, ts, re_, pr in self.event_rows:
-            w.writerow(
-                (ms_to_s(ms), kind, "" if r is None else r, "" if p is None else p, fs, ts, re_, pr)
-            )
+        for ms, kind, r, p, q, *text in self.event_rows:
+            w.writerow((ms_to_s(ms), kind, *("" if v is None else v for v in (r, p, q)), *text))
         return buf.getvalue()
 
+    def events_parquet(self, path: Path) -> None:
+        """Write the event table as Parquet (same rows and dtypes as ``events.csv`` read back)."""
+        self.events_table().to_parquet(path, index=False)
+
     def write(self, out_dir: Path, summary: dict) -> None:
-        """Write ``species.csv``, ``events.csv`` and ``summary.json`` into ``out_dir``."""
+        """Write ``species.csv``, ``events.csv``, ``events.parquet`` and ``summary.json``."""
         out_dir = Path(out_dir)
         (out_dir / "species.csv").write_text(self.species_csv(), encoding="utf-8")
         (out_dir / "events.csv").write_text(self.events_csv(), encoding="utf-8")
+        self.events_parquet(out_dir / "events.parquet")
         (out_dir / "summary.json").write_text(
             json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8"
         )
