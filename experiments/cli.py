@@ -24,6 +24,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from abm.errors import AbmError
+from abm.scenario import STRATEGIES
 from experiments.errors import ExperimentError
 from experiments.outputs import atomic_output_dir
 from physics.errors import PhysicsError
@@ -105,60 +106,138 @@ def build_parser() -> argparse.ArgumentParser:
         prog="swarm-assembly",
         description="Swarm-robotic assembly: robots on PyBullet + SimPy, and reaction networks.",
     )
-    parser.add_argument("--version", action="store_true", help="print the version and exit")
+    parser.add_argument(
+        "--version", action="store_true", help="print the version and exit (default: off)"
+    )
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
 
-    run = sub.add_parser("run", help="run the agent-based simulation (default: the report's)")
-    run.add_argument("--config", type=Path, help="scenario TOML file")
-    run.add_argument("--robots", type=_int_at_least(1, "--robots"))
-    run.add_argument("--puzzles", type=_int_at_least(0, "--puzzles"))
-    run.add_argument("--arena-radius", type=_positive_float("--arena-radius"))
-    run.add_argument("--strategy", help="planned (the report's) or stochastic")
+    d = _scenario_defaults()
+    run = sub.add_parser(
+        "run",
+        help="run the agent-based simulation (default: the report's scenario)",
+        description="Run one scenario and write its folder: scenario.toml, summary.json, "
+        "species.csv, events.csv, events.parquet, yield.png. Options override the config "
+        "file's keys (docs/scenario.md lists them all); the defaults are the report's.",
+    )
+    run.add_argument(
+        "--config",
+        type=Path,
+        help="scenario TOML file, e.g. a run folder's scenario.toml "
+        "(default: none, the report's scenario)",
+    )
+    run.add_argument(
+        "--robots",
+        type=_int_at_least(1, "--robots"),
+        metavar="N",
+        help=f"number of robots (default: the config's, else {d.robots})",
+    )
+    run.add_argument(
+        "--puzzles",
+        type=_int_at_least(0, "--puzzles"),
+        metavar="K",
+        help="K puzzles' worth of pieces, replacing the config's pieces "
+        "(default: the config's, else 1)",
+    )
+    run.add_argument(
+        "--arena-radius",
+        type=_positive_float("--arena-radius"),
+        metavar="M",
+        help="arena circumradius in metres (default: the config's, else scaled with the "
+        "population: 0.9 for the report's 4 robots and 5 pieces)",
+    )
+    run.add_argument(
+        "--strategy",
+        metavar="NAME",
+        help=f"{' or '.join(STRATEGIES)} (default: the config's, else {d.strategy})",
+    )
     run.add_argument(
         "--bond-prob",
         type=_probability("--bond-prob"),
-        help="stochastic strategy: every reaction's bond probability",
+        metavar="P",
+        help="stochastic strategy: every bond's probability "
+        f"(default: the config's, else {d.bond_prob})",
     )
-    run.add_argument("--duration", type=_positive_float("--duration"), help="simulated seconds")
-    run.add_argument("--seed", type=_seed)
-    run.add_argument("--animate", action="store_true", help="also write run.gif")
-    run.add_argument("--no-plot", action="store_true", help="do not write yield.png")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
-    run.add_argument("--out", type=Path, required=True, help="output folder")
+    run.add_argument(
+        "--duration",
+        type=_positive_float("--duration"),
+        metavar="S",
+        help=f"simulated seconds at most (default: the config's, else {d.duration_s:g})",
+    )
+    run.add_argument(
+        "--seed",
+        type=_seed,
+        help=f"seed of the run; same seed, same files (default: the config's, else {d.seed})",
+    )
+    run.add_argument("--animate", action="store_true", help="also write run.gif (default: off)")
+    run.add_argument("--no-plot", action="store_true", help="do not write yield.png (default: off)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar (default: off)")
+    run.add_argument(
+        "--out", type=Path, required=True, help="output folder (required; replaced atomically)"
+    )
 
     crn = sub.add_parser("crn", help="solve a reaction network (ODE, SSA or LNA)")
-    crn.add_argument("method", help="ode, ssa or lna")
-    crn.add_argument("--network", type=Path, required=True, help="network TOML file")
-    crn.add_argument("--t-end", type=_positive_float("--t-end"), required=True, help="end time, s")
-    crn.add_argument("--points", type=_int_at_least(1, "--points"), required=True)
-    crn.add_argument("--trajectories", type=_int_at_least(1, "--trajectories"), default=1000)
-    crn.add_argument("--seed", type=_seed, default=0)
-    crn.add_argument("--out", type=Path, required=True, help="output folder")
+    crn.add_argument("method", help="ode, ssa or lna (required)")
+    crn.add_argument("--network", type=Path, required=True, help="network TOML file (required)")
+    crn.add_argument(
+        "--t-end", type=_positive_float("--t-end"), required=True, help="end time, s (required)"
+    )
+    crn.add_argument(
+        "--points",
+        type=_int_at_least(1, "--points"),
+        required=True,
+        help="number of output times from 0 to --t-end (required)",
+    )
+    crn.add_argument(
+        "--trajectories",
+        type=_int_at_least(1, "--trajectories"),
+        default=1000,
+        help="ssa: number of trajectories (default: %(default)s)",
+    )
+    crn.add_argument("--seed", type=_seed, default=0, help="ssa: seed (default: %(default)s)")
+    crn.add_argument("--out", type=Path, required=True, help="output folder (required)")
 
     sweep = sub.add_parser("sweep", help="a parameter grid crossed with replicates")
-    sweep.add_argument("config", type=Path, help="sweep TOML file")
-    sweep.add_argument("--out", type=Path, required=True, help="results folder (resumable)")
-    sweep.add_argument("--workers", type=_int_at_least(1, "--workers"))
-    sweep.add_argument("--scheduler", help="address of a running Dask scheduler, tcp://host:port")
-    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.add_argument("config", type=Path, help="sweep TOML file (required)")
+    sweep.add_argument(
+        "--out", type=Path, required=True, help="results folder (required; resumable)"
+    )
+    sweep.add_argument(
+        "--workers",
+        type=_int_at_least(1, "--workers"),
+        help="local worker processes (default: every core)",
+    )
+    sweep.add_argument(
+        "--scheduler",
+        help="address of a running Dask scheduler, tcp://host:port (default: none, run locally)",
+    )
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar (default: off)")
 
     report = sub.add_parser("report", help="one offline HTML page from a results folder")
-    report.add_argument("results", type=Path)
+    report.add_argument("results", type=Path, help="results folder (required)")
 
     bench = sub.add_parser("bench", help="benchmarks: crn, physics, abm, sweep")
-    bench.add_argument("target", help="crn, physics, abm or sweep")
-    bench.add_argument("--json", action="store_true", help="machine-readable output")
-    bench.add_argument("--sizes", help="comma-separated robot counts (physics, abm)")
+    bench.add_argument("target", help="crn, physics, abm or sweep (required)")
+    bench.add_argument(
+        "--json", action="store_true", help="machine-readable output (default: off, a table)"
+    )
+    bench.add_argument(
+        "--sizes",
+        help="comma-separated robot counts, physics and abm (default: the benchmark's own)",
+    )
 
     plan = sub.add_parser("plan", help="print and validate an assembly plan")
-    plan.add_argument("--plan", type=Path, help="plan TOML file (default: the report's)")
+    plan.add_argument("--plan", type=Path, help="plan TOML file (default: the report's plan)")
     return parser
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
-    from abm.engine.simulation import run_scenario
+def _scenario_defaults():
     from abm.scenario import Scenario
 
+    return Scenario()
+
+
+def run_overrides(args: argparse.Namespace) -> dict:
+    """The scenario keys the ``run`` options set (options left out are absent)."""
     overrides = {
         "robots": args.robots,
         "puzzles": args.puzzles,
@@ -168,14 +247,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
         "duration_s": args.duration,
         "seed": args.seed,
     }
-    overrides = {k: v for k, v in overrides.items() if v is not None}
-    scenario = Scenario.from_toml(args.config, **overrides)
+    return {k: v for k, v in overrides.items() if v is not None}
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from abm import Scenario, run
+
+    scenario = Scenario.from_toml(args.config, **run_overrides(args))
+    result = run(scenario, progress=not args.quiet, frames=args.animate)
     with atomic_output_dir(args.out) as tmp:
-        summary = run_scenario(
-            scenario, tmp, animate=args.animate, plot=not args.no_plot, progress=not args.quiet
-        )
+        result.write(tmp, plot=not args.no_plot, animate=args.animate)
+    summary = result.summary
     print(
-        f"completed {summary['completed']} of {summary.get('possible', '?')} "
+        f"completed {summary['completed']} of {summary['possible']} "
         f"(yield {summary['yield']:.3f}) in {summary['sim_time_s']:.1f} simulated s, "
         f"{summary['real_time_factor']:.1f}x real time -> {args.out}"
     )
