@@ -31,9 +31,10 @@ Every fault is logged as kind ``fault`` in ``events.csv`` with ``detail``
 ``name`` or ``name:value``: ``breakdown:7`` (the dropped species, none if
 the robot held nothing; ``to_state = BROKEN``), ``magnet_bar:7`` (``magnet
 = bar``), ``magnet_side:7->5+6`` (``magnet = side``, the split),
-``packet_loss:12`` (packets lost since the last such row: one row per
-sampling interval with losses), ``direction_noise:0.05`` and
-``ir_noise:True`` (the noise settings, one row each at the first step). A
+``packets_lost:12`` (packets lost since the last such row: one row per
+sampling interval with losses), ``packet_loss:0.1``,
+``direction_noise:0.05`` and ``ir_noise:True`` (the radio and IR fault
+settings, one row each at the first step). A
 side failure also logs its ``unbond``.
 
 Draws come from generators spawned from the run's seed
@@ -169,7 +170,7 @@ class FaultInjector:
     def _log_losses(self, now: int) -> None:
         lost = self.sim.radio.lost
         if lost > self._lost_logged:
-            self.sim.recorder.event(now, "fault", detail=f"packet_loss:{lost - self._lost_logged}")
+            self.sim.recorder.event(now, "fault", detail=f"packets_lost:{lost - self._lost_logged}")
             self._lost_logged = lost
 
     def summary(self) -> dict:

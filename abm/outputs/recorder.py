@@ -38,9 +38,10 @@ Which kinds fill which columns:
   ``to_state``;
 - ``fault``: ``robot`` and/or ``piece``, ``detail`` (``breakdown:7`` with
   ``to_state = BROKEN``; ``magnet_bar:7`` with ``magnet = bar``;
-  ``magnet_side:7->5+6`` with ``magnet = side``; ``packet_loss:12``, the
-  packets lost since the last such row; ``direction_noise:0.05`` and
-  ``ir_noise:True`` once at the start); ``escape``: ``robot``, ``from_state``.
+  ``magnet_side:7->5+6`` with ``magnet = side``; ``packets_lost:12``, the
+  packets lost since the last such row; the settings ``packet_loss:0.1``,
+  ``direction_noise:0.05`` and ``ir_noise:True`` once at the start);
+  ``escape``: ``robot``, ``from_state``.
 
 Integer columns are pandas' nullable ``Int64`` (an empty cell is ``<NA>``);
 text columns (pandas' ``str`` dtype) hold ``""`` where not applicable. Read the files with
