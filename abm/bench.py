@@ -198,32 +198,32 @@ def run(sizes: list[int] | tuple[int, ...] | None = None) -> list[dict]:
     for n in sizes or DEFAULT_SIZES:
         row = measure(Scenario(robots=n, pieces=pieces_for(n), seed=0), steps_for(n))
         rows.append({"scenario": f"N={n}", **row})
-    if ISSUE5_N in (sizes or DEFAULT_SIZES):
-        rows += issue5_rows()
+    if STRATEGY_COST_N in (sizes or DEFAULT_SIZES):
+        rows += strategy_cost_rows()
     return rows
 
 
-ISSUE5_N = 100
-"""Issue 5's speed check: stochastic strategy and faults against planned at N = 100."""
-ISSUE5_WARMUP = 1500
+STRATEGY_COST_N = 100
+"""Speed check of the stochastic strategy and faults against planned, at N = 100."""
+STRATEGY_COST_WARMUP = 1500
 """Untimed steps (48 s) first, so robots carry, bond and break while timed."""
-ISSUE5_FAULTS = {"packet_loss": 0.1, "direction_noise": 0.05, "ir_noise": True,
+STRATEGY_COST_FAULTS = {"packet_loss": 0.1, "direction_noise": 0.05, "ir_noise": True,
                  "magnet_failure_rate": 1e-3, "breakdown_rate": 5e-5}  # fmt: skip
 
 
-def issue5_rows() -> list[dict]:
+def strategy_cost_rows() -> list[dict]:
     """Planned, and stochastic with every fault on, at N = 100 after the same warm-up.
 
     The second row's ``vs_planned`` is its ``ms_per_step`` over the first's
-    (issue 5's target: at most 1.2).
+    (the target: at most 1.2).
     """
     from abm.scenario import Faults
 
-    n = ISSUE5_N
+    n = STRATEGY_COST_N
     base = Scenario(robots=n, pieces=pieces_for(n), seed=0)
-    stoch = base.replace(strategy="stochastic", faults=Faults(**ISSUE5_FAULTS))
-    planned = measure(base, steps_for(n), warmup=ISSUE5_WARMUP)
-    other = measure(stoch, steps_for(n), warmup=ISSUE5_WARMUP)
+    stoch = base.replace(strategy="stochastic", faults=Faults(**STRATEGY_COST_FAULTS))
+    planned = measure(base, steps_for(n), warmup=STRATEGY_COST_WARMUP)
+    other = measure(stoch, steps_for(n), warmup=STRATEGY_COST_WARMUP)
     other["vs_planned"] = round(other["ms_per_step"] / planned["ms_per_step"], 3)
     return [
         {"scenario": f"N={n} planned warm", **planned},

@@ -38,7 +38,7 @@ def validate_abm_job(job: Mapping[str, Any], base_dir: Path) -> None:
 
 
 def stochastic_available() -> bool:
-    """Whether this build of ``abm`` can run the stochastic strategy (issue 5).
+    """Whether this build of ``abm`` can run the stochastic strategy.
 
     True when ``abm.controllers.stochastic`` exists and ``abm.engine.simulation``
     lists ``"stochastic"`` among its runnable strategies (where it says).
@@ -60,7 +60,7 @@ def require_stochastic() -> None:
         ConfigError: If :func:`stochastic_available` is False.
     """
     if not stochastic_available():
-        raise ConfigError("strategy 'stochastic' cannot run in this build of abm (issue 5's "
+        raise ConfigError("strategy 'stochastic' cannot run in this build of abm (its "
                           "collision bonding has not landed); valid: planned")
 
 

@@ -14,7 +14,7 @@
    ``final_yield.csv`` and ``optimised_vs_default.png`` (simulation mean ± sd
    and 5-95% beside the predictions).
 
-Needs the stochastic strategy (issue 5): without it, a one-line
+Needs the stochastic strategy: without it, a one-line
 ``ConfigError`` says so before anything runs.
 
 Run: ``python -m experiments.exp_optimise OUT [--small] [--workers N]``.

@@ -7,7 +7,7 @@ without faults, final yield and completion time against each fault level,
 and where (if anywhere) the stochastic strategy's mean final yield reaches the
 planned one's (``crossover.csv``).
 
-The stochastic strategy is issue 5's; if this build of ``abm`` lacks it, the
+If this build of ``abm`` lacks it, the
 sweep stops at once with a one-line ``ConfigError`` saying so.
 
 Run: ``python -m experiments.exp_strategies OUT [--small] [--workers N]``.

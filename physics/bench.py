@@ -51,7 +51,7 @@ BRAITENBERG_WEIGHTS = np.array(
         [50000, -40000], [40000, -20000], [-5000, -5000], [-10000, -10000],
     ]
 )  # fmt: skip
-"""Webots' Khepera III Braitenberg weights (domain.md section 2), (left, right) per sensor."""
+"""Webots' Khepera III Braitenberg weights, (left, right) per sensor (docs/domain_notes.md, 2)."""
 
 
 def braitenberg(ir: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

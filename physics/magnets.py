@@ -2,7 +2,7 @@
 
 Two magnets are *in position* when their origins are closer than the rule's
 distance tolerance and their outward axes are anti-parallel within its axis
-tolerance (domain.md section 3); a pair locks only if the rule also calls it
+tolerance (docs/domain_notes.md section 3); a pair locks only if the rule also calls it
 compatible. The search is pure NumPy/SciPy: the world turns the pairs it
 returns into Bullet constraints.
 """

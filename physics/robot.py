@@ -1,4 +1,4 @@
-"""The Khepera III of domain.md section 1: body, wheels, IR sensors, bar and servo.
+"""The Khepera III of docs/domain_notes.md section 1: body, wheels, IR sensors, bar and servo.
 
 Frame: x forward, y left, z up; origin on the ground under the wheel axle.
 """

@@ -481,7 +481,7 @@ class World(StepMixin):
         return bullet_ir_distances(self.client_id, self.robot_body_ids, self._rpose)
 
     def read_ir(self) -> np.ndarray:
-        """Raw IR values per domain.md section 1, shape (R, 9); noisy if ``ir_noise``.
+        """Raw IR values per docs/domain_notes.md section 1, shape (R, 9); noisy if ``ir_noise``.
 
         Computed once per step (the noise too): repeated calls in a step agree.
         """

@@ -1,6 +1,6 @@
 """Reaction-rate constants from robot geometry (kinetic gas theory for robots).
 
-The bridge of ``docs/domain.md`` section 5: robots moving at speed ``v`` with
+The bridge of ``docs/domain_notes.md`` section 5: robots moving at speed ``v`` with
 uniformly random headings in an arena of area ``A`` encounter each other and
 static parts at rates that play the part of mass-action rate constants.
 

@@ -1,4 +1,4 @@
-"""Equation (1) with the Webots Khepera III weights (domain.md section 2)."""
+"""Equation (1) with the Webots Khepera III weights (docs/domain_notes.md section 2)."""
 
 from __future__ import annotations
 

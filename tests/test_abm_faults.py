@@ -1,4 +1,4 @@
-"""Fault injection (issue 5): breakdowns, magnet failures, radio and IR faults, logging."""
+"""Fault injection: breakdowns, magnet failures, radio and IR faults, logging."""
 
 from __future__ import annotations
 
@@ -36,7 +36,7 @@ def test_no_faults_no_hook_no_fault_rows():
 @pytest.mark.parametrize("strategy", ["planned", "stochastic"])
 def test_breakdowns_stop_robots_for_good_and_drop_their_load(strategy):
     sim, summary, ev = _run(_sc(strategy, breakdown_rate=0.1))  # mean 10 s per robot
-    rows = ev[(ev.kind == "fault") & (ev.reactants == "breakdown")]
+    rows = ev[(ev.kind == "fault") & ev.detail.str.startswith("breakdown")]
     assert summary["faults_breakdown"] == len(rows) == len(sim.broken_robots) >= 6
     assert set(rows.to_state) == {BROKEN}
     for r in sim.broken_robots:
@@ -53,14 +53,16 @@ def test_magnet_failures_release_locks_and_log_them(strategy):
     sc = _sc(strategy, magnet_failure_rate=0.05).replace(duration_s=150.0, seed=1, **kw)
     _sim, summary, ev = _run(sc)  # strict invariants: every step
     faults = ev[ev.kind == "fault"]
-    bar = faults[faults.reactants == "magnet_bar"]
+    bar = faults[faults.detail.str.startswith("magnet_bar:")]
     assert len(bar) == summary["faults_magnet_bar"] > 0
-    side = faults[faults.reactants == "magnet_side"]
+    assert set(bar.magnet) == {"bar"} and bar.robot.notna().all()
+    side = faults[faults.detail.str.startswith("magnet_side:")]
+    assert set(side.magnet) <= {"side"}
     assert len(side) == summary["faults_magnet_side"]
     unb = ev[ev.kind == "unbond"]
     assert len(unb) >= len(side)
-    for label in side["product"]:
-        whole, parts = label.split("->")
+    for label in side.detail:
+        whole, parts = label.removeprefix("magnet_side:").split("->")
         assert (whole, parts) in {("5", "1+2"), ("6", "3+4"), ("7", "5+6")}
     for t, r in zip(bar.time_s, bar.robot, strict=True):
         same = ev[(ev.time_s == t) & (ev.kind == "unlock") & (ev.robot == r)]
@@ -71,9 +73,10 @@ def test_radio_and_ir_faults_are_logged():
     _sim, summary, ev = _run(_sc(packet_loss=0.2, direction_noise=0.05, ir_noise=True))
     faults = ev[ev.kind == "fault"]
     first = faults[faults.time_s == faults.time_s.min()]
-    assert set(first.reactants) >= {"packet_loss", "direction_noise", "ir_noise"}
-    losses = faults[(faults.reactants == "packet_loss") & (faults.time_s > first.time_s.min())]
-    assert losses["product"].astype(int).sum() == summary["packets_lost"] > 0
+    assert set(first.detail) >= {"packet_loss:0.2", "direction_noise:0.05", "ir_noise:True"}
+    losses = faults[faults.detail.str.startswith("packets_lost:")]
+    lost = losses.detail.str.removeprefix("packets_lost:").astype(int)
+    assert lost.sum() == summary["packets_lost"] > 0
 
 
 def test_same_seed_byte_identical_with_every_fault(tmp_path):

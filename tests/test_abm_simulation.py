@@ -22,7 +22,14 @@ def _read(path):
 def test_report_scenario_short_writes_outputs(tmp_path):
     summary = run_scenario(SHORT, tmp_path, plot=True)
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == ["events.csv", "species.csv", "summary.json", "yield.png"]
+    assert names == [
+        "events.csv",
+        "events.parquet",
+        "scenario.toml",
+        "species.csv",
+        "summary.json",
+        "yield.png",
+    ]
     data = json.loads((tmp_path / "summary.json").read_text())
     for key in (
         "completed",
@@ -53,7 +60,9 @@ def test_report_scenario_short_writes_outputs(tmp_path):
     assert "robot_state" in kinds  # robots find pieces within seconds
     for r in events[1:]:
         if r[1] == "robot_state":
-            assert r[2] != "" and r[4] and r[5] and r[4] != r[5]
+            row = dict(zip(EVENT_COLUMNS, r, strict=True))
+            assert row["robot"] != "" and row["from_state"] and row["to_state"]
+            assert row["from_state"] != row["to_state"]
 
 
 def test_same_seed_byte_identical(tmp_path):
@@ -181,7 +190,7 @@ def test_report_scenario_completes_quick():
     assert sorted(order[:2]) == [("1+2", "5"), ("3+4", "6")]
     assert order[2:] == [("5+6", "7"), ("7+2", "8")]
     after = events[events.time_s >= summary["completion_time_s"]]
-    released = after[(after.kind == "unlock") & (after.reactants == "bar")]
+    released = after[(after.kind == "unlock") & (after.magnet == "bar")]
     assert len(released) == 2  # both robots detach after 7 + 2 -> 8 (report 3.1.9)
     assert "PIECE_8" in set(after[after.kind == "piece_state"].to_state)
     final = summary["species_table"]
@@ -211,7 +220,7 @@ def test_report_scenario_completes_in_8_of_10_seeds():
 
 
 def test_stochastic_strategy_is_wired():
-    """Issue 5 wired the stochastic strategy (its tests: tests/test_abm_stochastic.py)."""
+    """The stochastic strategy is wired into the simulation (tests/test_abm_stochastic.py)."""
     sim = Simulation(Scenario(strategy="stochastic", duration_s=1.0))
     try:
         sim.run()

@@ -1,7 +1,7 @@
-"""Soak (issue 5): every fault on, both strategies, invariants at every step.
+"""Soak: every fault on, both strategies, invariants at every step.
 
 The full soak (1 simulated hour, 30 robots, 6 puzzles' worth) is
-``@pytest.mark.slow`` (``python -m experiments.issue5_checks soak`` prints
+``@pytest.mark.slow`` (``python -m experiments.stochastic_fault_checks soak`` prints
 the same figures); CI runs a short one with higher fault rates.
 """
 
@@ -11,7 +11,7 @@ import pytest
 
 from abm.engine.simulation import Simulation
 from abm.scenario import Faults, Scenario
-from experiments.issue5_checks import SOAK_FAULTS, STUCK_STEPS, StateWatch
+from experiments.stochastic_fault_checks import SOAK_FAULTS, STUCK_STEPS, StateWatch
 
 
 def _soak(strategy: str, robots: int, pieces: dict, duration_s: float, faults: Faults, **kw):

@@ -1,4 +1,4 @@
-"""Stochastic strategy, simulation side (issue 5): collision bonds, detachment, parameters."""
+"""Stochastic strategy, simulation side: collision bonds, detachment, parameters."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from abm.mechanisms.collision_bonding import (
     strategy_params,
 )
 from abm.scenario import Scenario
-from experiments.issue5_checks import exposure_rates
+from experiments.stochastic_fault_checks import exposure_rates
 from reactions.builders import stochastic_network
 
 SMALL = {"1": 2, "2": 4, "3": 2, "4": 2}
@@ -58,7 +58,7 @@ def test_collisions_bond_in_plan_order_with_the_report_roles(bonded_run):
         sep = same[(same.kind == "robot_state") & (same.to_state == "SEPARATE_ROBOTS")]
         assert len(sep) == 2  # both robots told at once
         assert sorted(sep.from_state) == ["SEARCH_FOR_ROBOT"] * 2
-        bar_unlocks = same[(same.kind == "unlock") & (same.reactants == "bar")]
+        bar_unlocks = same[(same.kind == "unlock") & (same.magnet == "bar")]
         assert len(bar_unlocks) == 2 - keeps[reactants]  # the releasing robot(s) let go
         later = ev[(ev.time_s > t) & (ev.kind == "robot_state")]
         after = [later[later.robot == r].iloc[0].to_state for r in sep.robot]
@@ -80,7 +80,7 @@ def test_bond_probability_zero_never_bonds():
     _sim, summary, ev = _run(_small(bond_prob=0.0, duration_s=60.0))
     assert summary["encounters"] > 0
     assert not (ev.kind == "bond").any()
-    assert not ((ev.kind == "lock") & (ev.reactants == "side")).any()
+    assert not ((ev.kind == "lock") & (ev.magnet == "side")).any()
 
 
 def test_detachment_reverses_plan_bonds_and_parts_go_back_into_circulation():
@@ -89,7 +89,7 @@ def test_detachment_reverses_plan_bonds_and_parts_go_back_into_circulation():
     unb = ev[ev.kind == "unbond"]
     assert len(unb) > 0 and summary["unbonds"] == len(unb)
     allowed = {"5": "1+2", "6": "3+4", "7": "5+6"}
-    assert all(allowed[r] == p for r, p in zip(unb.reactants, unb["product"], strict=True))
+    assert all(allowed[p] == r for r, p in zip(unb.reactants, unb["product"], strict=True))
     # a dropped part's handle turns FREE again and robots pick it up
     freed = ev[(ev.kind == "piece_state") & (ev.to_state == "FREE") & (ev.from_state != "CLAIMED")]
     assert len(freed) > 0

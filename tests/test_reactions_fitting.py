@@ -1,6 +1,6 @@
 """Fitting recovers the rate constants that generated synthetic SSA data.
 
-Criterion (issue 2): the true value lies inside the 95% interval in at least
+Criterion: the true value lies inside the 95% interval in at least
 90% of 20 seeds. Counted over every rate constant of the network together
 (20 seeds x m rates), and at least 80% for each rate on its own (with 20
 seeds a correct 95% interval covers 17 or fewer times with probability 7.5%).

@@ -112,7 +112,7 @@ def test_toml_round_trip(tmp_path):
     np.testing.assert_array_equal(back.stoichiometry, net.stoichiometry)
 
 
-def test_issue_format(tmp_path):
+def test_readme_network_format(tmp_path):
     path = tmp_path / "n.toml"
     path.write_text('[initial]\n"1" = 10\n"2" = 20\n\n[[reactions]]\n'
                     'equation = "1 + 2 -> 5"\nrate = 0.01\n')  # fmt: skip

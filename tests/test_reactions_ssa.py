@@ -1,6 +1,6 @@
 """Exact SSA: DSMTS criteria against the exact CME, conservation, seeds, statistics.
 
-DSMTS (Evans, Gillespie and Wilkinson 2008; docs/domain.md section 6): at
+DSMTS (Evans, Gillespie and Wilkinson 2008; docs/domain_notes.md section 6): at
 every output time t and species, Z = sqrt(n) (Xbar - mu) / sigma must lie in
 (-3, 3) and Y = sqrt(n / 2) (S^2 / sigma^2 - 1) in (-5, 5), with mu and sigma
 from the exact CME. Points with sigma = 0 (t = 0, species that cannot yet

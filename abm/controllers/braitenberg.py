@@ -2,7 +2,7 @@
 
 ``phi_i = b_i + sum_j W_ji (1 - d_j / r)``, i in {left, right}, with the
 weights, range and speed unit of Webots' ``braitenberg`` controller for the
-Khepera III (``../shared/docs/domain.md`` section 2). The bias ``b_i`` is
+Khepera III (``docs/domain_notes.md`` section 2). The bias ``b_i`` is
 implicit in the weights (with nothing in sight both wheels get about
 10.7 rad/s), so it is zero here. ``d_j`` is the raw IR value.
 

@@ -5,7 +5,7 @@ Every number the report's section 3 names lives here under one name, so that
 report. All durations are in control steps of 32 ms (the report's time step).
 
 Speeds the report leaves open (spin, approach, back-up) are documented
-constants chosen for the Khepera III model of ``../shared/docs/domain.md``:
+constants chosen for the Khepera III model of ``docs/domain_notes.md``:
 wheel radius 0.0212 m, track 0.09156 m, so a spin at ``w`` rad/s turns the
 robot at ``0.463 w`` rad/s, and a straight drive at ``w`` rad/s moves it at
 ``0.0212 w`` m/s.

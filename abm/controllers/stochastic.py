@@ -1,4 +1,4 @@
-"""Stochastic self-assembly (issue 5): the controllers' side.
+"""Stochastic self-assembly: the controllers' side.
 
 The report's comparison case: "the pieces will be carried by robots and form
 magnetic bonds by colliding randomly. Upon collision, the pieces will

@@ -238,7 +238,7 @@ class BodyInterface:
             self.world.set_bar_magnet(r, cmd.magnet)
 
     def release_bar(self, r: int) -> None:
-        """Release and disarm robot ``r``'s bar magnet outside its controller (issue 5 hook).
+        """Release and disarm robot ``r``'s bar magnet outside its controller (faults, bonding).
 
         A magnet failure or the releasing robot of a stochastic bond; the
         command cache is kept in step so the controller's next arm is sent.

@@ -1,4 +1,4 @@
-"""The radio medium: Webots emitter/receiver semantics (domain.md section 4).
+"""The radio medium: Webots emitter/receiver semantics (docs/domain_notes.md section 4).
 
 Rules:
 
@@ -15,7 +15,7 @@ Rules:
 - direction: unit vector from receiver to emitter in the receiver's frame,
   supplied by a callback (physics ``World.robot_direction_to`` /
   ``piece_direction_to``);
-- faults (issue 5, off by default): packet loss per packet and Gaussian
+- faults (off by default): packet loss per packet and Gaussian
   noise on the direction, both drawn from the run's generator.
 
 Sleeping emitters (FREE pieces) are *beacons*: a stored message the medium

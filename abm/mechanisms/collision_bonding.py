@@ -1,4 +1,4 @@
-"""Stochastic self-assembly, the simulation's side (issue 5).
+"""Stochastic self-assembly, the simulation's side.
 
 The controllers' side is :mod:`abm.controllers.stochastic` (robots pick up
 pieces as planned robots do and wander with what they carry; they never

@@ -1,7 +1,7 @@
-"""Magnet operations the stochastic strategy and the faults need (issue 5).
+"""Magnet operations the stochastic strategy and the faults need.
 
-The physics ``World`` offers arming and releasing magnets; issue 5 also
-needs to
+The physics ``World`` offers arming and releasing magnets; the stochastic
+strategy and the faults also need to
 
 - snap two assemblies together by a plan bond at once (the stochastic
   strategy's collision bonding): :func:`snap_side`;

@@ -1,6 +1,6 @@
-"""The measurements of issue 5 (stochastic strategy and faults), one command each.
+"""Acceptance checks of the stochastic strategy and the faults, one command each.
 
-Run ``python -m experiments.issue5_checks CHECK [--seeds N] [--out FILE]``
+Run ``python -m experiments.stochastic_fault_checks CHECK [--seeds N] [--out FILE]``
 with CHECK one of:
 
 - ``yield20``: default stochastic parameters, 20 robots, 4 puzzles' worth,
@@ -42,7 +42,7 @@ SOAK_FAULTS = Faults(
 )
 """Every fault on, at levels that leave most robots working for the hour."""
 STUCK_STEPS = 2000
-"""Issue 5: no working robot stays longer than this in one state."""
+"""Acceptance bound: no working robot stays longer than this (steps) in one state."""
 
 
 def _emit(row: dict, out: str | None) -> None:
@@ -80,7 +80,7 @@ def exposure_rates(events, plan, end_s: float, initial: dict | None = None) -> d
     """Unbonds and exposure (assembly-seconds) per species, from the event log.
 
     Args:
-        events: ``events.csv`` as a DataFrame.
+        events: ``events.csv`` as a DataFrame (``abm.outputs.recorder.read_events``).
         plan: The assembly plan.
         end_s: End of the run (s).
         initial: Base piece counts at the start (only the base species'
@@ -102,10 +102,10 @@ def exposure_rates(events, plan, end_s: float, initial: dict | None = None) -> d
             for s in reactants.split("+"):
                 count[s] -= 1
             count[product] += 1
-        else:
-            count[reactants] -= 1
-            unb[reactants] += 1
-            for s in product.split("+"):
+        else:  # the plan bond reactants -> product, reversed
+            count[product] -= 1
+            unb[product] += 1
+            for s in reactants.split("+"):
                 count[s] += 1
     for s, n in count.items():
         expo[s] += n * (end_s - last)
@@ -167,7 +167,7 @@ class StateWatch:
     """A ``Simulation.step_hooks`` plug: stays in one state, wandering, memory by minute.
 
     A working robot is *stuck* when it stays more than :data:`STUCK_STEPS`
-    steps in a state other than the wander states (issue 5's criterion), and
+    steps in a state other than the wander states (the acceptance criterion), and
     *jammed* when it travels less than :data:`WANDER_MIN_PATH_M` in
     :data:`STUCK_STEPS` steps spent wandering (pushing its load against a
     wall or a body the IR does not see).
