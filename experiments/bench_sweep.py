@@ -8,7 +8,7 @@ Workloads: ``crn`` (default): exact SSA trajectories of the report's plan as a
 reversible stochastic network with many pieces, the horizon calibrated so one
 replicate takes ``seconds`` on this machine; ``abm``: the robot simulation
 (4 robots, 2 puzzles' worth), ``80 x seconds`` simulated seconds each; ``toy``:
-a CPU-bound stand-in (``experiments.toy_jobs.birth_curve`` with ``busy_s``).
+a job that only burns CPU time (:func:`busy_job`), the sweep machinery alone.
 
 Run: ``swarm-assembly bench sweep`` or ``python -m experiments.bench_sweep
 [--json] [--replicates N] [--seconds S] [--workload crn|abm|toy]``.
@@ -34,6 +34,20 @@ ABM_SIM_S_PER_WALL_S = 80.0
 
 That population never completes (its robots deadlock), so every replicate
 runs its full duration and the replicates take about the same time."""
+
+
+def busy_job(seed: int, busy_s: float) -> dict:
+    """A python-kind replicate that burns ``busy_s`` of CPU time and completes nothing.
+
+    Returns:
+        The summary keys a replicate row needs (no tables).
+    """
+    stop = time.process_time() + busy_s
+    acc = 0.0
+    while time.process_time() < stop:
+        acc += float(sum(i * i for i in range(2000)))
+    return {"completed": 0, "yield": 0.0, "possible": 1, "completion_time_s": None,
+            "sim_time_s": 0.0}
 
 
 def _calibrated_crn_job(seconds: float) -> dict:
@@ -65,7 +79,7 @@ def _write_config(path: Path, workload: str, replicates: int, seconds: float) ->
         base = f"robots = 4\npuzzles = 2\nduration_s = {ABM_SIM_S_PER_WALL_S * seconds:.1f}"
         kind = "abm"
     else:
-        base = f'target = "experiments.toy_jobs:birth_curve"\nbusy_s = {seconds}'
+        base = f'target = "experiments.bench_sweep:busy_job"\nbusy_s = {seconds}'
         kind = "python"
     path.write_text(f'name = "bench"\nkind = "{kind}"\nreplicates = {replicates}\nseed = 1\n'
                     f"[base]\n{base}\n", encoding="utf-8")

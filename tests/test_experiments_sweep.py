@@ -23,7 +23,7 @@ kind = "python"
 replicates = {replicates}
 seed = 11
 [base]
-target = "experiments.toy_jobs:birth_curve"
+target = "sweep_fixtures.toy_jobs:birth_curve"
 busy_s = {busy}
 fail_above = 0.3
 [grid]
@@ -137,7 +137,7 @@ def test_events_parquet_when_asked(tmp_path):
         replicates = 2
         events = true
         [base]
-        target = "experiments.toy_jobs:birth_curve"
+        target = "sweep_fixtures.toy_jobs:birth_curve"
         [grid]
         n = [2, 3]
     """))

@@ -13,7 +13,7 @@ kind = "python"
 replicates = 2
 seed = 3
 [base]
-target = "experiments.toy_jobs:birth_curve"
+target = "sweep_fixtures.toy_jobs:birth_curve"
 [base.extra]
 a = 1
 [grid]
@@ -80,8 +80,8 @@ def test_missing_file(tmp_path):
 @pytest.mark.parametrize(("base", "needle"), [
     ("", "needs base.target"),
     ('target = "no_such_module_x:f"', "cannot be imported"),
-    ('target = "experiments.toy_jobs"', "must be 'package.module:function'"),
-    ('target = "experiments.toy_jobs:birth_curve"\nseed = 1', "base.seed"),
+    ('target = "sweep_fixtures.toy_jobs"', "must be 'package.module:function'"),
+    ('target = "sweep_fixtures.toy_jobs:birth_curve"\nseed = 1', "base.seed"),
 ])
 def test_bad_python_jobs(tmp_path, base, needle):
     config = load_sweep_config(write(tmp_path, f'kind = "python"\n[base]\n{base}\n'))

@@ -20,7 +20,7 @@ kind = "python"
 replicates = 8
 seed = 5
 [base]
-target = "experiments.toy_jobs:birth_curve"
+target = "sweep_fixtures.toy_jobs:birth_curve"
 busy_s = 0.06
 [grid]
 rate = [0.05, 0.1, 0.2]

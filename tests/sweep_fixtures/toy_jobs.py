@@ -1,9 +1,10 @@
-"""Small python-kind jobs: a seeded random yield curve, for tests and benchmarks.
+"""A small python-kind job for the sweep tests: a seeded random yield curve.
 
-``kind = "python"`` sweeps call ``function(seed=..., **base)``. These jobs are
-cheap stand-ins with the same output shape as the robot simulation, used to
-test the sweep machinery itself (determinism, resumption, failures) and to
-measure its parallel efficiency.
+``kind = "python"`` sweeps call ``function(seed=..., **base)``. This job is a
+cheap one with the same output shape as the robot simulation, used to test
+the sweep machinery itself (determinism, resumption, failures). It lives in
+``tests/`` (``tests/conftest.py`` puts that folder on the path of the test
+process and its subprocesses), not in the package.
 """
 
 from __future__ import annotations
