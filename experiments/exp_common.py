@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import tomli_w
 
 from experiments.sweep import run_sweep
 from experiments.sweep_config import set_dotted
@@ -61,38 +62,24 @@ def with_overrides(config: Mapping[str, Any], overrides: Mapping[str, Any]) -> d
     return out
 
 
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int | float | str):
-        return json.dumps(value)
-    if isinstance(value, list | tuple):
-        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
-    raise TypeError(f"cannot write {value!r} to TOML")
-
-
 def toml_dumps(data: Mapping[str, Any]) -> str:
-    """Write plain data (scalars, lists, nested tables) as TOML."""
-    lines: list[str] = []
-    tables: list[tuple[str, Mapping[str, Any]]] = []
+    """Write plain data (scalars, lists, nested tables; ``inf`` and ``nan`` too) as TOML.
 
-    def emit(prefix: str, table: Mapping[str, Any]) -> None:
-        for key, value in table.items():
-            if isinstance(value, Mapping):
-                tables.append((f"{prefix}{json.dumps(str(key))}", value))
-            else:
-                lines.append(f"{json.dumps(str(key))} = {_toml_value(value)}")
+    Written by tomli-w; a value TOML cannot hold (``None``, an object)
+    raises ``TypeError``.
+    """
+    return tomli_w.dumps(_plain_tables(data))
 
-    emit("", data)
-    while tables:
-        name, table = tables.pop(0)
-        lines.append(f"\n[{name}]")
-        nested = [(k, v) for k, v in table.items() if isinstance(v, Mapping)]
-        for key, value in table.items():
-            if not isinstance(value, Mapping):
-                lines.append(f"{json.dumps(str(key))} = {_toml_value(value)}")
-        tables[0:0] = [(f"{name}.{json.dumps(str(k))}", v) for k, v in nested]
-    return "\n".join(lines) + "\n"
+
+def _plain_tables(value: Any) -> Any:
+    """Tuples as lists and numpy scalars as Python ones, at any depth, for tomli-w."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain_tables(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain_tables(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
 
 
 def run_experiment_sweep(config: Mapping[str, Any], out_dir: Path, name: str,
