@@ -43,6 +43,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
         The metrics written to ``findings.json``.
     """
     from abm.engine.simulation import run_scenario
+    from abm.outputs.recorder import read_events
     from abm.scenario import Scenario
 
     out = Path(out_dir)
@@ -56,7 +57,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
     scenario = Scenario.from_dict({**base, "seed": 0,
                                    "duration_s": SMALL_SEED0_S if small else base["duration_s"]})
     summary0 = run_scenario(scenario, seed0, animate=True, plot=True, progress=False)
-    events0 = pd.read_csv(seed0 / "events.csv", keep_default_na=False)
+    events0 = read_events(seed0 / "events.csv")
     plots.plot_event_timeline(events0, out / "event_timeline.png",
                               title="Report scenario, seed 0: events of every robot and piece")
 

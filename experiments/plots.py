@@ -153,6 +153,7 @@ def _agent_rows(events: pd.DataFrame) -> dict[tuple[str, int], int]:
     """Row of every robot and piece: robots at the top, by id, then pieces."""
     def ids(column: str) -> list[int]:
         vals = pd.to_numeric(events.get(column, pd.Series(dtype=float)), errors="coerce")
+        vals = vals.astype(float)  # nullable Int64 (read_events) -> NaN where empty
         return sorted({int(v) for v in vals.dropna()})
 
     agents = [("robot", i) for i in ids("robot")] + [("piece", i) for i in ids("piece")]
@@ -169,8 +170,8 @@ def plot_event_timeline(events: pd.DataFrame, path: Path, *, title: str) -> Path
     """
     fig, ax = plt.subplots(figsize=(9, 4.8))
     rows = _agent_rows(events)
-    robot = pd.to_numeric(events.get("robot"), errors="coerce")
-    piece = pd.to_numeric(events.get("piece"), errors="coerce")
+    robot = pd.to_numeric(events.get("robot"), errors="coerce").astype(float)
+    piece = pd.to_numeric(events.get("piece"), errors="coerce").astype(float)
     for kind, (color, marker) in TIMELINE_KINDS.items():
         mask = (events["kind"] == kind).to_numpy()
         ys, ts = [], []
