@@ -87,7 +87,10 @@ EVENT_DTYPES = {
 """Column dtypes of the event table as :func:`read_events` gives it."""
 
 POSE_COLUMNS = ("time_s", "body", "id", "x_m", "y_m", "yaw_rad")
-"""Columns of the optional pose table (empty unless the engine records poses)."""
+"""Columns of the optional pose table: ``body`` is ``robot`` or ``piece``, ``id``
+its index. An engine that records poses appends ``(time_ms, body, id, x, y,
+yaw)`` rows to :attr:`Recorder.pose_rows`; the table is empty otherwise and
+``poses.csv`` is written only when it is not."""
 
 
 def ms_to_s(ms: int) -> str:
@@ -228,12 +231,24 @@ class Recorder:
         """Write the event table as Parquet (same rows and dtypes as ``events.csv`` read back)."""
         self.events_table().to_parquet(path, index=False)
 
+    def poses_csv(self) -> str:
+        """``poses.csv`` as text (:data:`POSE_COLUMNS`; metres and radians, 6 decimals)."""
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(POSE_COLUMNS)
+        for ms, body, i, x, y, yaw in self.pose_rows:
+            w.writerow((ms_to_s(ms), body, i, f"{x:.6f}", f"{y:.6f}", f"{yaw:.6f}"))
+        return buf.getvalue()
+
     def write(self, out_dir: Path, summary: dict) -> None:
-        """Write ``species.csv``, ``events.csv``, ``events.parquet`` and ``summary.json``."""
+        """Write ``species.csv``, ``events.csv``, ``events.parquet``, ``summary.json``
+        (and ``poses.csv`` when the engine recorded poses)."""
         out_dir = Path(out_dir)
         (out_dir / "species.csv").write_text(self.species_csv(), encoding="utf-8")
         (out_dir / "events.csv").write_text(self.events_csv(), encoding="utf-8")
         self.events_parquet(out_dir / "events.parquet")
+        if self.pose_rows:
+            (out_dir / "poses.csv").write_text(self.poses_csv(), encoding="utf-8")
         (out_dir / "summary.json").write_text(
             json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8"
         )
