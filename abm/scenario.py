@@ -28,12 +28,14 @@ from dataclasses import InitVar, dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 
+from abm.controllers.registry import STRATEGY_NAMES
 from abm.controllers.stochastic import DEFAULT_BOND_PROB, DEFAULT_DETACH_RATE
 from abm.errors import ScenarioError
+from physics.puzzle import Puzzle, PuzzleError
 from reactions.errors import PlanError
 from reactions.plan import AssemblyPlan, load_plan, plan_from_dict, report_plan
 
-STRATEGIES = ("planned", "stochastic")
+STRATEGIES = STRATEGY_NAMES
 """Names of the assembly strategies (scenario key ``strategy``)."""
 
 
@@ -210,7 +212,7 @@ class Scenario:
         bounds="a valid assembly plan",
         doc="The assembly plan: a path to a plan TOML file (relative to the scenario "
         "file), or an inline `[plan]` table with `base`, `bonds` (and optionally "
-        "`composition`). Default: the report's plan 1+2->5, 3+4->6, 5+6->7, 7+2->8 "
+        "`composition`, `layout`). Default: the report's plan 1+2->5, 3+4->6, 5+6->7, 7+2->8 "
         "(`docs/puzzle.md`).",
         repr=False,
     )
@@ -305,9 +307,30 @@ class Scenario:
         for name in ("release_final", "stall_escape"):
             if not isinstance(getattr(self, name), bool):
                 raise ScenarioError(f"{name}={getattr(self, name)!r} is invalid; valid: true/false")
+        try:
+            puzzle = _puzzle_of(self.plan)
+        except PuzzleError as err:
+            raise ScenarioError(f"plan cannot be assembled by robots: {err}") from err
+        object.__setattr__(self, "_puzzle", puzzle)
         from abm.mechanisms.collision_bonding import strategy_params
 
         strategy_params(self)  # validates the stochastic parameters (ScenarioError)
+        missing = [t for t in self.plan.base_species if self.pieces[t] == 0]
+        if self.n_pieces and self.possible == 0:
+            raise ScenarioError(
+                f"pieces {dict(self.pieces)} make no final product: no pieces of {missing}; "
+                f"valid: at least {dict(self.plan.puzzles_worth(1))} (one puzzle's worth)"
+            )
+        if self.strategy == "planned" and self.robots < 2 and self.possible > 0:
+            raise ScenarioError(
+                f"robots={self.robots} can only deadlock with the planned strategy: every bond "
+                f"needs two robots to pair; valid: robots >= 2"
+            )
+
+    @property
+    def puzzle(self) -> Puzzle:
+        """The puzzle (plan and geometry) the robots assemble."""
+        return self._puzzle
 
     @property
     def n_pieces(self) -> int:
@@ -450,12 +473,32 @@ SCENARIO_KEYS = frozenset({*SCENARIO_FIELDS, "puzzles"})
 """Every top-level key of the TOML layout."""
 
 
+_PLAN_DOC_KEYS = frozenset({"composition", "layout"})
+"""Top-level tables of a plan file that an inline ``[plan]`` table nests."""
+
+
 def plan_table(plan: AssemblyPlan) -> dict:
-    """The plan as the scenario's inline ``[plan]`` table (``base``, ``bonds``, ...)."""
+    """The plan as the scenario's inline ``[plan]`` table (``base``, ``bonds``, and the
+    plan file's other tables, e.g. ``layout``, nested)."""
     doc = plan.to_dict()
     table = dict(doc["plan"])
     table.update({k: v for k, v in doc.items() if k != "plan"})
     return table
+
+
+_PUZZLES: dict[int, tuple[AssemblyPlan, Puzzle]] = {}
+
+
+def _puzzle_of(plan: AssemblyPlan) -> Puzzle:
+    """The plan's puzzle, derived once per plan object (scenarios are built often)."""
+    hit = _PUZZLES.get(id(plan))
+    if hit is not None and hit[0] is plan:
+        return hit[1]
+    puzzle = Puzzle(plan)
+    if len(_PUZZLES) > 64:
+        _PUZZLES.clear()
+    _PUZZLES[id(plan)] = (plan, puzzle)
+    return puzzle
 
 
 def _resolve_plan(value, base_dir: Path) -> AssemblyPlan:
@@ -466,9 +509,9 @@ def _resolve_plan(value, base_dir: Path) -> AssemblyPlan:
         return value
     if isinstance(value, Mapping):
         table = dict(value)
-        doc = {"plan": {k: v for k, v in table.items() if k != "composition"}}
-        if "composition" in table:
-            doc["composition"] = table["composition"]
+        outer = _PLAN_DOC_KEYS & set(table)  # e.g. composition, layout: the plan file's tables
+        doc = {"plan": {k: v for k, v in table.items() if k not in outer}}
+        doc.update({k: table[k] for k in outer})
         try:
             return plan_from_dict(doc)
         except PlanError as err:

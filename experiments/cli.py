@@ -3,7 +3,7 @@
 Subcommands:
 
 * ``run``: the agent-based simulation (the report's scenario by default);
-* ``crn``: a reaction network by ODE, SSA or LNA;
+* ``crn``: a reaction network by ODE, SSA or LNA, or its export to SBML / TOML;
 * ``sweep``: a grid of scenarios crossed with replicates, local or on Dask;
 * ``report``: one offline HTML page from a results folder;
 * ``bench``: the benchmarks of the reaction, physics and robot layers;
@@ -175,17 +175,25 @@ def build_parser() -> argparse.ArgumentParser:
         "--out", type=Path, required=True, help="output folder (required; replaced atomically)"
     )
 
-    crn = sub.add_parser("crn", help="solve a reaction network (ODE, SSA or LNA)")
-    crn.add_argument("method", help="ode, ssa or lna (required)")
-    crn.add_argument("--network", type=Path, required=True, help="network TOML file (required)")
+    crn = sub.add_parser("crn", help="solve a reaction network (ODE, SSA or LNA), or export it")
     crn.add_argument(
-        "--t-end", type=_positive_float("--t-end"), required=True, help="end time, s (required)"
+        "method", help="ode, ssa or lna; or export (write --sbml and/or --toml) (required)"
+    )
+    crn.add_argument(
+        "--network",
+        type=Path,
+        required=True,
+        help="network file: TOML, or SBML (.xml, .sbml) (required)",
+    )
+    crn.add_argument(
+        "--t-end",
+        type=_positive_float("--t-end"),
+        help="end time, s (required for ode, ssa, lna; default: none)",
     )
     crn.add_argument(
         "--points",
         type=_int_at_least(1, "--points"),
-        required=True,
-        help="number of output times from 0 to --t-end (required)",
+        help="number of output times from 0 to --t-end (required for ode, ssa, lna; default: none)",
     )
     crn.add_argument(
         "--trajectories",
@@ -194,7 +202,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="ssa: number of trajectories (default: %(default)s)",
     )
     crn.add_argument("--seed", type=_seed, default=0, help="ssa: seed (default: %(default)s)")
-    crn.add_argument("--out", type=Path, required=True, help="output folder (required)")
+    crn.add_argument(
+        "--out", type=Path, help="output folder (required for ode, ssa, lna; default: none)"
+    )
+    crn.add_argument("--sbml", type=Path, help="export: SBML file to write (default: none)")
+    crn.add_argument("--toml", type=Path, help="export: network TOML file to write (default: none)")
 
     sweep = sub.add_parser("sweep", help="a parameter grid crossed with replicates")
     sweep.add_argument("config", type=Path, help="sweep TOML file (required)")
@@ -269,11 +281,39 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_crn(args: argparse.Namespace) -> int:
     from reactions.commands import run_crn
 
+    if args.method == "export":
+        return _cmd_crn_export(args)
+    given = [f"--{n}" for n in ("sbml", "toml") if getattr(args, n) is not None]
+    if given:
+        raise UsageError(f"swarm-assembly crn {args.method}: {', '.join(given)} only with export")
+    missing = [f"--{n.replace('_', '-')}" for n in ("t_end", "points", "out")
+               if getattr(args, n) is None]  # fmt: skip
+    if missing:
+        raise UsageError(
+            f"swarm-assembly crn {args.method}: the following arguments are required: "
+            + ", ".join(missing)
+        )
     with atomic_output_dir(args.out) as tmp:
         run_crn(
             args.method, args.network, args.t_end, args.points, args.trajectories, args.seed, tmp
         )
     print(f"{args.method}: wrote moments.csv, summary.json and the plot to {args.out}")
+    return 0
+
+
+def _cmd_crn_export(args: argparse.Namespace) -> int:
+    """``crn export``: the network file as SBML (``--sbml``) and/or TOML (``--toml``)."""
+    from reactions.commands import export_network
+
+    unused = [f"--{n.replace('_', '-')}" for n in ("t_end", "points", "out")
+              if getattr(args, n) is not None]  # fmt: skip
+    if unused:
+        raise UsageError(
+            f"swarm-assembly crn export: {', '.join(unused)} not used; export writes --sbml "
+            "and/or --toml"
+        )
+    written = export_network(args.network, sbml=args.sbml, toml=args.toml)
+    print("export: wrote " + ", ".join(str(p) for p in written))
     return 0
 
 
