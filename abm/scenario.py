@@ -39,6 +39,59 @@ STRATEGIES = STRATEGY_NAMES
 """Names of the assembly strategies (scenario key ``strategy``)."""
 
 
+MAX_ROBOTS = 256
+"""Most robots a run may have: beyond, set-up alone takes minutes of silence."""
+MAX_PIECES = 1024
+"""Most pieces (all types together) a run may have."""
+MAX_DURATION_S = 1e6
+"""Longest simulated time, s (11.6 days): far beyond any experiment, and
+representable in whole milliseconds."""
+
+NUMERIC_BOUNDS: dict[str, tuple[float, float, str]] = {
+    "robots": (1, MAX_ROBOTS, "int"),
+    "puzzles": (0, MAX_PIECES, "int"),
+    "pieces": (0, MAX_PIECES, "int"),
+    "arena_radius": (0.05, 50.0, "float"),
+    "duration_s": (0.032, MAX_DURATION_S, "float"),
+    "seed": (0, 2**63 - 1, "int"),
+    "sample_interval_s": (0.001, MAX_DURATION_S, "float"),
+    "bond_prob": (0.0, 1.0, "float"),
+    "detach_rate": (0.0, 1e6, "float"),
+    "faults.packet_loss": (0.0, 1.0, "float"),
+    "faults.direction_noise": (0.0, 100.0, "float"),
+    "faults.magnet_failure_rate": (0.0, 1e6, "float"),
+    "faults.breakdown_rate": (0.0, 1e6, "float"),
+}
+"""Closed range ``(low, high, type)`` of every numeric scenario key (faults as
+``faults.<key>``; ``pieces`` is each type's count). ``int`` keys take integers
+only; ``float`` keys take any finite number. The command line's flags and
+``docs/scenario.md`` use the same table."""
+
+
+def check_number(key: str, value, name: str | None = None):
+    """Check ``value`` against :data:`NUMERIC_BOUNDS` for ``key``; return it.
+
+    Args:
+        key: A key of :data:`NUMERIC_BOUNDS`.
+        value: The value to check.
+        name: How to name the value in the message (default: ``key``).
+
+    Raises:
+        ScenarioError: naming the value and its valid range.
+    """
+    low, high, kind = NUMERIC_BOUNDS[key]
+    name = name or key
+    if kind == "int":
+        ok = isinstance(value, numbers.Integral) and not isinstance(value, bool)
+        valid = f"an integer in [{low}, {high}]"
+    else:
+        ok = _is_number(value) and math.isfinite(value)
+        valid = f"a finite number in [{low:g}, {high:g}]"
+    if not ok or not low <= value <= high:
+        raise ScenarioError(f"{name}={value!r} is invalid; valid: {valid}")
+    return value
+
+
 EXAMPLES_DIR = Path(__file__).resolve().parent / "examples"
 """Example scenario files shipped with the package (``abm/examples/*.toml``)."""
 
@@ -66,13 +119,13 @@ class Faults:
     packet_loss: float = _key(
         0.0,
         toml="float",
-        bounds="0 <= p <= 1",
+        bounds="probability",
         doc="Probability that a radio packet is lost, drawn per packet and receiver.",
     )
     direction_noise: float = _key(
         0.0,
         toml="float",
-        bounds=">= 0",
+        bounds="",
         doc="Standard deviation of the Gaussian noise added to each component of the "
         "emitter direction a receiver reports.",
     )
@@ -84,29 +137,22 @@ class Faults:
     magnet_failure_rate: float = _key(
         0.0,
         toml="float",
-        bounds=">= 0, finite",
+        bounds="1/s",
         doc="Rate (1/s) at which each magnet lock (bar or the side link of an unfinished "
         "assembly) releases spontaneously.",
     )
     breakdown_rate: float = _key(
         0.0,
         toml="float",
-        bounds=">= 0, finite",
+        bounds="1/s",
         doc="Rate (1/s) at which each robot breaks down for good, dropping its load.",
     )
 
     def __post_init__(self) -> None:
-        _check_prob("faults.packet_loss", self.packet_loss)
-        if not _is_number(self.direction_noise) or self.direction_noise < 0:
-            raise ScenarioError(
-                f"faults.direction_noise={self.direction_noise!r} is invalid; valid: a number >= 0"
-            )
+        for name in ("packet_loss", "direction_noise", "magnet_failure_rate", "breakdown_rate"):
+            check_number(f"faults.{name}", getattr(self, name))
         if not isinstance(self.ir_noise, bool):
             raise ScenarioError(f"faults.ir_noise={self.ir_noise!r} is invalid; valid: true/false")
-        for name in ("magnet_failure_rate", "breakdown_rate"):
-            v = getattr(self, name)
-            if not _is_number(v) or not 0 <= v < math.inf:
-                raise ScenarioError(f"faults.{name}={v!r} is invalid; valid: a number >= 0 (1/s)")
 
     @classmethod
     def from_dict(cls, data) -> Faults:
@@ -134,7 +180,7 @@ FAULT_KEYS = frozenset(f.name for f in dataclasses.fields(Faults))
 
 PUZZLES_KEY = {
     "toml": "integer",
-    "bounds": ">= 0",
+    "bounds": "",
     "doc": "Shorthand for `pieces`: K puzzles' worth of base pieces (K of each final "
     "product). Give `puzzles` or a `[pieces]` table, not both.",
 }
@@ -167,18 +213,18 @@ class Scenario:
         stall_escape: Opt-in, not in the report: wander robots escape stalls.
     """
 
-    robots: int = _key(4, toml="integer", bounds=">= 1", doc="Number of robots.")
+    robots: int = _key(4, toml="integer", bounds="", doc="Number of robots.")
     pieces: Mapping[str, int] | None = _key(
         None,
         toml="table of piece type -> integer",
-        bounds="counts >= 0; types of the plan's base species",
+        bounds="each count; at most 1024 pieces in all; types of the plan's base species",
         doc="How many pieces of each base type. Types left out get 0. Default: one "
         "puzzle's worth of the plan (the report's: 1 of `1`, 2 of `2`, 1 of `3`, 1 of `4`).",
     )
     arena_radius: float | None = _key(
         None,
         toml="float",
-        bounds="> 0 (metres)",
+        bounds="metres",
         doc="Circumradius of the hexagonal arena in metres. Default: 0.9 m for the report's "
         "4 robots and 5 pieces, scaled so that the floor area grows with the bodies' "
         "footprint, never below 0.5 m. `scenario.toml` records the value used.",
@@ -193,17 +239,15 @@ class Scenario:
     duration_s: float = _key(
         1200.0,
         toml="float",
-        bounds="> 0, finite (seconds)",
+        bounds="seconds",
         doc="Simulated time at most (rounded down to whole 32 ms control steps). The run "
         "ends earlier once every possible final assembly is complete and released.",
     )
-    seed: int = _key(
-        0, toml="integer", bounds=">= 0", doc="Seed of the run; same seed, same files."
-    )
+    seed: int = _key(0, toml="integer", bounds="", doc="Seed of the run; same seed, same files.")
     sample_interval_s: float = _key(
         1.0,
         toml="float",
-        bounds=">= 0.001, finite (seconds)",
+        bounds="seconds",
         doc="Interval between the species counts of `species.csv`.",
     )
     plan: AssemblyPlan | str | Path | Mapping | None = _key(
@@ -225,7 +269,7 @@ class Scenario:
     bond_prob: float | Mapping[str, float] = _key(
         DEFAULT_BOND_PROB,
         toml="float or table of bond -> float",
-        bounds="0 <= p <= 1",
+        bounds="each value",
         doc="Stochastic strategy: probability that a bond holds when two matching carried "
         "assemblies touch; one number for every bond or a table keyed by bond name "
         '(`"1+2->5"`). Unused by the planned strategy.',
@@ -233,7 +277,7 @@ class Scenario:
     detach_rate: float | Mapping[str, float] = _key(
         DEFAULT_DETACH_RATE,
         toml="float or table of bond -> float",
-        bounds=">= 0 (1/s)",
+        bounds="1/s, each value",
         doc="Stochastic strategy: rate at which an assembly breaks back into its two parts; "
         "one number or a table keyed by bond name. Unused by the planned strategy.",
     )
@@ -255,11 +299,11 @@ class Scenario:
         set_ = object.__setattr__
         set_(self, "plan", _resolve_plan(self.plan, Path.cwd()))
         plan = self.plan
-        _check_int("robots", self.robots, 1)
+        check_number("robots", self.robots)
         if puzzles is not None:
             if self.pieces is not None:
                 raise ScenarioError("give either 'puzzles' or a [pieces] table, not both")
-            _check_int("puzzles", puzzles, 0)
+            check_number("puzzles", puzzles)
             pieces = plan.puzzles_worth(int(puzzles))
         else:
             pieces = plan.puzzles_worth(1) if self.pieces is None else self.pieces
@@ -273,37 +317,36 @@ class Scenario:
                 raise ScenarioError(
                     f"piece type {t!r} is unknown; valid: {list(plan.base_species)}"
                 )
-            _check_int(f"pieces[{t!r}]", n, 0)
+            check_number("pieces", n, f"pieces[{t!r}]")
             clean[str(t)] = int(n)
-        set_(self, "pieces", MappingProxyType({b: clean.get(b, 0) for b in plan.base_species}))
-        if self.arena_radius is not None and (
-            not _is_number(self.arena_radius)
-            or not self.arena_radius > 0
-            or not math.isfinite(self.arena_radius)
-        ):
+        full = {b: clean.get(b, 0) for b in plan.base_species}
+        if sum(full.values()) > MAX_PIECES:
             raise ScenarioError(
-                f"arena_radius={self.arena_radius!r} is invalid; valid: a number > 0 (metres)"
+                f"{sum(full.values())} pieces in all is invalid; valid: at most {MAX_PIECES}"
             )
+        set_(self, "pieces", MappingProxyType(full))
+        if self.arena_radius is not None:
+            check_number("arena_radius", self.arena_radius)
         if self.strategy not in STRATEGIES:
             raise ScenarioError(
                 f"strategy={self.strategy!r} is unknown; valid: {', '.join(STRATEGIES)}"
             )
         for name in ("duration_s", "sample_interval_s"):
-            v = getattr(self, name)
-            if not _is_number(v) or not v > 0 or not math.isfinite(v):
-                raise ScenarioError(f"{name}={v!r} is invalid; valid: a number > 0 (seconds)")
+            check_number(name, getattr(self, name))
         if round(self.sample_interval_s * 1000) < 1:
             raise ScenarioError(
                 f"sample_interval_s={self.sample_interval_s!r} is invalid; valid: >= 0.001 s"
             )
-        _check_int("seed", self.seed, 0)
+        check_number("seed", self.seed)
         set_(self, "faults", Faults() if self.faults is None else Faults.from_dict(self.faults))
         for name in ("bond_prob", "detach_rate"):
             v = getattr(self, name)
             if isinstance(v, Mapping):
+                for bond, x in v.items():
+                    check_number(name, x, f"{name}[{bond!r}]")
                 set_(self, name, MappingProxyType({str(k): x for k, x in v.items()}))
-        if not isinstance(self.bond_prob, Mapping):
-            _check_prob("bond_prob", self.bond_prob)
+            else:
+                check_number(name, v)
         for name in ("release_final", "stall_escape"):
             if not isinstance(getattr(self, name), bool):
                 raise ScenarioError(f"{name}={getattr(self, name)!r} is invalid; valid: true/false")
@@ -431,6 +474,11 @@ class Scenario:
                     f"cannot read config file {str(path)!r}: {err.strerror}; "
                     "valid: an existing TOML file"
                 ) from err
+            except UnicodeDecodeError as err:
+                raise ScenarioError(
+                    f"config file {str(path)!r} is not UTF-8 text (byte {err.start}); "
+                    "valid: a UTF-8 TOML file"
+                ) from None
             try:
                 data = tomllib.loads(text)
             except tomllib.TOMLDecodeError as err:
@@ -540,13 +588,3 @@ def _plain(v):
 
 def _is_number(v) -> bool:
     return isinstance(v, numbers.Real) and not isinstance(v, bool)
-
-
-def _check_int(name: str, v, lo: int) -> None:
-    if not isinstance(v, numbers.Integral) or isinstance(v, bool) or v < lo:
-        raise ScenarioError(f"{name}={v!r} is invalid; valid: an integer >= {lo}")
-
-
-def _check_prob(name: str, v) -> None:
-    if not _is_number(v) or not 0.0 <= v <= 1.0:
-        raise ScenarioError(f"{name}={v!r} is invalid; valid: a probability 0 <= p <= 1")

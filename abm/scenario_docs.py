@@ -15,6 +15,7 @@ import sys
 
 from abm.scenario import (
     EXAMPLES_DIR,
+    NUMERIC_BOUNDS,
     PUZZLES_KEY,
     Faults,
     Scenario,
@@ -38,15 +39,27 @@ def _literal(value) -> str:
     return f"`{value!r}`"
 
 
-def _rows(cls, defaults: dict[str, str]) -> list[str]:
+def _bounds(key: str, note: str) -> str:
+    """The key's closed range from :data:`NUMERIC_BOUNDS` (if numeric), then the note."""
+    parts = []
+    if key in NUMERIC_BOUNDS:
+        low, high, kind = NUMERIC_BOUNDS[key]
+        if kind == "int":
+            parts.append(f"integer in [{low}, {high}]")
+        else:
+            parts.append(f"[{low:g}, {high:g}]")
+    if note:
+        parts.append(note)
+    return ", ".join(parts) or "-"
+
+
+def _rows(cls, defaults: dict[str, str], prefix: str = "") -> list[str]:
     rows = []
     for f in dataclasses.fields(cls):
         m = f.metadata
-        if f.name in defaults:
-            default = defaults[f.name]
-        else:
-            default = _literal(f.default)
-        rows.append(f"| `{f.name}` | {m['toml']} | {default} | {m['bounds'] or '-'} | {m['doc']} |")
+        default = defaults[f.name] if f.name in defaults else _literal(f.default)
+        bounds = _bounds(prefix + f.name, m["bounds"])
+        rows.append(f"| `{f.name}` | {m['toml']} | {default} | {bounds} | {m['doc']} |")
     return rows
 
 
@@ -58,7 +71,7 @@ def scenario_reference() -> str:
     at = next(i for i, r in enumerate(rows) if r.startswith("| `pieces`")) + 1
     rows.insert(
         at,
-        f"| `puzzles` | {PUZZLES_KEY['toml']} | - | {PUZZLES_KEY['bounds']} | "
+        f"| `puzzles` | {PUZZLES_KEY['toml']} | - | {_bounds('puzzles', PUZZLES_KEY['bounds'])} | "
         f"{PUZZLES_KEY['doc']} |",
     )
     examples = "\n".join(
@@ -92,7 +105,7 @@ that radius; give `--arena-radius` to change it.
 ## `[faults]`
 
 {head}
-{chr(10).join(_rows(Faults, {}))}
+{chr(10).join(_rows(Faults, {}, "faults."))}
 
 ## Example files
 

@@ -48,7 +48,10 @@ RELEASE_GRACE_MS = 10_000
 
 
 def _controller_factories(scenario: Scenario):
-    """The strategy and the robot and piece controller constructors (``abm.controllers.registry``)."""
+    """The strategy and the robot and piece controller constructors.
+
+    From ``abm.controllers.registry``.
+    """
     from abm.controllers.registry import entry
     from abm.mechanisms.collision_bonding import strategy_params
 
