@@ -44,9 +44,11 @@ def test_exports():
 def test_scenario_takes_every_toml_key():
     assert dict(Scenario(puzzles=2).pieces) == {"1": 2, "2": 4, "3": 2, "4": 2}
     assert Scenario(faults={"packet_loss": 0.1}).faults == Faults(packet_loss=0.1)
-    inline = Scenario(plan={"base": ["1", "2", "3", "4"], "bonds": list(
-        "1 + 2 -> 5,3 + 4 -> 6,5 + 6 -> 7,7 + 2 -> 8".split(","))})
+    bonds = ["1 + 2 -> 5", "3 + 4 -> 6", "5 + 6 -> 7", "7 + 2 -> 8"]
+    layout = {"8": ["1 2 3 4", ". 2 . ."]}
+    inline = Scenario(plan={"base": ["1", "2", "3", "4"], "bonds": bonds, "layout": layout})
     assert inline == Scenario()
+    assert Scenario(plan={"base": ["1", "2", "3", "4"], "bonds": bonds}) != Scenario()
     assert Scenario(puzzles=1).replace(puzzles=3).n_pieces == 15
     with pytest.raises(ScenarioError, match="not both"):
         Scenario(puzzles=1, pieces={"1": 1})
@@ -70,6 +72,16 @@ def test_to_toml_is_fully_resolved_and_round_trips(tmp_path):
     again = Scenario.from_toml(path)
     assert again == sc.replace(arena_radius=sc.resolved_arena_radius())
     assert again.to_toml() == text
+
+
+def test_plan_with_a_layout_round_trips_inline(tmp_path):
+    sc = Scenario(plan=ROOT / "experiments" / "plans" / "ell.toml", robots=3)
+    path = tmp_path / "scenario.toml"
+    path.write_text(sc.to_toml())
+    data = tomllib.loads(path.read_text())
+    assert "layout" in data["plan"] and data["plan"]["base"] == list(sc.plan.base_species)
+    again = Scenario.from_toml(path)
+    assert again.plan == sc.plan and again.to_toml() == sc.to_toml()
 
 
 def test_run_result_tables(api_run):
@@ -162,7 +174,7 @@ def test_readme_python_example_runs(tmp_path, monkeypatch, capsys):
 
 def test_example_scenarios_load_and_run():
     examples = abm.example_scenarios()
-    assert {"report", "stochastic", "faults", "crowd"} <= set(examples)
+    assert {"report", "stochastic", "faults", "crowd", "chain3_plan"} <= set(examples)
     assert Scenario.from_toml(examples["report"]) == Scenario()
     for path in examples.values():
         sc = Scenario.from_toml(path).replace(duration_s=1.0)
