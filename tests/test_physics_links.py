@@ -19,7 +19,6 @@ def world():
 
 def test_snap_side_joins_faces_and_unlock_link_releases_only_that_one(world):
     world.snap_side(1, "E", 2, "W")  # 3 + 4 -> 6
-    X
     world.step()
     assert frozenset({0, 1, 2}) in world.groups()
     poses = world.piece_poses()
