@@ -515,8 +515,10 @@ def _split(plan: AssemblyPlan, species: str, part: frozenset) -> dict[str, froze
             continue
         left = frozenset(chosen)
         right = part - left
-        halves = ({(x, y) for x, y, _ in left}, {(x, y) for x, y, _ in right})
-        if not (_connected(halves[0]) and _connected(halves[1])):
+        joined = _connected({(x, y) for x, y, _ in left}) and _connected(
+            {(x, y) for x, y, _ in right}
+        )
+        if not joined:
             continue
         if not _adjacent_pairs(left, right):
             continue
