@@ -39,10 +39,12 @@ STRATEGIES = STRATEGY_NAMES
 """Names of the assembly strategies (scenario key ``strategy``)."""
 
 
-MAX_ROBOTS = 256
-"""Most robots a run may have: beyond, set-up alone takes minutes of silence."""
-MAX_PIECES = 1024
-"""Most pieces (all types together) a run may have."""
+MAX_ROBOTS = 10_000
+"""Most robots a run may have: the largest population of ``bench abm`` (a run of
+that size runs slower than real time and shows its progress bar)."""
+MAX_PIECES = 12_500
+"""Most pieces (all types together) a run may have: 1.25 pieces per robot at
+:data:`MAX_ROBOTS`, the benchmarks' density."""
 MAX_DURATION_S = 1e6
 """Longest simulated time, s (11.6 days): far beyond any experiment, and
 representable in whole milliseconds."""
@@ -217,7 +219,7 @@ class Scenario:
     pieces: Mapping[str, int] | None = _key(
         None,
         toml="table of piece type -> integer",
-        bounds="each count; at most 1024 pieces in all; types of the plan's base species",
+        bounds=f"each count; at most {MAX_PIECES} pieces in all; types of the plan's base species",
         doc="How many pieces of each base type. Types left out get 0. Default: one "
         "puzzle's worth of the plan (the report's: 1 of `1`, 2 of `2`, 1 of `3`, 1 of `4`).",
     )
