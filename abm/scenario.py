@@ -29,6 +29,7 @@ from pathlib import Path
 from types import MappingProxyType
 
 from abm.controllers.registry import STRATEGY_NAMES
+from abm.controllers.states import CONTROL_STEP_S
 from abm.controllers.stochastic import DEFAULT_BOND_PROB, DEFAULT_DETACH_RATE
 from abm.errors import ScenarioError
 from physics.puzzle import Puzzle, PuzzleError
@@ -54,7 +55,7 @@ NUMERIC_BOUNDS: dict[str, tuple[float, float, str]] = {
     "puzzles": (0, MAX_PIECES, "int"),
     "pieces": (0, MAX_PIECES, "int"),
     "arena_radius": (0.05, 50.0, "float"),
-    "duration_s": (0.032, MAX_DURATION_S, "float"),
+    "duration_s": (CONTROL_STEP_S, MAX_DURATION_S, "float"),
     "seed": (0, 2**63 - 1, "int"),
     "sample_interval_s": (0.001, MAX_DURATION_S, "float"),
     "bond_prob": (0.0, 1.0, "float"),

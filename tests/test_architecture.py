@@ -109,3 +109,11 @@ def test_no_import_cycle_in_abm_or_physics():
         if n not in index:
             visit(n)
     assert cycles == []
+
+
+def test_one_control_step():
+    """The controllers' time step is the physics world's (each layer names it once)."""
+    from abm.controllers.states import CONTROL_STEP_MS, CONTROL_STEP_S
+    from physics.stepping import CONTROL_STEP
+
+    assert CONTROL_STEP_S == CONTROL_STEP == CONTROL_STEP_MS / 1000
