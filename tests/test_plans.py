@@ -111,3 +111,21 @@ def test_scenario_refuses_pieces_that_make_nothing_and_lone_planned_robots():
         Scenario(pieces={"1": 1, "2": 2, "3": 1, "4": 0})
     with pytest.raises(ScenarioError, match="can only deadlock"):
         Scenario(robots=1)
+
+
+@pytest.mark.parametrize("model", ["planned", "stochastic", "robot"])
+def test_crn_from_the_plan_file(tmp_path, model):
+    out = tmp_path / model
+    r = subprocess.run(
+        [sys.executable, "-m", "experiments.cli", "crn", "ode", "--plan",
+         str(plans_dir() / "ell.toml"), "--puzzles", "2", "--model", model, "--robots", "6",
+         "--t-end", "600", "--points", "11", "--out", str(out)],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    import pandas as pd
+
+    moments = pd.read_csv(out / "moments.csv")
+    final = moments[moments["time_s"] == moments["time_s"].max()]
+    assert "ell" in set(final["species"])
+    assert float(final.loc[final["species"] == "ell", "mean"].iloc[0]) > 0.0
