@@ -623,9 +623,8 @@ def test_robot_carrying_6_stores_7_and_turns_it_by_minus_half_pi():
     assert d.c.carried_type == "7"
     for _ in range(100):  # waits while the servo has not settled
         d(locked=True, servo=0.0)
-
     assert d.state is RS.SEPARATE_ROBOTS
-    d(locked=True, servo=0.2 - math.pi)
+    d(locked=True, servo=0.2 - math.pi / 2)
     assert d.state is RS.SEARCH_FOR_ROBOT and d.c.carried_type == "7"
 
 
@@ -656,15 +655,15 @@ def test_transitions_are_drained():
 class FakeWorld:
     """Planar kinematics, bar and side magnets and a radio, just enough for 1 + 2 -> 5.
 
-    Geometry as physics/ (bar 0.11 m, square pieces of side 0.05 m, faces W/A at
-    -x, E/B at +x); radio delivers every packet at the next step to every other
+    Geometry as physics/ (bar 0.11 m, square pieces of side 0.05 m, faces W at
+    -x, E at +x); radio delivers every packet at the next step to every other
     agent, with the emitter direction in the receiver's report frame.
     """
 
     DT, WHEEL_R, TRACK, BAR, HALF = 0.032, 0.0212, 0.09156, 0.11, 0.025
-    FACE_ANGLE: ClassVar = {"E": 0.0, "B": 0.0, "W": math.pi, "A": math.pi}
-    DEFAULT_FACE: ClassVar = {"1": "E", "2": "A", "3": "E", "4": "W"}
-    BONDS = ({("1", "E"), ("2", "A")}, {("3", "E"), ("4", "W")})
+    FACE_ANGLE: ClassVar = {"E": 0.0, "N": math.pi / 2, "W": math.pi, "S": -math.pi / 2}
+    DEFAULT_FACE: ClassVar = {"1": "E", "2": "W", "3": "E", "4": "W"}
+    BONDS = ({("1", "E"), ("2", "W")}, {("3", "E"), ("4", "W")})
 
     def __init__(self, robots, pieces):
         from abm.controllers.piece import PieceController
@@ -794,7 +793,6 @@ class FakeWorld:
         return x + self.HALF * math.cos(f), y + self.HALF * math.sin(f)
 
 
-@pytest.mark.xfail(reason="the synthetic two-robot world predates the T layout; to be updated")
 def test_two_robots_build_a_5_in_the_reports_order():
     world = FakeWorld(
         robots=[(-0.15, 0.0, 0.0), (0.15, 0.0, math.pi)],  # symmetric about the origin
