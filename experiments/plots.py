@@ -179,6 +179,7 @@ def _agent_rows(events: pd.DataFrame) -> dict[tuple[str, int], int]:
     """Row of every robot and piece: robots at the top, by id, then pieces."""
     def ids(column: str) -> list[int]:
         vals = pd.to_numeric(events.get(column, pd.Series(dtype=float)), errors="coerce")
+        vals = vals.astype(float)  # nullable Int64 (read_events) -> NaN where empty
         return sorted({int(v) for v in vals.dropna()})
 
     agents = [("robot", i) for i in ids("robot")] + [("piece", i) for i in ids("piece")]
@@ -205,8 +206,8 @@ def plot_event_timeline(events: pd.DataFrame, path: Path, *, title: str) -> Path
             ax.broken_barh(list(zip(g["start_s"], g["end_s"] - g["start_s"], strict=True)),
                            (rows[("robot", int(robot))] - 0.3, 0.6), facecolors=colour,
                            edgecolors="none", label=state if i == 0 else None, zorder=1)
-    robot = pd.to_numeric(events.get("robot"), errors="coerce")
-    piece = pd.to_numeric(events.get("piece"), errors="coerce")
+    robot = pd.to_numeric(events.get("robot"), errors="coerce").astype(float)
+    piece = pd.to_numeric(events.get("piece"), errors="coerce").astype(float)
     for kind, (color, marker) in TIMELINE_KINDS.items():
         mask = (events["kind"] == kind).to_numpy()
         ys, ts = [], []

@@ -43,7 +43,7 @@ EXE = str(_BESIDE) if _BESIDE.exists() else shutil.which("swarm-assembly")
 NETWORK = '[initial]\nA = 10\n[[reactions]]\nequation = "A -> B"\nrate = 0.5\n'
 PLAN = 'base = ["1", "2"]\nbonds = ["1 + 2 -> 3"]\n'
 SWEEP = ('kind = "python"\nreplicates = 2\nseed = 1\n[base]\n'
-         'target = "experiments.toy_jobs:birth_curve"\n[grid]\nrate = [0.1]\nn = [3]\n')
+         'target = "sweep_fixtures.toy_jobs:birth_curve"\n[grid]\nrate = [0.1]\nn = [3]\n')
 
 
 @dataclass
@@ -170,7 +170,7 @@ def _sweep_key_cases() -> list[Case]:
                               {"sweep.toml": text}, (key, value)))
     # grids too large to run
     text = ('kind = "python"\nreplicates = 1000\n[base]\n'
-            'target = "experiments.toy_jobs:birth_curve"\n[grid]\n'
+            'target = "sweep_fixtures.toy_jobs:birth_curve"\n[grid]\n'
             f"rate = [{', '.join(str(0.001 * i) for i in range(1, 1001))}]\n")
     cases.append(Case("sweep 10^6 runs", ["sweep", "{d}/sweep.toml", "--out", "{d}/out"],
                       {"sweep.toml": text}, ("1000000",)))

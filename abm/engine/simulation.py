@@ -48,7 +48,6 @@ RELEASE_GRACE_MS = 10_000
 """Longest wait after the last completion for the robots to release it (ms)."""
 
 
-
 def _controller_factories(scenario: Scenario):
     """The strategy and the robot and piece controller constructors (the registry)."""
     from abm.controllers.registry import entry
@@ -169,7 +168,7 @@ class Simulation:
         self.step_hooks: list = []
         """Callables ``hook(sim, k, now_ms)`` run after each world step's events
         (before the radio): the plug for fault injection and the stochastic
-        strategy's bonding (issue 5). They draw from ``sim.agent_rng`` and log
+        strategy's bonding. They draw from ``sim.agent_rng`` and log
         with ``sim.recorder.event(now_ms, "fault", ...)``."""
         self.context = MechanismContext(
             scenario=scenario, plan=self.plan, puzzle=self.puzzle, strategy=self.strategy,
@@ -287,23 +286,23 @@ class Simulation:
             if kind == "bar":
                 book.bar_unlock(a, b)
                 self.pieces.touch(b)
-                rec.event(now, "unlock", robot=a, piece=b, reactants="bar")
+                rec.event(now, "unlock", robot=a, piece=b, magnet="bar")
             else:
                 side_changed = True
                 self.pieces.touch(a)
                 self.pieces.touch(b)
-                rec.event(now, "unlock", piece=a, reactants="side", product=str(b))
+                rec.event(now, "unlock", piece=a, other_piece=b, magnet="side")
         for kind, a, b in events.locks:
             if kind == "bar":
                 book.bar_lock(k, a, b)
                 self.pieces.touch(b)
-                rec.event(now, "lock", robot=a, piece=b, reactants="bar")
+                rec.event(now, "lock", robot=a, piece=b, magnet="bar")
             else:
                 side_locks.append((a, b))
                 side_changed = True
                 self.pieces.touch(a)
                 self.pieces.touch(b)
-                rec.event(now, "lock", piece=a, reactants="side", product=str(b))
+                rec.event(now, "lock", piece=a, other_piece=b, magnet="side")
         if side_changed:
             for bond in book.regroup(k, self.world.groups(), side_locks):
                 rec.event(
@@ -381,6 +380,7 @@ class Simulation:
             "species_final": self.book.species_counts(),
             "packets_lost": self.radio.lost,
             "version": VERSION,
+            "scenario": self.scenario.to_dict(),
             **(
                 {"stall_escapes": sum(c.n_escapes for c in self.robots)}
                 if self.scenario.stall_escape
@@ -432,14 +432,13 @@ def run_scenario(
     video: bool = False,
     gui: bool = False,
 ) -> dict:
-    """Run a scenario and write its outputs.
+    """Run a scenario and write its outputs (a thin wrapper of :func:`abm.run`).
 
     Args:
         scenario: What to simulate.
-        out_dir: Existing folder for ``summary.json``, ``species.csv``,
-            ``events.csv``, ``yield.png`` (unless ``plot=False``) and
-            ``run.gif`` (if ``animate``), ``run.mp4`` (if ``video``); ``None``
-            writes nothing and adds
+        out_dir: Existing folder for the run's files
+            (:meth:`abm.RunResult.write`: ``run.gif`` if ``animate``, ``run.mp4`` if
+            ``video``); ``None`` writes nothing and adds
             ``species_table`` and ``events_table`` (DataFrames) to the summary.
         animate: Also write ``run.gif``.
         plot: Write ``yield.png``.
@@ -462,29 +461,11 @@ def run_scenario(
         from abm.outputs.animation import ffmpeg_path
 
         ffmpeg_path()  # no ffmpeg: fail before the run, not after it
-    sim = Simulation(scenario, animate=(animate or video) and out_dir is not None, gui=gui)
-    try:
-        summary = sim.run(progress=progress)
-    finally:
-        sim.close()
-    if out_dir is None:
-        summary["species_table"] = sim.recorder.species_table()
-        summary["events_table"] = sim.recorder.events_table()
-        return summary
-    out_dir = Path(out_dir)
-    sim.recorder.write(out_dir, summary)
-    if plot:
-        from abm.outputs.plots import plot_yield
+    from abm.results import run
 
-        plot_yield(
-            sim.recorder.species_table(),
-            scenario.plan.finals,
-            sim.possible,
-            out_dir / "yield.png",
-            title=f"{scenario.robots} robots, {scenario.n_pieces} pieces, seed {scenario.seed}",
-        )
-    if sim.animator is not None and animate:
-        sim.animator.write(out_dir / "run.gif")
-    if sim.animator is not None and video:
-        sim.animator.write_video(out_dir / "run.mp4")
-    return summary
+    keep = (animate or video) and out_dir is not None
+    result = run(scenario, progress, frames=keep, gui=gui)
+    if out_dir is None:
+        return {**result.summary, "species_table": result.species, "events_table": result.events}
+    result.write(out_dir, plot=plot, animate=animate, video=video)
+    return result.summary
