@@ -1,4 +1,4 @@
-"""Stochastic strategy (issue 5), controllers' side: parameters, draws, roles, parts."""
+"""Stochastic strategy, controllers' side: parameters, draws, roles, parts."""
 
 from __future__ import annotations
 
