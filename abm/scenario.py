@@ -17,7 +17,10 @@ TOML layout (every key optional; unknown keys are an error)::
     bond_prob = 0.5             # stochastic strategy only: one number or a table per bond
     detach_rate = 3.125e-4      # stochastic: detachment rate (1/s), one or per bond
     release_final = true        # stochastic: completed assemblies leave circulation
-    stall_escape = false        # opt-in, not in the report: wander robots escape stalls
+    stall_escape = true         # not in the report: wander robots escape stalls
+    put_down_timeout_s = 120.0  # not in the report: put a base piece down (0 = off)
+    literal = false             # the report's text only: every departure off
+    deviations_off = []         # departures to turn off by name (docs/controllers.md)
 
     [pieces]
     "1" = 1
@@ -42,6 +45,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 
+from abm.controllers.deviations import DEVIATIONS, ControllerOptions
+from abm.controllers.states import PUT_DOWN_TIMEOUT_S
 from abm.errors import ScenarioError
 from reactions.errors import PlanError
 from reactions.plan import AssemblyPlan, load_plan, report_plan
@@ -104,8 +109,16 @@ class Scenario:
         detach_rate: Stochastic strategy: detachment rate (1/s), one or per bond.
         release_final: Stochastic strategy: completed assemblies are released
             and leave circulation.
-        stall_escape: Opt-in, not in the report: a robot stalled in a wander
-            state backs up and spins (``docs/controllers.md``); off by default.
+        stall_escape: Not in the report: a robot stalled, or making no
+            progress, in a wander state backs up and spins
+            (``docs/controllers.md``); on by default.
+        put_down_timeout_s: Not in the report: a robot in SEARCH_FOR_ROBOT
+            with no compatible partner for this many simulated seconds puts
+            its base piece down and searches again; 0 is off.
+        literal: The report's text only: every departure of
+            ``docs/controllers.md`` off, whatever the other keys say.
+        deviations_off: Names of departures to turn off
+            (``abm.controllers.deviations.DEVIATIONS``).
     """
 
     robots: int = 4
@@ -120,7 +133,10 @@ class Scenario:
     bond_prob: float | Mapping[str, float] | None = None
     detach_rate: float | Mapping[str, float] | None = None
     release_final: bool = True
-    stall_escape: bool = False
+    stall_escape: bool = True
+    put_down_timeout_s: float = PUT_DOWN_TIMEOUT_S
+    literal: bool = False
+    deviations_off: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.plan, AssemblyPlan):
@@ -167,11 +183,38 @@ class Scenario:
             raise ScenarioError(
                 f"release_final={self.release_final!r} is invalid; valid: true/false"
             )
-        if not isinstance(self.stall_escape, bool):
-            raise ScenarioError(f"stall_escape={self.stall_escape!r} is invalid; valid: true/false")
+        for name in ("stall_escape", "literal"):
+            if not isinstance(getattr(self, name), bool):
+                raise ScenarioError(f"{name}={getattr(self, name)!r} is invalid; valid: true/false")
+        t = self.put_down_timeout_s
+        if not _is_number(t) or not 0 <= t < math.inf:
+            raise ScenarioError(
+                f"put_down_timeout_s={t!r} is invalid; valid: a number of seconds >= 0 (0 = off)"
+            )
+        off = self.deviations_off
+        if isinstance(off, str) or not all(isinstance(n, str) for n in off):
+            raise ScenarioError(
+                f"deviations_off={off!r} is invalid; valid: a list of names from {list(DEVIATIONS)}"
+            )
+        bad = [n for n in off if n not in DEVIATIONS]
+        if bad:
+            raise ScenarioError(
+                f"deviations_off has unknown names {bad}; valid: {list(DEVIATIONS)}"
+            )
+        object.__setattr__(self, "deviations_off", tuple(off))
         from abm.mechanisms.collision_bonding import strategy_params
 
         strategy_params(self)  # validates the stochastic parameters (ScenarioError)
+
+    @property
+    def controller_options(self) -> ControllerOptions:
+        """The robot controllers' departures from the report, from the keys above."""
+        return ControllerOptions.build(
+            literal=self.literal,
+            stall_escape=self.stall_escape,
+            put_down_timeout_s=self.put_down_timeout_s,
+            off=self.deviations_off,
+        )
 
     @property
     def n_pieces(self) -> int:
@@ -218,6 +261,9 @@ class Scenario:
             "detach_rate": _plain(self.detach_rate),
             "release_final": self.release_final,
             "stall_escape": self.stall_escape,
+            "put_down_timeout_s": self.put_down_timeout_s,
+            "literal": self.literal,
+            "deviations_off": list(self.deviations_off),
         }
 
     @classmethod
@@ -268,6 +314,14 @@ class Scenario:
         if unknown:
             raise ScenarioError(f"unknown scenario keys {sorted(unknown)}; valid: {sorted(_KEYS)}")
         kw = {k: data[k] for k in _SIMPLE if k in data}
+        if "deviations_off" in data:
+            off = data["deviations_off"]
+            if isinstance(off, str) or not isinstance(off, list | tuple):
+                raise ScenarioError(
+                    f"deviations_off={off!r} is invalid; valid: a list of names from "
+                    f"{list(DEVIATIONS)}"
+                )
+            kw["deviations_off"] = tuple(off)
         plan = report_plan()
         if "plan" in data:
             plan = _load_plan(data["plan"], base_dir or Path.cwd())
@@ -303,8 +357,10 @@ _SIMPLE = (
     "detach_rate",
     "release_final",
     "stall_escape",
+    "put_down_timeout_s",
+    "literal",
 )
-_KEYS = {*_SIMPLE, "puzzles", "pieces", "plan", "faults"}
+_KEYS = {*_SIMPLE, "puzzles", "pieces", "plan", "faults", "deviations_off"}
 SCENARIO_KEYS = frozenset(_KEYS)
 """Every top-level key of the TOML layout."""
 _FAULT_KEYS = {f.name for f in dataclasses.fields(Faults)}

@@ -121,6 +121,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("--duration", type=_positive_float("--duration"), help="simulated seconds")
     run.add_argument("--seed", type=_seed)
+    run.add_argument(
+        "--literal",
+        action="store_true",
+        help="the report's text only: every departure of docs/controllers.md off",
+    )
+    run.add_argument(
+        "--poses-every",
+        type=_positive_float("--poses-every"),
+        metavar="SECONDS",
+        help="write poses.csv: every robot's pose, state and load this often",
+    )
     run.add_argument("--animate", action="store_true", help="also write run.gif")
     run.add_argument("--no-plot", action="store_true", help="do not write yield.png")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -167,12 +178,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
         "bond_prob": args.bond_prob,
         "duration_s": args.duration,
         "seed": args.seed,
+        "literal": True if args.literal else None,
     }
     overrides = {k: v for k, v in overrides.items() if v is not None}
     scenario = Scenario.from_toml(args.config, **overrides)
     with atomic_output_dir(args.out) as tmp:
         summary = run_scenario(
-            scenario, tmp, animate=args.animate, plot=not args.no_plot, progress=not args.quiet
+            scenario,
+            tmp,
+            animate=args.animate,
+            plot=not args.no_plot,
+            progress=not args.quiet,
+            poses_every_s=args.poses_every,
         )
     print(
         f"completed {summary['completed']} of {summary.get('possible', '?')} "

@@ -64,6 +64,10 @@ class RobotSensors:
             wheel speed >= ``STALL_MIN_SPEED``) but moved less than
             ``STALL_FRACTION`` of the commanded distance. Only computed when
             the scenario's ``stall_escape`` is on (always False otherwise).
+        position: The robot's position (x, y in m) by odometry, for the
+            stall escape's progress check; None when ``stall_escape`` is off.
+            Within a wander state's progress window (16 s) odometry drift is
+            negligible, so the simulation gives the true position.
     """
 
     step: int
@@ -73,6 +77,7 @@ class RobotSensors:
     inbox: tuple[Received, ...] = ()
     braitenberg: tuple[float, float] | None = None
     stalled: bool = False
+    position: tuple[float, float] | None = None
 
 
 @dataclass

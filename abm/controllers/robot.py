@@ -13,9 +13,13 @@ Back-ups ("backs up for 200 time steps and then reverts") are manoeuvres:
 the robot stays in the state that timed out while it backs up, then the
 transition is made.
 
-Opt-in, not in the report (``stall_escape``): a robot stalled for
-STALL_STEPS steps in a wander state (SEARCH_FOR_PIECE, SEARCH_FOR_ROBOT)
-backs up 25 steps, spins 25 and resumes the same state.
+Departures from the report's text, each switchable
+(:class:`~abm.controllers.deviations.ControllerOptions`; all off with
+``literal``): approach steering, the pairing handshake, the pairing
+clearance, spin reversal, the stall escape of the wander states (a robot
+stalled for STALL_STEPS steps, or with less than PROGRESS_MIN_M of progress
+in PROGRESS_STEPS, backs up 25 steps, spins 25 and resumes the same state)
+and the put-down timeout.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from collections import deque
 from typing import TYPE_CHECKING, ClassVar
 
 from abm.controllers.braitenberg import braitenberg_wheels
+from abm.controllers.deviations import ControllerOptions
 from abm.controllers.io import Received, RobotCommand, RobotSensors
 from abm.controllers.messages import NO_ID, NO_TYPE, PIECE, ROBOT, Message
 from abm.controllers.states import (
@@ -37,6 +42,11 @@ from abm.controllers.states import (
     BACKUP_SPEED,
     BACKUP_STEPS,
     MESSAGE_SILENCE_STEPS,
+    PAIRING_BACKOFF_SPEED,
+    PAIRING_BACKOFF_STEPS,
+    PAIRING_CLEARANCE_M,
+    PROGRESS_MIN_M,
+    PROGRESS_STEPS,
     SEPARATE_BACKUP_STEPS,
     SEPARATE_SPIN_SPEED,
     SEPARATE_SPIN_STEPS,
@@ -99,8 +109,10 @@ class RobotController:
         robot_id: The robot's unique id (robots are ``0..R-1``).
         plan: The assembly plan.
         strategy: The strategy; default :class:`PlannedStrategy`.
-        stall_escape: Escape from a stall in the wander states (opt-in, not
-            in the report; ``docs/controllers.md``).
+        stall_escape: Escape from a stall in the wander states (not in the
+            report); overrides ``options.stall_escape`` when given.
+        options: The departures from the report's text (default: all the
+            project's, put-down off); ``ControllerOptions.literal()`` for none.
 
     Attributes:
         state: The current :class:`RobotState`.
@@ -113,6 +125,7 @@ class RobotController:
         escapes: Steps at which a stall escape began, since last drained
             (always empty with ``stall_escape`` off).
         n_escapes: Stall escapes in the run so far.
+        n_put_downs: Base pieces put down after the put-down timeout.
     """
 
     def __init__(
@@ -120,13 +133,24 @@ class RobotController:
         robot_id: int,
         plan: AssemblyPlan,
         strategy: Strategy | None = None,
-        stall_escape: bool = False,
+        stall_escape: bool | None = None,
+        options: ControllerOptions | None = None,
     ) -> None:
         self.robot_id = robot_id
-        self.stall_escape = stall_escape
+        opts = options if options is not None else ControllerOptions()
+        if stall_escape is not None and stall_escape != opts.stall_escape:
+            opts = ControllerOptions(**{**opts.__dict__, "stall_escape": stall_escape})
+        self.options = opts
+        self.stall_escape = opts.stall_escape
+        self._steer_gain = APPROACH_STEER_GAIN if opts.approach_steering else 0.0
         self.escapes: list[int] = []
         self.n_escapes = 0
+        self.n_put_downs = 0
         self._stalled_for = 0
+        self._progress_ref: tuple[float, float, int] | None = None
+        self._avoid_type: str | None = None  # type put down, not picked up again ...
+        self._avoid_until = 0  # ... before this step
+        self._backoff_left = 0
         self.plan = plan
         self.strategy = strategy if strategy is not None else PlannedStrategy(plan)
         self.state = RS.SEARCH_FOR_PIECE
@@ -195,10 +219,12 @@ class RobotController:
             if r.message.sender_kind == PIECE
             and r.message.state == PieceState.FREE.value
             and self.strategy.accepts_piece(r.message.piece_type)
+            and not (r.message.piece_type == self._avoid_type and self._now < self._avoid_until)
         ]
         if free:
             best = min(free, key=lambda r: (r.distance, r.message.sender))
             self.carried_type, self.carried_id = best.message.piece_type, best.message.sender
+            self._avoid_type = None
             self._direction = best.direction
             self._enter(RS.ALIGN_WITH_PIECE)
             return _stop()
@@ -253,6 +279,8 @@ class RobotController:
             return self._give_up_piece(release=True)  # the piece has come off
         rec = self._compatible_robot(s) if self.strategy.pairs_robots else None
         if rec is None:
+            if self._put_down_due():
+                return self._put_down()
             return self._wander(s)
         m = rec.message
         self.partner_id, self.partner_type = m.sender, m.piece_type
@@ -260,6 +288,8 @@ class RobotController:
         self._reentered = False
         self._paired_at = self._now
         self._direction = rec.direction
+        too_close = self.options.pairing_clearance and rec.distance < PAIRING_CLEARANCE_M
+        self._backoff_left = PAIRING_BACKOFF_STEPS if too_close else 0
         command = _stop()
         want_flip = self.strategy.flip_for(self.carried_type, m.piece_type)
         if want_flip is not None and want_flip != self.flipped:
@@ -275,6 +305,10 @@ class RobotController:
         rec = self._heard(s, self.partner_id)
         if rec is not None and self._partner_left(rec):
             return self._leave_pairing()
+        if self._backoff_left > 0:
+            command = self._back_off(rec)
+            if command is not None:
+                return self._robot_checks() or command
         if self.is_robot1:
             if rec is not None and is_aligned(rec.direction):
                 self._enter(RS.WAIT)
@@ -319,6 +353,29 @@ class RobotController:
         if self.elapsed > STATE_TIMEOUT_STEPS:
             return self._back_up(APPROACH_ROBOT_BACKUP_STEPS, RS.SEARCH_FOR_ROBOT)
         return self._forward(self._heard(s, self.partner_id))
+
+    # --- put-down timeout (not in the report) ---------------------------------
+    def _put_down_due(self) -> bool:
+        """In SEARCH_FOR_ROBOT with no partner for ``put_down_steps``, carrying a base piece."""
+        limit = self.options.put_down_steps
+        return (
+            limit > 0
+            and self.strategy.pairs_robots
+            and self.elapsed > limit
+            and self.carried_type in self.plan.base_species
+        )
+
+    def _put_down(self) -> RobotCommand:
+        """Release the base piece, back up 25, spin 25, then SEARCH_FOR_PIECE.
+
+        The 3.1.9 separation manoeuvre; the robot does not take a piece of the
+        type it put down for the next ``put_down_steps`` steps (it found no
+        partner for it).
+        """
+        self._avoid_type = self.carried_type
+        self._avoid_until = self._now + self.options.put_down_steps
+        self.n_put_downs += 1
+        return self.detach_and_leave()
 
     # --- 3.1.9 ----------------------------------------------------------------
     def _separate_robots(self, s: RobotSensors) -> RobotCommand:
@@ -383,6 +440,7 @@ class RobotController:
         self._begun = False
         self._spin_flip, self._stall_ref = 1, None
         self._stalled_for = 0
+        self._progress_ref = None
 
     def _wander(self, s: RobotSensors) -> RobotCommand:
         """Equation (1); with ``stall_escape``, back up and spin after STALL_STEPS stalled steps.
@@ -393,8 +451,9 @@ class RobotController:
         """
         if self.stall_escape:
             self._stalled_for = self._stalled_for + 1 if s.stalled else 0
-            if self._stalled_for >= STALL_STEPS:
+            if self._stalled_for >= STALL_STEPS or self._no_progress(s):
                 self._stalled_for = 0
+                self._progress_ref = None
                 self.escapes.append(self._now)
                 self.n_escapes += 1
                 self._maneuver.extend(
@@ -405,6 +464,35 @@ class RobotController:
                 )
                 return self._next_maneuver_command()
         return RobotCommand(*self._avoid(s))
+
+    def _no_progress(self, s: RobotSensors) -> bool:
+        """Odometry: less than PROGRESS_MIN_M from the window's start after PROGRESS_STEPS."""
+        pos = s.position
+        if pos is None:
+            return False
+        ref = self._progress_ref
+        if ref is None:
+            self._progress_ref = (pos[0], pos[1], self._now)
+            return False
+        if self._now - ref[2] < PROGRESS_STEPS:
+            return False
+        self._progress_ref = (pos[0], pos[1], self._now)
+        return math.hypot(pos[0] - ref[0], pos[1] - ref[1]) < PROGRESS_MIN_M
+
+    def _back_off(self, rec: Received | None) -> RobotCommand | None:
+        """Move straight away from a partner closer than PAIRING_CLEARANCE_M.
+
+        Backwards when the partner is ahead (``z < 0``), forwards when it is
+        behind; None once clear (or after PAIRING_BACKOFF_STEPS steps).
+        """
+        d = rec.direction if rec is not None else self._direction
+        clear = rec is not None and rec.distance >= PAIRING_CLEARANCE_M
+        if clear or d is None:
+            self._backoff_left = 0
+            return None
+        self._backoff_left -= 1
+        w = PAIRING_BACKOFF_SPEED if d[2] > 0 else -PAIRING_BACKOFF_SPEED
+        return RobotCommand(w, w)
 
     def _spin(self) -> RobotCommand:
         """Turn towards the target's emitter; reverse if the turn is blocked.
@@ -419,18 +507,18 @@ class RobotController:
             ref = self._stall_ref
             if ref is None or abs(math.remainder(bearing - ref[0], math.tau)) > SPIN_STALL_ANGLE:
                 self._stall_ref = (bearing, self._now)
-            elif self._now - ref[1] > SPIN_STALL_STEPS:
+            elif self._now - ref[1] > SPIN_STALL_STEPS and self.options.spin_reversal:
                 self._spin_flip = -self._spin_flip
                 self._stall_ref = (bearing, self._now)
         return spin_command(d, turn_sign(d) * self._spin_flip)
 
-    @staticmethod
-    def _forward(rec: Received | None) -> RobotCommand:
+    def _forward(self, rec: Received | None) -> RobotCommand:
         """Move forward, steering to keep the target's emitter dead ahead.
 
-        Without a message from the target this step it drives straight.
+        Without a message from the target this step, or with approach
+        steering off, it drives straight.
         """
-        steer = 0.0 if rec is None else APPROACH_STEER_GAIN * rec.direction[0]
+        steer = 0.0 if rec is None else self._steer_gain * rec.direction[0]
         return RobotCommand(APPROACH_SPEED + steer, APPROACH_SPEED - steer)
 
     def _heard(self, s: RobotSensors, sender: int) -> Received | None:
@@ -456,18 +544,21 @@ class RobotController:
         return None
 
     def _compatible_robot(self, s: RobotSensors) -> Received | None:
+        handshake = self.options.pairing_handshake
         found = [
             r
             for r in s.inbox
             if r.message.sender_kind == ROBOT
             and r.message.state == RS.SEARCH_FOR_ROBOT.value
-            and r.message.partner_id in (NO_ID, self.robot_id)
+            and (not handshake or r.message.partner_id in (NO_ID, self.robot_id))
             and self.strategy.pairing_bond(self.carried_type, r.message.piece_type) is not None
         ]
         return min(found, key=lambda r: (r.distance, r.message.sender)) if found else None
 
     def _partner_left(self, rec: Received) -> bool:
         """The partner pairs with another robot, or (after the grace) with none."""
+        if not self.options.pairing_handshake:
+            return False
         m = rec.message
         if m.partner_id not in (NO_ID, self.robot_id):
             return True
@@ -476,9 +567,17 @@ class RobotController:
         return m.partner_id != self.robot_id or m.state not in _PAIRING_STATES
 
     def _leave_pairing(self) -> RobotCommand:
-        self._clear_partner()
-        self._enter(RS.SEARCH_FOR_ROBOT)
-        return _stop()
+        """The partner left (or fell silent): back to SEARCH_FOR_ROBOT.
+
+        Silence reverts at once (3.1.6, 3.1.7); a partner that left the
+        pairing (the handshake) is treated as the report treats a pairing
+        that fails, a timeout: back up BACKUP_STEPS, then SEARCH_FOR_ROBOT.
+        """
+        if self._silent():
+            self._clear_partner()
+            self._enter(RS.SEARCH_FOR_ROBOT)
+            return _stop()
+        return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_ROBOT)
 
     def _give_up_piece(self, release: bool = False) -> RobotCommand:
         self._forget_piece()

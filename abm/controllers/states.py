@@ -5,7 +5,7 @@ Every number the report's section 3 names lives here under one name, so that
 report. All durations are in control steps of 32 ms (the report's time step).
 
 Speeds the report leaves open (spin, approach, back-up) are documented
-constants chosen for the Khepera III model of ``../shared/docs/domain.md``:
+constants chosen for the Khepera III model of the domain figures:
 wheel radius 0.0212 m, track 0.09156 m, so a spin at ``w`` rad/s turns the
 robot at ``0.463 w`` rad/s, and a straight drive at ``w`` rad/s moves it at
 ``0.0212 w`` m/s.
@@ -45,6 +45,9 @@ class PieceState(enum.Enum):
     NULL_STATE = "NULL_STATE"
 
 
+STEP_MS = 32
+"""The report's control step (ms)."""
+
 # --- Robot error checks (report 3.1.2 - 3.1.8) --------------------------------
 STATE_TIMEOUT_STEPS = 700
 """A robot that 'remains in this state for more than 700 time steps' gives up."""
@@ -64,7 +67,7 @@ SEPARATE_BACKUP_STEPS = 25
 SEPARATE_SPIN_STEPS = 25
 """... and then spins for 25 steps (report 3.1.9)."""
 
-# --- Stall escape (opt-in, not in the report; docs/controllers.md) -------------
+# --- Stall escape (not in the report; on by default, docs/controllers.md) ------
 STALL_STEPS = 50
 """Consecutive stalled steps (1.6 s) in a wander state before the escape manoeuvre
 (back up SEPARATE_BACKUP_STEPS, spin SEPARATE_SPIN_STEPS) when ``stall_escape`` is on."""
@@ -75,6 +78,33 @@ of the two wheels, rad/s) is at least this: 1.4 mm per step."""
 
 STALL_FRACTION = 0.2
 """... and the robot moved less than this fraction of the commanded distance."""
+
+PROGRESS_STEPS = 500
+"""Progress window of a wander state (16 s): a robot that has got less than
+PROGRESS_MIN_M from where the window began (odometry) escapes as from a stall.
+Catches what the stall rule cannot: a robot whose equation (1) balances to no
+forward command between neighbours, or that pushes a load sideways."""
+
+PROGRESS_MIN_M = 0.05
+"""Net distance (m) a wandering robot must cover in PROGRESS_STEPS: at the
+slowest Braitenberg cruise a free robot covers it in under a second."""
+
+# --- Pairing clearance (not in the report; docs/controllers.md) ----------------
+PAIRING_CLEARANCE_M = 0.30
+"""A robot that pairs (SEARCH_FOR_ROBOT -> ALIGN_WITH_ROBOT) with a partner
+closer than this (radio distance, m) first moves away from it: two loads of
+up to about 15 cm each then clear each other while the robots spin to align."""
+
+PAIRING_BACKOFF_STEPS = 80
+"""At most this many steps (2.6 s) of moving away before aligning anyway."""
+
+PAIRING_BACKOFF_SPEED = 4.0
+"""Wheel speed of the move away (rad/s): 2.7 mm per step, 80 steps 22 cm."""
+
+# --- Put-down timeout (not in the report; docs/controllers.md) -----------------
+PUT_DOWN_TIMEOUT_S = 120.0
+"""Default ``put_down_timeout_s``: a robot that has found no compatible partner
+in SEARCH_FOR_ROBOT for this long puts its base piece down (0 turns it off)."""
 
 # --- Piece error check (report 3.2.2) ------------------------------------------
 CLAIMED_TIMEOUT_STEPS = 200

@@ -47,6 +47,7 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
+from abm.controllers.deviations import ControllerOptions
 from abm.controllers.io import PieceCommand, PieceSensors
 from abm.controllers.messages import PIECE, Message
 from abm.controllers.piece import PieceController
@@ -185,6 +186,7 @@ class StochasticRobotController(RobotController):
         plan: The assembly plan.
         strategy: A :class:`StochasticStrategy` (default: its defaults).
         stall_escape: As :class:`~abm.controllers.robot.RobotController`.
+        options: As :class:`~abm.controllers.robot.RobotController`.
     """
 
     def __init__(
@@ -192,9 +194,12 @@ class StochasticRobotController(RobotController):
         robot_id: int,
         plan: AssemblyPlan,
         strategy: StochasticStrategy | None = None,
-        stall_escape: bool = False,
+        stall_escape: bool | None = None,
+        options: ControllerOptions | None = None,
     ) -> None:
-        super().__init__(robot_id, plan, strategy or StochasticStrategy(plan), stall_escape)
+        super().__init__(
+            robot_id, plan, strategy or StochasticStrategy(plan), stall_escape, options
+        )
 
     def bonded(self, step: int, bond: Bond, partner_id: int = -1) -> None:
         """The assembly this robot carries has bonded by ``bond`` (the draw succeeded).

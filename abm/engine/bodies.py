@@ -5,8 +5,8 @@ backend during a run. Per control step it
 
 - reads the IR sensors of all robots at once (one vectorised call) and the
   servo angles, and builds each robot's :class:`~abm.controllers.io.RobotSensors`
-  (with ``stall_escape`` on, also each robot's ``stalled`` flag, vectorised
-  from the poses cached for the radio: no extra physics call);
+  (with ``stall_escape`` on, also each robot's ``stalled`` flag and its
+  position, from the poses cached for the radio: no extra physics call);
 - builds :class:`~abm.controllers.io.PieceSensors` for the awake pieces;
 - applies the commands: all wheel speeds in one call, servo targets and
   magnet arm/release only when they change;
@@ -112,9 +112,9 @@ class BodyInterface:
         world: The physics world (``physics.World``).
         n_robots: Number of robots.
         n_pieces: Number of pieces.
-        stall_escape: Compute :attr:`~abm.controllers.io.RobotSensors.stalled` (the
-            opt-in stall escape); off, every robot reads ``stalled=False``
-            at no cost.
+        stall_escape: Compute :attr:`~abm.controllers.io.RobotSensors.stalled`
+            and ``position`` (the stall escape); off, every robot reads
+            ``stalled=False`` and no position, at no cost.
     """
 
     def __init__(self, world, n_robots: int, n_pieces: int, stall_escape: bool = False) -> None:
@@ -131,6 +131,8 @@ class BodyInterface:
         self.servo_angles = np.zeros(n_robots)
         self._servo_moving = np.ones(n_robots, dtype=bool)
         self._origin = np.zeros((n_robots + n_pieces, 2))
+        if n_robots:
+            self._origin[:n_robots] = world.robot_poses()[:, :2]
         self._forward = np.zeros(n_robots + n_pieces)
         self._pposes = np.zeros((n_pieces, 3))
         types = [world.piece_type(q) for q in range(n_pieces)]
@@ -156,9 +158,17 @@ class BodyInterface:
         get = inboxes.get
         if self.stall_escape:
             stalled = self.stalled().tolist()
+            xy = [tuple(p) for p in self._origin[: self.n_robots].tolist()]
             return [
                 RobotSensorsWithAvoidance(
-                    step, ir[r], r in held, angles[r], get(r, empty), tuple(wheels[r]), stalled[r]
+                    step,
+                    ir[r],
+                    r in held,
+                    angles[r],
+                    get(r, empty),
+                    tuple(wheels[r]),
+                    stalled[r],
+                    xy[r],
                 )
                 for r in range(self.n_robots)
             ]
@@ -247,11 +257,20 @@ class BodyInterface:
         self.world.set_bar_magnet(r, False)
 
     def apply_piece(self, p: int, cmd: PieceCommand) -> None:
-        """Apply one piece's outward face and unlock commands."""
+        """Apply one piece's outward face, disarm and unlock commands.
+
+        ``disarm_side`` (a piece back on the floor, CARRIED -> FREE) disarms
+        its side magnet in the world, so it cannot bond lying on the floor;
+        its report-frame forward falls back to the type's carried face.
+        """
         if cmd.outward_face is not None and cmd.outward_face != self._outward[p]:
             self._outward[p] = cmd.outward_face
             self.world.set_outward_face(p, cmd.outward_face)
             self._face_angle[p] = FACE_ANGLE[cmd.outward_face]
+        elif cmd.disarm_side and self._outward[p] is not None:
+            self._outward[p] = None
+            self.world.set_outward_face(p, None)
+            self._face_angle[p] = FACE_ANGLE[default_outward_face(self.world.piece_type(p))]
         if cmd.unlock_side:
             self.world.unlock_side(p)
 

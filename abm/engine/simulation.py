@@ -13,11 +13,14 @@ process steps everything once per 32 ms control step (see
    (species, bonds, invariants) and the event log;
 4. the radio routes this step's packets into the next step's inboxes.
 
-A second SimPy process samples species counts every ``sample_interval_s``.
+A second SimPy process samples species counts every ``sample_interval_s``;
+with ``poses_every_s`` a third samples every robot's pose, state and load
+(``poses.csv``, :meth:`abm.outputs.recorder.Recorder.poses_table`).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from importlib import metadata
 from pathlib import Path
@@ -46,7 +49,6 @@ RELEASE_GRACE_MS = 10_000
 """Longest wait after the last completion for the robots to release it (ms)."""
 
 
-
 def _controller_factories(scenario: Scenario):
     """Robot and piece controller constructors for the scenario's strategy."""
     from abm.controllers.piece import PieceController
@@ -62,8 +64,10 @@ def _controller_factories(scenario: Scenario):
     else:
         strategy = make_strategy(scenario.strategy, scenario.plan)
 
+    options = scenario.controller_options
+
     def robot(r: int):
-        return RobotController(r, scenario.plan, strategy, stall_escape=scenario.stall_escape)
+        return RobotController(r, scenario.plan, strategy, options=options)
 
     def piece(agent_id: int, piece_type: str):
         return PieceController(agent_id, piece_type, scenario.plan)
@@ -86,6 +90,12 @@ class Simulation:
             they can change, and at every sample).
         stop_when_complete: End the run once every possible final is complete
             and released (default); ``False`` runs to the duration (benchmarks).
+        poses_every_s: Sample every robot's pose, state and load this often
+            (simulated seconds, a multiple of 1 ms; ``poses.csv``); ``None``
+            (default) samples none.
+
+    Raises:
+        ScenarioError: a ``poses_every_s`` that is not a number of at least 0.001.
     """
 
     def __init__(
@@ -96,10 +106,12 @@ class Simulation:
         event_driven: bool = True,
         strict_invariants: bool = False,
         stop_when_complete: bool = True,
+        poses_every_s: float | None = None,
     ) -> None:
         from physics import HexArena, World
         from physics.errors import PhysicsConfigError
 
+        self.poses_every_ms = _poses_interval_ms(poses_every_s)
         self.scenario = scenario
         make_robot, make_piece = _controller_factories(scenario)
         seeds = np.random.SeedSequence(scenario.seed).spawn(4)
@@ -136,7 +148,8 @@ class Simulation:
                 f"{R} robots and {P} pieces do not fit in an arena of circumradius "
                 f"{arena.circumradius:.3f} m; valid: fewer bodies or a larger arena_radius"
             ) from err
-        self.body = BodyInterface(self.world, R, P, stall_escape=scenario.stall_escape)
+        self.options = scenario.controller_options
+        self.body = BodyInterface(self.world, R, P, stall_escape=self.options.stall_escape)
         self.robots = [make_robot(r) for r in range(R)]
         self.pieces = PieceAgents(
             [make_piece(R + p, t) for p, t in enumerate(self.piece_types)], R, event_driven
@@ -242,7 +255,7 @@ class Simulation:
 
     def _log_transitions(self, now: int) -> None:
         rec = self.recorder
-        stall = self.scenario.stall_escape
+        stall = self.options.stall_escape
         for r, ctrl in enumerate(self.robots):
             tr = ctrl.transitions
             if tr:
@@ -306,6 +319,15 @@ class Simulation:
             self.clock.steps_done, [world.bar_piece(r) for r in range(self.n_robots)]
         )
 
+    def _sample_poses(self, now: int) -> None:
+        """Pose sampler job: every robot's pose, state (``BROKEN`` if broken) and load."""
+        broken = getattr(self, "broken_robots", ())
+        book = self.book
+        states = ["BROKEN" if r in broken else c.state.value for r, c in enumerate(self.robots)]
+        species = book.species_of
+        carrying = [species[book.held[r]] if r in book.held else "0" for r in range(self.n_robots)]
+        self.recorder.poses(now, self.world.robot_poses(), states, carrying)
+
     def _groups_for_frames(self):
         return {g for g in self.book.group_of if len(g) > 1}
 
@@ -315,6 +337,8 @@ class Simulation:
         sc = self.scenario
         clock = self.clock
         clock.every(sc.sample_interval_ms, self._sample)
+        if self.poses_every_ms is not None:
+            clock.every(self.poses_every_ms, self._sample_poses)
         bar = None
         step = self.step
         if progress:
@@ -338,6 +362,8 @@ class Simulation:
             if bar is not None:
                 bar.close()
         self._sample(end_ms)
+        if self.poses_every_ms is not None:
+            self._sample_poses(end_ms)
         return self.summary(end_ms)
 
     def summary(self, end_ms: int) -> dict:
@@ -364,15 +390,33 @@ class Simulation:
             "version": VERSION,
             **(
                 {"stall_escapes": sum(c.n_escapes for c in self.robots)}
-                if self.scenario.stall_escape
+                if self.options.stall_escape
                 else {}
             ),
+            **(
+                {"put_downs": sum(getattr(c, "n_put_downs", 0) for c in self.robots)}
+                if self.options.put_down_steps
+                else {}
+            ),
+            "literal": self.options.is_literal,
             **{key: v for h in self.hooks for key, v in h.summary().items()},
         }
 
     def close(self) -> None:
         """Release the physics world."""
         self.world.close()
+
+
+def _poses_interval_ms(value) -> int | None:
+    """``poses_every_s`` in whole milliseconds (None: off); ScenarioError when invalid."""
+    if value is None:
+        return None
+    ok = isinstance(value, int | float) and not isinstance(value, bool)
+    if not ok or not math.isfinite(value) or round(value * 1000) < 1:
+        raise ScenarioError(
+            f"poses_every_s={value!r} is invalid; valid: a number of seconds >= 0.001"
+        )
+    return round(value * 1000)
 
 
 def _mechanism_hooks(sim) -> list:
@@ -421,6 +465,7 @@ def run_scenario(
     animate: bool = False,
     plot: bool = True,
     progress: bool = False,
+    poses_every_s: float | None = None,
 ) -> dict:
     """Run a scenario and write its outputs.
 
@@ -433,6 +478,8 @@ def run_scenario(
         animate: Also write ``run.gif``.
         plot: Write ``yield.png``.
         progress: Show a tqdm progress bar.
+        poses_every_s: Sample robot poses this often (s): ``poses.csv``, or
+            ``poses_table`` in the summary when ``out_dir`` is None.
 
     Returns:
         The summary dictionary.
@@ -441,7 +488,7 @@ def run_scenario(
         ScenarioError: bodies that do not fit, or a bad arena.
         InvariantError: an invariant violated during the run.
     """
-    sim = Simulation(scenario, animate=animate and out_dir is not None)
+    sim = Simulation(scenario, animate=animate and out_dir is not None, poses_every_s=poses_every_s)
     try:
         summary = sim.run(progress=progress)
     finally:
@@ -449,6 +496,8 @@ def run_scenario(
     if out_dir is None:
         summary["species_table"] = sim.recorder.species_table()
         summary["events_table"] = sim.recorder.events_table()
+        if poses_every_s is not None:
+            summary["poses_table"] = sim.recorder.poses_table()
         return summary
     out_dir = Path(out_dir)
     sim.recorder.write(out_dir, summary)

@@ -6,7 +6,12 @@
 - ``events.csv``: ``time_s,kind,robot,piece,from_state,to_state,reactants,product``
   with kinds ``robot_state``, ``piece_state``, ``lock``, ``unlock``, ``bond``
   (and ``fault``/``unbond`` from issue 5); empty fields where not applicable;
-- ``summary.json``: the figures of the run.
+- ``summary.json``: the figures of the run;
+- ``poses.csv`` (only when pose sampling is on, ``run --poses-every``):
+  ``time_s,robot,x,y,yaw,state,carrying``, every robot at every pose
+  sampling instant: position (m) and heading (rad, counter-clockwise from
+  +x) from the physics, the controller's state (``BROKEN`` for a robot that
+  broke down) and the species it carries (``0`` none).
 
 Only ``wall_time_s`` and ``real_time_factor`` in ``summary.json`` depend on
 the machine; the two CSV files are byte-identical for the same seed. Times are
@@ -23,6 +28,7 @@ from pathlib import Path
 import pandas as pd
 
 SPECIES_COLUMNS = ("time_s", "species", "count")
+POSE_COLUMNS = ("time_s", "robot", "x", "y", "yaw", "state", "carrying")
 EVENT_COLUMNS = (
     "time_s",
     "kind",
@@ -52,6 +58,9 @@ class Recorder:
         self.sample_rows: list[tuple[int, str, int]] = []
         self.event_rows: list[tuple] = []
         self.last_sample_ms: int | None = None
+        self.pose_rows: list[tuple[int, int, float, float, float, str, str]] = []
+        self.last_pose_ms: int | None = None
+        self.poses_on = False
 
     def sample(self, now_ms: int, counts: dict[str, int]) -> None:
         """Record the species counts at ``now_ms`` (once per instant)."""
@@ -77,7 +86,35 @@ class Recorder:
             (now_ms, kind, robot, piece, from_state, to_state, reactants, product)
         )
 
+    def poses(self, now_ms: int, xyyaw, states, carrying) -> None:
+        """Record every robot's pose, state and load at ``now_ms`` (once per instant).
+
+        Args:
+            now_ms: Simulated time (ms).
+            xyyaw: Robot poses, shape ``(R, 3)``: x, y (m), yaw (rad).
+            states: State name of each robot.
+            carrying: Species each robot carries (``"0"`` none).
+        """
+        self.poses_on = True
+        if self.last_pose_ms == now_ms:
+            return
+        self.last_pose_ms = now_ms
+        rows = self.pose_rows
+        for r, ((x, y, yaw), st, ca) in enumerate(
+            zip(xyyaw.tolist(), states, carrying, strict=True)
+        ):
+            rows.append((now_ms, r, round(x, 5), round(y, 5), round(yaw, 4), st, ca))
+
     # -- tables ------------------------------------------------------------
+    def poses_table(self) -> pd.DataFrame:
+        """Pose samples as a DataFrame with :data:`POSE_COLUMNS` (empty when not sampled)."""
+        df = pd.DataFrame(self.pose_rows, columns=["time_ms", *POSE_COLUMNS[1:]])
+        df.insert(0, "time_s", df.pop("time_ms") / 1000.0)
+        df["robot"] = df["robot"].astype("int64")
+        for c in ("x", "y", "yaw"):
+            df[c] = df[c].astype(float)
+        return df
+
     def species_table(self) -> pd.DataFrame:
         """Samples as a DataFrame ``time_s, species, count``."""
         df = pd.DataFrame(self.sample_rows, columns=["time_ms", "species", "count"])
@@ -113,9 +150,21 @@ class Recorder:
             )
         return buf.getvalue()
 
+    def poses_csv(self) -> str:
+        """``poses.csv`` as text."""
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(POSE_COLUMNS)
+        for ms, r, x, y, yaw, st, ca in self.pose_rows:
+            w.writerow((ms_to_s(ms), r, f"{x:.5f}", f"{y:.5f}", f"{yaw:.4f}", st, ca))
+        return buf.getvalue()
+
     def write(self, out_dir: Path, summary: dict) -> None:
-        """Write ``species.csv``, ``events.csv`` and ``summary.json`` into ``out_dir``."""
+        """Write ``species.csv``, ``events.csv``, ``summary.json`` (and ``poses.csv``
+        when poses were sampled) into ``out_dir``."""
         out_dir = Path(out_dir)
+        if self.poses_on:
+            (out_dir / "poses.csv").write_text(self.poses_csv(), encoding="utf-8")
         (out_dir / "species.csv").write_text(self.species_csv(), encoding="utf-8")
         (out_dir / "events.csv").write_text(self.events_csv(), encoding="utf-8")
         (out_dir / "summary.json").write_text(
