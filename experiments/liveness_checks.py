@@ -35,6 +35,7 @@ from scipy import stats
 from abm.controllers.deviations import DEVIATIONS
 from abm.engine.simulation import Simulation, run_scenario
 from abm.scenario import Faults, Scenario
+from reactions.plan import report_plan
 
 PIN_WINDOW_S = 60.0
 """A robot is pinned when it stays in one state for more than this (s) ..."""
@@ -189,7 +190,7 @@ def pinned_run(strategy: str, duration: float, seed: int = 0, poses_every: float
     """One long run with every fault on: pinned spans from its poses, invariants every step."""
     sc = Scenario(
         robots=30,
-        puzzles=6,
+        pieces=report_plan().puzzles_worth(6),
         strategy=strategy,
         duration_s=duration,
         seed=seed,
@@ -224,7 +225,7 @@ def putdown_runs(puzzles: int, seeds, put_down: float, duration: float = 1800.0)
     for seed in seeds:
         sc = Scenario(
             robots=4,
-            puzzles=puzzles,
+            pieces=report_plan().puzzles_worth(puzzles),
             duration_s=duration,
             seed=seed,
             sample_interval_s=10.0,

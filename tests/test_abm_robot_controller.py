@@ -52,7 +52,7 @@ def piece_msg(sender, state, piece_type="1", angle=None, claimed_by=NO_ID, lock_
                    lock_type=lock_type, lock_robot=lock_robot)  # fmt: skip
 
 
-def rec(message, direction=AHEAD, distance=0.1):
+def rec(message, direction=AHEAD, distance=0.35):  # beyond PAIRING_CLEARANCE_M
     return Received(message, tuple(direction), distance)
 
 
@@ -516,11 +516,20 @@ def test_wait_silence_reverts_to_search_for_robot():
     assert d.state is RS.SEARCH_FOR_ROBOT
 
 
+def _backs_up_then_searches_for_robot(d, first):
+    """A robot leaving a pairing its partner left: backs up BACKUP_STEPS, as after a timeout."""
+    assert first.left < 0 and first.right < 0 and d.c.partner_id == NO_ID
+    cmds = run_until_state_changes(d, BACKUP_STEPS + 2, locked=True)
+    assert len(cmds) == BACKUP_STEPS
+    assert all(c.left < 0 and c.right < 0 for c in cmds[:-1])
+    assert d.state is RS.SEARCH_FOR_ROBOT and d.c.carried_type == "1"
+
+
 def test_partner_pairing_with_another_robot_breaks_the_pair():
     d = Drive(0)
     to_align_with_robot(d, 4, "1", "2")
-    d(rec(partner(4, "ALIGN_WITH_ROBOT", "2", 9)), locked=True)
-    assert d.state is RS.SEARCH_FOR_ROBOT and d.c.partner_id == NO_ID
+    first = d(rec(partner(4, "ALIGN_WITH_ROBOT", "2", 9)), locked=True)
+    _backs_up_then_searches_for_robot(d, first)
 
 
 @pytest.mark.parametrize("state", ["SEARCH_FOR_ROBOT", "WAIT"])
@@ -530,9 +539,8 @@ def test_partner_without_partner_after_the_grace_breaks_the_pair(state):
     gone = rec(robot_msg(4, state, "2", 20), RIGHT)  # no partner: searching, or backing up
     for _ in range(PAIRING_GRACE_STEPS):
         d(gone, locked=True)
-    assert d.state is not RS.SEARCH_FOR_ROBOT
-    d(gone, locked=True)
-    assert d.state is RS.SEARCH_FOR_ROBOT
+    assert d.state is not RS.SEARCH_FOR_ROBOT and d.c.partner_id == 4
+    _backs_up_then_searches_for_robot(d, d(gone, locked=True))
 
 
 # --- 3.1.8 APPROACH_ROBOT ----------------------------------------------------------------

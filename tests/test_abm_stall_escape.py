@@ -1,8 +1,8 @@
-"""The opt-in stall escape (``stall_escape``; not in the report, docs/controllers.md).
+"""The stall escape (``stall_escape``; not in the report, on by default, docs/controllers.md).
 
 Unit tests drive a controller with hand-made sensors; an integration test
-drives one robot with a load into a wall of the real world; the default
-(off) must leave the report's scenario untouched.
+drives one robot with a load into a wall of the real world; off (or
+``literal``) the robot jams as the report's controller does.
 """
 
 from __future__ import annotations
@@ -20,9 +20,12 @@ from abm.controllers.states import (
     SEPARATE_BACKUP_STEPS,
     SEPARATE_SPIN_SPEED,
     SEPARATE_SPIN_STEPS,
+    PROGRESS_MIN_M,
+    PROGRESS_STEPS,
     STALL_STEPS,
     RobotState,
 )
+from abm.controllers.deviations import ControllerOptions
 from abm.controllers.stochastic import StochasticRobotController
 from abm.engine.bodies import BodyInterface
 from abm.engine.simulation import run_scenario
@@ -84,14 +87,49 @@ def test_escape_repeats_while_stalled():
     assert c.escapes == [STALL_STEPS - 1, STALL_STEPS - 1 + cycle]
 
 
-def test_off_by_default():
+def test_on_by_default_off_when_literal():
     c = RobotController(0, PLAN)
     c.state, c.carried_type = RobotState.SEARCH_FOR_ROBOT, "1"
-    wheels = _drive(c, [True] * (3 * STALL_STEPS))
-    assert all(np.allclose(w, WANDER) for w in wheels)
-    assert c.escapes == [] and c.n_escapes == 0
-    off = _wanderer(RobotState.SEARCH_FOR_ROBOT, stall_escape=False)
-    assert all(np.allclose(w, WANDER) for w in _drive(off, [True] * (3 * STALL_STEPS)))
+    _drive(c, [True] * (STALL_STEPS + 1))
+    assert c.n_escapes == 1
+    for off in (
+        _wanderer(RobotState.SEARCH_FOR_ROBOT, stall_escape=False),
+        RobotController(0, PLAN, options=ControllerOptions.literal()),
+    ):
+        off.state, off.carried_type = RobotState.SEARCH_FOR_ROBOT, "1"
+        assert all(np.allclose(w, WANDER) for w in _drive(off, [True] * (3 * STALL_STEPS)))
+        assert off.escapes == [] and off.n_escapes == 0
+
+
+def _drive_at(c: RobotController, positions) -> list[tuple[float, float]]:
+    """Step ``c`` once per odometry position, never stalled."""
+    out = []
+    for k, xy in enumerate(positions):
+        cmd = c.step(RobotSensors(k, FAR_IR, True, 0.0, (), position=xy))
+        out.append((cmd.left, cmd.right))
+    return out
+
+
+def test_no_progress_escapes_once_per_window():
+    """A wanderer that gets nowhere (equation (1) balanced between neighbours) escapes."""
+    c = _wanderer(RobotState.SEARCH_FOR_PIECE)
+    still = [(0.3, 0.2)] * (PROGRESS_STEPS + 2)
+    wheels = _drive_at(c, still)
+    assert c.escapes == [PROGRESS_STEPS] and wheels[-1] == BACK
+    assert c.state is RobotState.SEARCH_FOR_PIECE
+
+
+def test_progress_resets_the_window():
+    c = _wanderer(RobotState.SEARCH_FOR_PIECE)
+    step = 2 * PROGRESS_MIN_M / PROGRESS_STEPS  # twice the minimum per window
+    moving = [(k * step, 0.0) for k in range(3 * PROGRESS_STEPS)]
+    _drive_at(c, moving)
+    assert c.n_escapes == 0
+    slow = [(k * step / 4, 0.0) for k in range(PROGRESS_STEPS + 1)]
+    _drive_at(_wanderer(RobotState.SEARCH_FOR_PIECE), slow)  # half the minimum
+    d = _wanderer(RobotState.SEARCH_FOR_PIECE)
+    _drive_at(d, slow)
+    assert d.n_escapes == 1
 
 
 def test_no_escape_outside_wander_states():
@@ -113,9 +151,10 @@ def test_stochastic_wanderer_escapes_and_bonding_ends_the_escape():
 
 
 def test_scenario_key_validated_and_described():
-    assert Scenario().stall_escape is False
-    assert Scenario().to_dict()["stall_escape"] is False
-    assert Scenario.from_dict({"stall_escape": True}).to_dict()["stall_escape"] is True
+    assert Scenario().stall_escape is True
+    assert Scenario().to_dict()["stall_escape"] is True
+    assert Scenario.from_dict({"stall_escape": False}).to_dict()["stall_escape"] is False
+    assert Scenario(literal=True).controller_options.stall_escape is False
     with pytest.raises(ScenarioError, match="stall_escape"):
         Scenario(stall_escape="yes")
 
@@ -170,8 +209,7 @@ def _outputs(tmp_path, name: str, **changes) -> tuple[str, str]:
     return (out / "events.csv").read_text(), (out / "species.csv").read_text()
 
 
-def test_default_off_outputs_identical_and_deterministic(tmp_path):
+def test_default_on_outputs_deterministic(tmp_path):
     default = _outputs(tmp_path, "default")
-    explicit = _outputs(tmp_path, "explicit", stall_escape=False)
-    assert default == explicit  # same seed twice, and explicit False is the default
-    assert ",escape," not in default[0]
+    explicit = _outputs(tmp_path, "explicit", stall_escape=True)
+    assert default == explicit  # same seed twice, and explicit True is the default
