@@ -13,19 +13,19 @@ import numpy as np
 import pytest
 
 from abm.controllers.braitenberg import braitenberg_wheels
+from abm.controllers.deviations import ControllerOptions
 from abm.controllers.io import RobotSensors
 from abm.controllers.robot import RobotController
 from abm.controllers.states import (
     BACKUP_SPEED,
+    PROGRESS_MIN_M,
+    PROGRESS_STEPS,
     SEPARATE_BACKUP_STEPS,
     SEPARATE_SPIN_SPEED,
     SEPARATE_SPIN_STEPS,
-    PROGRESS_MIN_M,
-    PROGRESS_STEPS,
     STALL_STEPS,
     RobotState,
 )
-from abm.controllers.deviations import ControllerOptions
 from abm.controllers.stochastic import StochasticRobotController
 from abm.engine.bodies import BodyInterface
 from abm.engine.simulation import run_scenario

@@ -24,6 +24,7 @@ and the put-down timeout.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import deque
 from typing import TYPE_CHECKING, ClassVar
@@ -139,7 +140,7 @@ class RobotController:
         self.robot_id = robot_id
         opts = options if options is not None else ControllerOptions()
         if stall_escape is not None and stall_escape != opts.stall_escape:
-            opts = ControllerOptions(**{**opts.__dict__, "stall_escape": stall_escape})
+            opts = dataclasses.replace(opts, stall_escape=stall_escape)
         self.options = opts
         self.stall_escape = opts.stall_escape
         self._steer_gain = APPROACH_STEER_GAIN if opts.approach_steering else 0.0
