@@ -170,6 +170,7 @@ def report_runs(seeds, **keys) -> dict:
              & (ev.to_state == "SEARCH_FOR_ROBOT")).sum()
         )  # fmt: skip
         per_seed[seed] = t
+        print(f"seed {seed}: {t}", file=sys.stderr, flush=True)
     n = len(per_seed)
     lo, hi = wilson_interval(done, n)
     med = statistics.median(times) if times else None
@@ -232,6 +233,7 @@ def putdown_runs(puzzles: int, seeds, put_down: float, duration: float = 1800.0)
             put_down_timeout_s=put_down,
         )
         ys.append(run_scenario(sc, None)["yield"])
+        print(f"seed {seed}: yield {ys[-1]}", file=sys.stderr, flush=True)
     lo, hi = mean_interval(ys)
     return {
         "puzzles": puzzles,
