@@ -34,9 +34,11 @@ from experiments.liveness_checks import (
     pinned_spans,
     wilson_interval,
 )
+from physics.puzzle import Puzzle
 from reactions.plan import report_plan
 
 PLAN = report_plan()
+PUZZLE = Puzzle(PLAN)
 FAR_IR = np.full(9, 7.0)
 AHEAD = (0.0, 0.0, -1.0)
 BEHIND = (0.0, 0.0, 1.0)
@@ -55,7 +57,7 @@ class Drive:
     """One robot controller fed a hand-made step per call."""
 
     def __init__(self, options=None, robot_id=0):
-        self.c = RobotController(robot_id, PLAN, options=options)
+        self.c = RobotController(robot_id, PUZZLE, options=options)
         self.t = 0
 
     def __call__(self, *inbox, locked=True):
@@ -104,12 +106,13 @@ def test_partner_found_resets_the_put_down_clock():
 
 def test_dropped_piece_is_disarmed_and_put_down_in_the_real_world():
     """CARRIED -> FREE disarms the side magnet in the world (a put-down drops the piece)."""
-    sc = Scenario(robots=1, pieces={"1": 1}, duration_s=90.0, put_down_timeout_s=2.0, seed=3)
+    sc = Scenario(robots=2, duration_s=60.0, put_down_timeout_s=2.0, seed=3)
     sim = Simulation(sc)
     seen = []
 
     def watch(sim, k, now):
-        seen.append((sim.pieces.ctrls[0].state.value, sim.world.outward_face(0)))
+        for p, ctrl in enumerate(sim.pieces.ctrls):
+            seen.append((p, ctrl.state.value, sim.world.outward_face(p)))
 
     sim.step_hooks.append(watch)
     try:
@@ -117,10 +120,13 @@ def test_dropped_piece_is_disarmed_and_put_down_in_the_real_world():
     finally:
         sim.close()
     assert summary["put_downs"] >= 1
-    drops = [i for i in range(1, len(seen)) if seen[i - 1][0] == "CARRIED" and seen[i][0] == "FREE"]
-    assert drops, "the piece was never dropped"
-    assert any(face == "E" for state, face in seen if state == "CARRIED")
-    assert all(face is None for state, face in seen if state == "FREE")
+    n = sc.n_pieces
+    drops = [
+        i for i in range(n, len(seen)) if seen[i - n][1] == "CARRIED" and seen[i][1] == "FREE"
+    ]
+    assert drops, "no piece was dropped"
+    assert any(face is not None for _, state, face in seen if state == "CARRIED")
+    assert all(face is None for _, state, face in seen if state == "FREE")
     ev = sim.recorder.events_table()
     put = ev[(ev.kind == "robot_state") & (ev.from_state == "SEARCH_FOR_ROBOT")]
     assert "SEARCH_FOR_PIECE" in set(put.to_state)

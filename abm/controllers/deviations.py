@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from abm.controllers.states import STEP_MS
+from abm.controllers.states import CONTROL_STEP_MS
 
 DEVIATIONS = (
     "approach_steering",
@@ -90,4 +90,4 @@ class ControllerOptions:
 
 def seconds_to_steps(seconds: float) -> int:
     """Simulated seconds as whole control steps (rounded)."""
-    return round(seconds * 1000 / STEP_MS)
+    return round(seconds * 1000 / CONTROL_STEP_MS)
