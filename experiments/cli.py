@@ -126,89 +126,173 @@ def build_parser() -> argparse.ArgumentParser:
         prog="swarm-assembly",
         description="Swarm-robotic assembly: robots on PyBullet + SimPy, and reaction networks.",
     )
-    parser.add_argument("--version", action="store_true", help="print the version and exit")
+    parser.add_argument(
+        "--version", action="store_true", help="print the version and exit (default: off)"
+    )
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
-    from abm.scenario import MAX_DURATION_S, MAX_PIECES, MAX_ROBOTS, NUMERIC_BOUNDS
+    from abm.scenario import (
+        MAX_DURATION_S,
+        MAX_PIECES,
+        MAX_ROBOTS,
+        NUMERIC_BOUNDS,
+        STRATEGIES,
+        Scenario,
+    )
     from reactions import limits
 
     seed = bounded_int("--seed", 0, 2**63 - 1)
 
-    run = sub.add_parser("run", help="run the agent-based simulation (default: the report's)")
-    run.add_argument("--config", type=_path("--config"), help="scenario TOML file")
-    run.add_argument("--robots", type=bounded_int("--robots", 1, MAX_ROBOTS))
-    run.add_argument("--puzzles", type=bounded_int("--puzzles", 0, MAX_PIECES))
+    d = Scenario()
+    run = sub.add_parser(
+        "run",
+        help="run the agent-based simulation (default: the report's scenario)",
+        description="Run one scenario and write its folder: scenario.toml, summary.json, "
+        "species.csv, events.csv, events.parquet, yield.png. Options override the config "
+        "file's keys (docs/scenario.md lists them all); the defaults are the report's.",
+    )
+    run.add_argument(
+        "--config",
+        type=_path("--config"),
+        help="scenario TOML file, e.g. a run folder's scenario.toml "
+        "(default: none, the report's scenario)",
+    )
+    run.add_argument(
+        "--robots",
+        type=bounded_int("--robots", 1, MAX_ROBOTS),
+        metavar="N",
+        help=f"number of robots (default: the config's, else {d.robots})",
+    )
+    run.add_argument(
+        "--puzzles",
+        type=bounded_int("--puzzles", 0, MAX_PIECES),
+        metavar="K",
+        help="K puzzles' worth of pieces, replacing the config's pieces "
+        "(default: the config's, else 1)",
+    )
     low, high, _ = NUMERIC_BOUNDS["arena_radius"]
-    run.add_argument("--arena-radius", type=bounded_float("--arena-radius", low, high,
-                                                          unit="m"))
-    run.add_argument("--strategy", help="planned (the report's) or stochastic")
+    run.add_argument(
+        "--arena-radius",
+        type=bounded_float("--arena-radius", low, high, unit="m"),
+        metavar="M",
+        help="arena circumradius in metres (default: the config's, else scaled with the "
+        "population: 0.9 for the report's 4 robots and 5 pieces)",
+    )
+    run.add_argument(
+        "--strategy",
+        metavar="NAME",
+        help=f"{' or '.join(STRATEGIES)} (default: the config's, else {d.strategy})",
+    )
     run.add_argument(
         "--bond-prob",
         type=bounded_float("--bond-prob", 0.0, 1.0),
-        help="stochastic strategy: every reaction's bond probability",
+        metavar="P",
+        help="stochastic strategy: every bond's probability "
+        f"(default: the config's, else {d.bond_prob})",
     )
     low = NUMERIC_BOUNDS["duration_s"][0]
-    run.add_argument("--duration", type=bounded_float("--duration", low, MAX_DURATION_S,
-                                                      unit="s"), help="simulated seconds")
-    run.add_argument("--seed", type=seed)
+    run.add_argument(
+        "--duration",
+        type=bounded_float("--duration", low, MAX_DURATION_S, unit="s"),
+        metavar="S",
+        help=f"simulated seconds at most (default: the config's, else {d.duration_s:g})",
+    )
+    run.add_argument(
+        "--seed",
+        type=seed,
+        help=f"seed of the run; same seed, same files (default: the config's, else {d.seed})",
+    )
     run.add_argument(
         "--literal",
         action="store_true",
-        help="the report's text only: every departure of docs/controllers.md off",
+        help="the report's text only: every departure of docs/controllers.md off (default: off)",
     )
     run.add_argument(
         "--poses-every",
         type=bounded_float("--poses-every", 0.001, MAX_DURATION_S, unit="s"),
         metavar="SECONDS",
-        help="write poses.csv: every robot's pose, state and load this often",
+        help="write poses.csv: every robot's pose, state and load this often (default: off)",
     )
-    run.add_argument("--animate", action="store_true", help="also write run.gif")
-    run.add_argument("--no-plot", action="store_true", help="do not write yield.png")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
-    run.add_argument("--out", type=_path("--out"), required=True, help="output folder")
+    run.add_argument("--animate", action="store_true", help="also write run.gif (default: off)")
+    run.add_argument("--no-plot", action="store_true", help="do not write yield.png (default: off)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar (default: off)")
+    run.add_argument(
+        "--out", type=_path("--out"), required=True,
+        help="output folder (required; replaced atomically)",
+    )  # fmt: skip
 
     crn = sub.add_parser("crn", help="solve a reaction network (ODE, SSA or LNA), or export it")
-    crn.add_argument("method", help="ode, ssa or lna; or export (write --sbml and/or --toml)")
-    crn.add_argument("--network", type=_path("--network"), required=True,
-                     help="network file: TOML, or SBML (.xml, .sbml)")
+    crn.add_argument(
+        "method", help="ode, ssa or lna; or export (write --sbml and/or --toml) (required)"
+    )
+    crn.add_argument("--network", type=_path("--network"),
+                     help="network file: TOML, or SBML (.xml, .sbml) (this or --plan "
+                          "is required; default: none)")
+    crn.add_argument("--plan", type=_path("--plan"),
+                     help="instead of --network: build the network of this plan TOML file "
+                          "(the same file a robot run reads) (default: none)")
+    crn.add_argument("--puzzles", type=bounded_int("--puzzles", 0, MAX_PIECES),
+                     help="with --plan: puzzles' worth of base pieces (default: none)")
+    crn.add_argument("--robots", type=bounded_int("--robots", 0, MAX_ROBOTS), default=4,
+                     help="with --plan --model robot: number of robots (default: %(default)s)")
+    crn.add_argument("--model", default="planned",
+                     help="with --plan: planned, stochastic or robot (default: %(default)s)")
+    crn.add_argument("--arena-radius", type=bounded_float("--arena-radius", 0.0, 1000.0,
+                                                          low_open=True, unit="m"),
+                     help="with --plan: arena circumradius for the encounter rates "
+                          "(default: the report's 0.9 m)")
     crn.add_argument("--t-end", type=bounded_float("--t-end", 0.0, limits.MAX_T_END_S,
                                                    low_open=True, unit="s"),
-                     help="end time, s (ode, ssa, lna)")
+                     help="end time, s (required for ode, ssa, lna; default: none)")
     crn.add_argument("--points", type=bounded_int("--points", limits.MIN_POINTS,
                                                   limits.MAX_POINTS),
-                     help="output times, 0 to T (ode, ssa, lna)")
+                     help="number of output times from 0 to --t-end (required for ode, ssa, "
+                     "lna; default: none)")
     crn.add_argument("--trajectories", default=1000,
-                     type=bounded_int("--trajectories", 1, limits.MAX_TRAJECTORIES))
-    crn.add_argument("--seed", type=seed, default=0)
-    crn.add_argument("--out", type=_path("--out"), help="output folder (ode, ssa, lna)")
-    crn.add_argument("--sbml", type=_path("--sbml"), help="export: SBML file to write")
-    crn.add_argument("--toml", type=_path("--toml"), help="export: network TOML file to write")
+                     type=bounded_int("--trajectories", 1, limits.MAX_TRAJECTORIES),
+                     help="ssa: number of trajectories (default: %(default)s)")
+    crn.add_argument("--seed", type=seed, default=0, help="ssa: seed (default: %(default)s)")
+    crn.add_argument("--out", type=_path("--out"),
+                     help="output folder (required for ode, ssa, lna; default: none)")
+    crn.add_argument("--sbml", type=_path("--sbml"),
+                     help="export: SBML file to write (default: none)")
+    crn.add_argument("--toml", type=_path("--toml"),
+                     help="export: network TOML file to write (default: none)")
 
     sweep = sub.add_parser("sweep", help="a parameter grid crossed with replicates")
-    sweep.add_argument("config", type=_path("sweep config"), help="sweep TOML file")
+    sweep.add_argument("config", type=_path("sweep config"), help="sweep TOML file (required)")
     sweep.add_argument("--out", type=_path("--out"), required=True,
-                       help="results folder (resumable)")
-    sweep.add_argument("--workers", type=bounded_int("--workers", 1, MAX_WORKERS))
-    sweep.add_argument("--scheduler", help="address of a running Dask scheduler, tcp://host:port")
+                       help="results folder (required; resumable)")
+    sweep.add_argument("--workers", type=bounded_int("--workers", 1, MAX_WORKERS),
+                       help="local worker processes (default: every core)")
+    sweep.add_argument("--scheduler", help="address of a running Dask scheduler, "
+                       "tcp://host:port (default: none, run locally)")
     sweep.add_argument("--retry-errors", action="store_true",
-                       help="run again the replicates stored with status 'error'")
-    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+                       help="run again the replicates stored with status 'error' (default: off)")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar (default: off)")
 
     report = sub.add_parser("report", help="one offline HTML page from a results folder")
-    report.add_argument("results", type=_path("results folder"))
+    report.add_argument("results", type=_path("results folder"), help="results folder (required)")
 
     bench = sub.add_parser("bench", help="benchmarks: crn, physics, abm, sweep")
-    bench.add_argument("target", help="crn, physics, abm or sweep")
-    bench.add_argument("--json", action="store_true", help="machine-readable output")
-    bench.add_argument("--sizes", help="comma-separated robot counts (physics, abm)")
+    bench.add_argument("target", help="crn, physics, abm or sweep (required)")
+    bench.add_argument(
+        "--json", action="store_true", help="machine-readable output (default: off, a table)"
+    )
+    bench.add_argument(
+        "--sizes",
+        help="comma-separated robot counts, physics and abm (default: the benchmark's own)",
+    )
 
-    plan = sub.add_parser("plan", help="print and validate an assembly plan")
+    plan = sub.add_parser("plan", help="print and validate an assembly plan, with its geometry")
     plan.add_argument("--plan", type=_path("--plan"), help="plan TOML file (default: the report's)")
+    plan.add_argument("--picture", type=_path("--picture"),
+                      help="folder to draw each base piece and product into (PNG) "
+                           "(default: none, print only)")
     return parser
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
-    from abm.scenario import Scenario
-
+def run_overrides(args: argparse.Namespace) -> dict:
+    """The scenario keys the ``run`` options set (options left out are absent)."""
     overrides = {
         "robots": args.robots,
         "puzzles": args.puzzles,
@@ -217,27 +301,28 @@ def _cmd_run(args: argparse.Namespace) -> int:
         "bond_prob": args.bond_prob,
         "duration_s": args.duration,
         "seed": args.seed,
-        "literal": True if args.literal else None,
+        "literal": True if getattr(args, "literal", False) else None,
     }
-    overrides = {k: v for k, v in overrides.items() if v is not None}
+    return {k: v for k, v in overrides.items() if v is not None}
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    """``run``: :func:`abm.run`, then :meth:`abm.RunResult.write` into an atomic folder."""
+    from abm import Scenario, run
+
     if args.config is not None:
         read_input_file(args.config, "--config")
     check_output_target(args.out)
-    scenario = Scenario.from_toml(args.config, **overrides)
-    from abm.engine.simulation import run_scenario
-
+    scenario = Scenario.from_toml(args.config, **run_overrides(args))
+    result = run(
+        scenario, progress=not args.quiet, frames=args.animate, poses_every_s=args.poses_every
+    )
     kept: list[str] = []
     with atomic_output_dir(args.out, kept=kept) as tmp:
-        summary = run_scenario(
-            scenario,
-            tmp,
-            animate=args.animate,
-            plot=not args.no_plot,
-            progress=not args.quiet,
-            poses_every_s=args.poses_every,
-        )
+        result.write(tmp, plot=not args.no_plot, animate=args.animate)
+    summary = result.summary
     print(
-        f"completed {summary['completed']} of {summary.get('possible', '?')} "
+        f"completed {summary['completed']} of {summary['possible']} "
         f"(yield {summary['yield']:.3f}) in {summary['sim_time_s']:.1f} simulated s, "
         f"{summary['real_time_factor']:.1f}x real time -> {args.out}"
     )
@@ -270,16 +355,36 @@ def _cmd_crn(args: argparse.Namespace) -> int:
             f"swarm-assembly crn {args.method}: the following arguments are required: "
             + ", ".join(missing)
         )
-    read_input_file(args.network, "--network")
+    source = _crn_source(args)
     check_output_target(args.out)
-    result = solve(args.method, args.network, args.t_end, args.points, args.trajectories,
-                   args.seed)
+    result = solve(args.method, source, args.t_end, args.points, args.trajectories, args.seed)
     kept: list[str] = []
+    label = args.network if args.network is not None else args.plan
     with atomic_output_dir(args.out, kept=kept) as tmp:
-        write_crn(result, args.method, args.network, tmp)
+        write_crn(result, args.method, label, tmp)
     print(f"{args.method}: wrote moments.csv, summary.json and the plot to {args.out}")
     _print_kept(args.out, kept)
     return 0
+
+
+def _crn_source(args: argparse.Namespace):
+    """The network file (``--network``) or the network built from ``--plan``."""
+    from reactions.commands import MODELS, network_from_plan
+
+    if (args.network is None) == (args.plan is None):
+        raise UsageError("crn: give --network FILE or --plan FILE (one of them)")
+    if args.network is not None:
+        stray = [f for f, v in (("--puzzles", args.puzzles),) if v is not None]
+        if stray:
+            raise UsageError(f"crn: {', '.join(stray)} only with --plan")
+        read_input_file(args.network, "--network", fmt="network")
+        return args.network
+    if args.model not in MODELS:
+        raise UsageError(f"--model {args.model!r} is unknown; valid: {', '.join(MODELS)}")
+    if args.puzzles is None:
+        raise UsageError("crn --plan needs --puzzles K (puzzles' worth of base pieces)")
+    read_input_file(args.plan, "--plan")
+    return network_from_plan(args.plan, args.puzzles, args.model, args.robots, args.arena_radius)
 
 
 def _cmd_crn_export(args: argparse.Namespace) -> int:
@@ -293,6 +398,7 @@ def _cmd_crn_export(args: argparse.Namespace) -> int:
             f"swarm-assembly crn export: {', '.join(unused)} not used; export writes --sbml "
             "and/or --toml"
         )
+    read_input_file(args.network, "--network", fmt="network")
     written = export_network(args.network, sbml=args.sbml, toml=args.toml)
     print("export: wrote " + ", ".join(str(p) for p in written))
     return 0
@@ -411,13 +517,33 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     if args.plan is not None:
         read_input_file(args.plan, "--plan")
+    from physics.puzzle import Puzzle, PuzzleError
+
     plan = load_plan(args.plan) if args.plan is not None else report_plan()
+    try:
+        puzzle = Puzzle(plan)
+    except PuzzleError as err:
+        raise UsageError(f"plan cannot be assembled by robots: {err}") from err
+    if args.picture is not None:
+        check_output_target(args.picture)
     for bond in plan.bonds:
         print(bond.equation)
     for s in plan.species:
         comp = " + ".join(f"{n}x{b}" for b, n in plan.composition[s].items())
         print(f"species {s}: {comp}")
     print("finals: " + ", ".join(plan.finals))
+    for t, faces in puzzle.faces.items():
+        print(f"piece {t}: side magnets {', '.join(faces)}")
+    for line in puzzle.describe():
+        print(line)
+    if args.picture is not None:
+        from physics.render import render_puzzle_images
+
+        kept: list[str] = []
+        with atomic_output_dir(args.picture, kept=kept) as tmp:
+            files = render_puzzle_images(tmp, puzzle)
+        print(f"wrote {len(files)} pictures to {args.picture}")
+        _print_kept(args.picture, kept)
     return 0
 
 

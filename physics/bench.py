@@ -50,7 +50,7 @@ BRAITENBERG_WEIGHTS = np.array(
         [50000, -40000], [40000, -20000], [-5000, -5000], [-10000, -10000],
     ]
 )  # fmt: skip
-"""Webots' Khepera III Braitenberg weights (domain.md section 2), (left, right) per sensor."""
+"""Webots' Khepera III Braitenberg weights, (left, right) per sensor (docs/domain_notes.md, 2)."""
 
 
 def braitenberg(ir: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -80,7 +80,8 @@ class _Backend:
         events = self.world.step()
         for kind, _, q in events.locks:  # a held piece arms its outward face (CARRIED)
             if kind == "bar":
-                self.world.set_outward_face(q, self.world.puzzle.default_outward_face(self.world.piece_type(q)))
+                face = self.world.puzzle.default_outward_face(self.world.piece_type(q))
+                self.world.set_outward_face(q, face)
         self.ir = self.world.read_ir()
 
 

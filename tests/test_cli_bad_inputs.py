@@ -43,7 +43,7 @@ EXE = str(_BESIDE) if _BESIDE.exists() else shutil.which("swarm-assembly")
 NETWORK = '[initial]\nA = 10\n[[reactions]]\nequation = "A -> B"\nrate = 0.5\n'
 PLAN = 'base = ["1", "2"]\nbonds = ["1 + 2 -> 3"]\n'
 SWEEP = ('kind = "python"\nreplicates = 2\nseed = 1\n[base]\n'
-         'target = "experiments.toy_jobs:birth_curve"\n[grid]\nrate = [0.1]\nn = [3]\n')
+         'target = "sweep_fixtures.toy_jobs:birth_curve"\n[grid]\nrate = [0.1]\nn = [3]\n')
 
 
 @dataclass
@@ -170,7 +170,7 @@ def _sweep_key_cases() -> list[Case]:
                               {"sweep.toml": text}, (key, value)))
     # grids too large to run
     text = ('kind = "python"\nreplicates = 1000\n[base]\n'
-            'target = "experiments.toy_jobs:birth_curve"\n[grid]\n'
+            'target = "sweep_fixtures.toy_jobs:birth_curve"\n[grid]\n'
             f"rate = [{', '.join(str(0.001 * i) for i in range(1, 1001))}]\n")
     cases.append(Case("sweep 10^6 runs", ["sweep", "{d}/sweep.toml", "--out", "{d}/out"],
                       {"sweep.toml": text}, ("1000000",)))
@@ -419,3 +419,22 @@ def test_bad_input_through_the_installed_command(case, case_root):
     elapsed = time.monotonic() - start
     _check(case, done.returncode, done.stderr, elapsed, before, _snapshot(case_root))
     assert "pybullet build time" not in done.stderr
+
+
+NET_FILE = NETWORK
+
+
+def test_rerun_into_a_used_folder_names_the_earlier_files(tmp_path, capsys):
+    network = tmp_path / "net.toml"
+    network.write_text(NET_FILE)
+    out = tmp_path / "out"
+    common = ["--network", str(network), "--t-end", "1", "--points", "3", "--out", str(out)]
+    assert main(["crn", "ode", *common]) == 0
+    assert "note:" not in capsys.readouterr().out
+    mask = os.umask(0)
+    os.umask(mask)
+    assert out.stat().st_mode & 0o777 == 0o777 & ~mask, "not the usual permissions"
+    assert main(["crn", "lna", *common]) == 0
+    stdout = capsys.readouterr().out
+    assert "note:" in stdout and "ode.png" in stdout
+    assert (out / "ode.png").exists() and (out / "lna.png").exists()

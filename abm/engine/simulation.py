@@ -30,6 +30,7 @@ import numpy as np
 from abm.controllers.io import Received
 from abm.engine.assemblies import AssemblyBook
 from abm.engine.bodies import BodyInterface, PlanConnectorRule
+from abm.engine.mechanism import Mechanism, MechanismContext
 from abm.engine.piece_agents import PieceAgents
 from abm.engine.radio import RadioFaults, RadioMedium
 from abm.engine.scheduler import CONTROL_STEP_MS, ControlClock
@@ -51,8 +52,7 @@ RELEASE_GRACE_MS = 10_000
 
 
 def _controller_factories(scenario: Scenario):
-    """The strategy and the robot and piece controller constructors (``abm.controllers.registry``).
-    """
+    """The strategy and the robot and piece controller constructors (the registry)."""
     from abm.controllers.registry import entry
     from abm.mechanisms.collision_bonding import strategy_params
 
@@ -179,9 +179,20 @@ class Simulation:
         self.step_hooks: list = []
         """Callables ``hook(sim, k, now_ms)`` run after each world step's events
         (before the radio): the plug for fault injection and the stochastic
-        strategy's bonding (issue 5). They draw from ``sim.agent_rng`` and log
+        strategy's bonding. They draw from ``sim.agent_rng`` and log
         with ``sim.recorder.event(now_ms, "fault", ...)``."""
-        self.hooks = _mechanism_hooks(self)
+        self.context = MechanismContext(
+            scenario=scenario, plan=self.plan, puzzle=self.puzzle, strategy=self.strategy,
+            world=self.world, body=self.body, book=self.book, robots=self.robots,
+            pieces=self.pieces, radio=self.radio, recorder=self.recorder, clock=self.clock,
+            agent_rng=self.agent_rng, n_robots=R,
+        )  # fmt: skip
+        self.hooks: list[Mechanism] = _mechanism_hooks(self.context)
+
+    @property
+    def broken_robots(self) -> set[int]:
+        """Robots broken down by the faults mechanism (empty without faults)."""
+        return self.context.broken_robots
 
     # -- the control step ------------------------------------------------
     def step(self, k: int) -> bool:
@@ -284,23 +295,23 @@ class Simulation:
             if kind == "bar":
                 book.bar_unlock(a, b)
                 self.pieces.touch(b)
-                rec.event(now, "unlock", robot=a, piece=b, reactants="bar")
+                rec.event(now, "unlock", robot=a, piece=b, magnet="bar")
             else:
                 side_changed = True
                 self.pieces.touch(a)
                 self.pieces.touch(b)
-                rec.event(now, "unlock", piece=a, reactants="side", product=str(b))
+                rec.event(now, "unlock", piece=a, other_piece=b, magnet="side")
         for kind, a, b in events.locks:
             if kind == "bar":
                 book.bar_lock(k, a, b)
                 self.pieces.touch(b)
-                rec.event(now, "lock", robot=a, piece=b, reactants="bar")
+                rec.event(now, "lock", robot=a, piece=b, magnet="bar")
             else:
                 side_locks.append((a, b))
                 side_changed = True
                 self.pieces.touch(a)
                 self.pieces.touch(b)
-                rec.event(now, "lock", piece=a, reactants="side", product=str(b))
+                rec.event(now, "lock", piece=a, other_piece=b, magnet="side")
         if side_changed:
             for bond in book.regroup(k, self.world.groups(), side_locks):
                 rec.event(
@@ -390,6 +401,7 @@ class Simulation:
             "species_final": self.book.species_counts(),
             "packets_lost": self.radio.lost,
             "version": VERSION,
+            "scenario": self.scenario.to_dict(),
             **(
                 {"stall_escapes": sum(c.n_escapes for c in self.robots)}
                 if self.options.stall_escape
@@ -421,17 +433,13 @@ def _poses_interval_ms(value) -> int | None:
     return round(value * 1000)
 
 
-def _mechanism_hooks(sim) -> list:
-    """Per-step mechanism hooks: collision bonding and faults (``abm/mechanisms/``);
-    empty for a planned run without faults.
-
-    Each hook has ``before_step(k, now)``, ``after_world(k, now, events)``
-    (before the events are handled), ``after_events(k, now)`` and ``summary()``.
-    """
+def _mechanism_hooks(context: MechanismContext) -> list[Mechanism]:
+    """The run's mechanisms: collision bonding and faults (``abm/mechanisms/``);
+    empty for a planned run without faults."""
     from abm.mechanisms.collision_bonding import StochasticAssembly
     from abm.mechanisms.faults import FaultInjector
 
-    hooks = (FaultInjector.attach(sim), StochasticAssembly.attach(sim))
+    hooks = (FaultInjector.attach(context), StochasticAssembly.attach(context))
     return [h for h in hooks if h is not None]
 
 
@@ -448,13 +456,12 @@ def run_scenario(
     progress: bool = False,
     poses_every_s: float | None = None,
 ) -> dict:
-    """Run a scenario and write its outputs.
+    """Run a scenario and write its outputs (a thin wrapper of :func:`abm.run`).
 
     Args:
         scenario: What to simulate.
-        out_dir: Existing folder for ``summary.json``, ``species.csv``,
-            ``events.csv``, ``yield.png`` (unless ``plot=False``) and
-            ``run.gif`` (if ``animate``); ``None`` writes nothing and adds
+        out_dir: Existing folder for the run's files
+            (:meth:`abm.RunResult.write`); ``None`` writes nothing and adds
             ``species_table`` and ``events_table`` (DataFrames) to the summary.
         animate: Also write ``run.gif``.
         plot: Write ``yield.png``.
@@ -469,29 +476,21 @@ def run_scenario(
         ScenarioError: bodies that do not fit, or a bad arena.
         InvariantError: an invariant violated during the run.
     """
-    sim = Simulation(scenario, animate=animate and out_dir is not None, poses_every_s=poses_every_s)
-    try:
-        summary = sim.run(progress=progress)
-    finally:
-        sim.close()
-    if out_dir is None:
-        summary["species_table"] = sim.recorder.species_table()
-        summary["events_table"] = sim.recorder.events_table()
-        if poses_every_s is not None:
-            summary["poses_table"] = sim.recorder.poses_table()
-        return summary
-    out_dir = Path(out_dir)
-    sim.recorder.write(out_dir, summary)
-    if plot:
-        from abm.outputs.plots import plot_yield
+    from abm.results import run
 
-        plot_yield(
-            sim.recorder.species_table(),
-            scenario.plan.finals,
-            sim.possible,
-            out_dir / "yield.png",
-            title=f"{scenario.robots} robots, {scenario.n_pieces} pieces, seed {scenario.seed}",
-        )
-    if sim.animator is not None:
-        sim.animator.write(out_dir / "run.gif")
-    return summary
+    result = run(
+        scenario,
+        progress,
+        frames=animate and out_dir is not None,
+        poses_every_s=poses_every_s,
+    )
+    if out_dir is None:
+        extra = {"poses_table": result.poses} if poses_every_s is not None else {}
+        return {
+            **result.summary,
+            "species_table": result.species,
+            "events_table": result.events,
+            **extra,
+        }
+    result.write(out_dir, plot=plot, animate=animate)
+    return result.summary

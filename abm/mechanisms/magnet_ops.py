@@ -1,7 +1,7 @@
-"""Magnet operations the stochastic strategy and the faults need (issue 5).
+"""Magnet operations the stochastic strategy and the faults need.
 
-The physics ``World`` offers arming and releasing magnets; issue 5 also
-needs to
+The physics ``World`` offers arming and releasing magnets; the stochastic
+strategy and the faults also need to
 
 - snap two assemblies together by a plan bond at once (the stochastic
   strategy's collision bonding): :func:`snap_side`;
@@ -42,7 +42,7 @@ class Split:
 
     @property
     def product_label(self) -> str:
-        """``"5+6"``: the parts, as ``events.csv`` writes an unbond's product."""
+        """``"5+6"``: the parts, as ``events.csv`` writes an unbond's reactants."""
         return "+".join(self.parts)
 
 
@@ -162,7 +162,7 @@ def split_assembly(sim, k: int, split: Split, *, tell_controllers: bool) -> None
     if not tell_controllers:
         return
     book = sim.book
-    broken = getattr(sim, "broken_robots", set())
+    broken = sim.broken_robots
     for part, species in zip(split.groups, split.parts, strict=True):
         held = [q for q in sorted(part) if q in book.holder]
         if held:
