@@ -137,8 +137,12 @@ class RunResult:
 
 
 def run(
-    scenario: Scenario | None = None, progress: bool = False, *, frames: bool = True,
+    scenario: Scenario | None = None,
+    progress: bool = False,
+    *,
+    frames: bool = True,
     gui: bool = False,
+    poses_every_s: float | None = None,
 ) -> RunResult:
     """Run a scenario and keep its results in memory.
 
@@ -150,6 +154,8 @@ def run(
             the simulation).
         gui: Show the run live in PyBullet's GUI window, paced to real time
             (needs a display; docs/pictures.md).
+        poses_every_s: Sample every robot's pose, state and load this often
+            (simulated seconds) into :attr:`RunResult.poses`; None samples none.
 
     Returns:
         The run's :class:`RunResult`.
@@ -167,7 +173,7 @@ def run(
         from physics.display import require_display
 
         require_display()
-    sim = Simulation(scenario, animate=frames, gui=gui)
+    sim = Simulation(scenario, animate=frames, gui=gui, poses_every_s=poses_every_s)
     try:
         summary = sim.run(progress=progress)
     finally:

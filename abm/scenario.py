@@ -28,8 +28,9 @@ from dataclasses import InitVar, dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 
+from abm.controllers.deviations import DEVIATIONS, ControllerOptions
 from abm.controllers.registry import STRATEGY_NAMES
-from abm.controllers.states import CONTROL_STEP_S
+from abm.controllers.states import CONTROL_STEP_S, PUT_DOWN_TIMEOUT_S
 from abm.controllers.stochastic import DEFAULT_BOND_PROB, DEFAULT_DETACH_RATE
 from abm.errors import ScenarioError
 from physics.puzzle import Puzzle, PuzzleError
@@ -60,6 +61,7 @@ NUMERIC_BOUNDS: dict[str, tuple[float, float, str]] = {
     "sample_interval_s": (0.001, MAX_DURATION_S, "float"),
     "bond_prob": (0.0, 1.0, "float"),
     "detach_rate": (0.0, 1e6, "float"),
+    "put_down_timeout_s": (0.0, MAX_DURATION_S, "float"),
     "faults.packet_loss": (0.0, 1.0, "float"),
     "faults.direction_noise": (0.0, 100.0, "float"),
     "faults.magnet_failure_rate": (0.0, 1e6, "float"),
@@ -213,7 +215,14 @@ class Scenario:
         bond_prob: Stochastic strategy: bond probability, one or per bond.
         detach_rate: Stochastic strategy: detachment rate (1/s), one or per bond.
         release_final: Stochastic strategy: completed assemblies leave circulation.
-        stall_escape: Opt-in, not in the report: wander robots escape stalls.
+        stall_escape: Not in the report: a robot stalled, or making no
+            progress, in a wander state backs up and spins; on by default.
+        put_down_timeout_s: Not in the report: a robot in SEARCH_FOR_ROBOT
+            with no compatible partner for this long puts its base piece
+            down; 0 is off.
+        literal: The report's text only: every departure off.
+        deviations_off: Names of departures to turn off
+            (``abm.controllers.deviations.DEVIATIONS``).
     """
 
     robots: int = _key(4, toml="integer", bounds="", doc="Number of robots.")
@@ -291,10 +300,31 @@ class Scenario:
         "circulation (they never break and are never picked up again).",
     )
     stall_escape: bool = _key(
+        True,
+        toml="boolean",
+        doc="Not in the report: a robot stalled, or getting nowhere, in a wander state "
+        "backs up and spins (contact and progress sensing, `docs/controllers.md`).",
+    )
+    put_down_timeout_s: float = _key(
+        PUT_DOWN_TIMEOUT_S,
+        toml="float",
+        bounds="seconds; 0 is off",
+        doc="Not in the report: a planned robot in SEARCH_FOR_ROBOT that has found no "
+        "compatible partner for this long puts its base piece down and searches again "
+        "(assemblies are kept; `docs/controllers.md`).",
+    )
+    literal: bool = _key(
         False,
         toml="boolean",
-        doc="Opt-in, not in the report: a robot stalled in a wander state backs up and "
-        "spins (`docs/controllers.md`).",
+        doc="The report's text only: every departure of `docs/controllers.md` off "
+        "(approach steering, pairing handshake and clearance, spin reversal, stall "
+        "escape, put-down), whatever the other keys say.",
+    )
+    deviations_off: tuple[str, ...] = _key(
+        (),
+        toml="array of strings",
+        bounds="names: " + ", ".join(DEVIATIONS),
+        doc="Departures from the report to turn off one by one (`docs/controllers.md`).",
     )
     puzzles: InitVar[int | None] = None
 
@@ -350,9 +380,21 @@ class Scenario:
                 set_(self, name, MappingProxyType({str(k): x for k, x in v.items()}))
             else:
                 check_number(name, v)
-        for name in ("release_final", "stall_escape"):
+        for name in ("release_final", "stall_escape", "literal"):
             if not isinstance(getattr(self, name), bool):
                 raise ScenarioError(f"{name}={getattr(self, name)!r} is invalid; valid: true/false")
+        check_number("put_down_timeout_s", self.put_down_timeout_s)
+        off = self.deviations_off
+        if isinstance(off, str) or not isinstance(off, list | tuple):
+            raise ScenarioError(
+                f"deviations_off={off!r} is invalid; valid: a list of names from {list(DEVIATIONS)}"
+            )
+        bad = [n for n in off if n not in DEVIATIONS]
+        if bad:
+            raise ScenarioError(
+                f"deviations_off has unknown names {bad}; valid: {list(DEVIATIONS)}"
+            )
+        set_(self, "deviations_off", tuple(off))
         try:
             puzzle = _puzzle_of(self.plan)
         except PuzzleError as err:
@@ -372,6 +414,16 @@ class Scenario:
                 f"robots={self.robots} can only deadlock with the planned strategy: every bond "
                 f"needs two robots to pair; valid: robots >= 2"
             )
+
+    @property
+    def controller_options(self) -> ControllerOptions:
+        """The robot controllers' departures from the report, from the keys above."""
+        return ControllerOptions.build(
+            literal=self.literal,
+            stall_escape=self.stall_escape,
+            put_down_timeout_s=self.put_down_timeout_s,
+            off=self.deviations_off,
+        )
 
     @property
     def puzzle(self) -> Puzzle:
@@ -439,6 +491,9 @@ class Scenario:
             "detach_rate": _plain(self.detach_rate),
             "release_final": self.release_final,
             "stall_escape": self.stall_escape,
+            "put_down_timeout_s": float(self.put_down_timeout_s),
+            "literal": self.literal,
+            "deviations_off": list(self.deviations_off),
         }
 
     def to_toml(self) -> str:

@@ -201,6 +201,17 @@ def build_parser() -> argparse.ArgumentParser:
         type=seed,
         help=f"seed of the run; same seed, same files (default: the config's, else {d.seed})",
     )
+    run.add_argument(
+        "--literal",
+        action="store_true",
+        help="the report's text only: every departure of docs/controllers.md off (default: off)",
+    )
+    run.add_argument(
+        "--poses-every",
+        type=bounded_float("--poses-every", 0.001, MAX_DURATION_S, unit="s"),
+        metavar="SECONDS",
+        help="write poses.csv: every robot's pose, state and load this often (default: off)",
+    )
     run.add_argument("--animate", action="store_true", help="also write run.gif (default: off)")
     run.add_argument("--video", action="store_true",
                      help="also write run.mp4, H.264 with imageio-ffmpeg's ffmpeg (default: off)")
@@ -295,6 +306,7 @@ def run_overrides(args: argparse.Namespace) -> dict:
         "bond_prob": args.bond_prob,
         "duration_s": args.duration,
         "seed": args.seed,
+        "literal": True if getattr(args, "literal", False) else None,
     }
     return {k: v for k, v in overrides.items() if v is not None}
 
@@ -316,7 +328,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         ffmpeg_path()  # no ffmpeg: say so before the run, not after it
     result = run(scenario, progress=not args.quiet, frames=args.animate or args.video,
-                 gui=args.gui)  # fmt: skip
+                 gui=args.gui, poses_every_s=args.poses_every)  # fmt: skip
     kept: list[str] = []
     with atomic_output_dir(args.out, kept=kept) as tmp:
         result.write(tmp, plot=not args.no_plot, animate=args.animate, video=args.video)

@@ -6,7 +6,12 @@
 - ``events.csv`` (and the same table as ``events.parquet``): one row per
   event, :data:`EVENT_COLUMNS`, each column with one meaning (below); empty
   fields where not applicable;
-- ``summary.json``: the figures of the run (:mod:`abm.results`).
+- ``summary.json``: the figures of the run (:mod:`abm.results`);
+- ``poses.csv`` (only when pose sampling is on, ``run --poses-every``):
+  :data:`POSE_COLUMNS`, every robot at every pose sampling instant:
+  position (m) and heading (rad, counter-clockwise from +x) from the
+  physics, the controller's state (``BROKEN`` for a robot that broke down)
+  and the species its magnet holds (``0`` none).
 
 Event columns:
 
@@ -86,11 +91,9 @@ EVENT_DTYPES = {
 }
 """Column dtypes of the event table as :func:`read_events` gives it."""
 
-POSE_COLUMNS = ("time_s", "body", "id", "x_m", "y_m", "yaw_rad")
-"""Columns of the optional pose table: ``body`` is ``robot`` or ``piece``, ``id``
-its index. An engine that records poses appends ``(time_ms, body, id, x, y,
-yaw)`` rows to :attr:`Recorder.pose_rows`; the table is empty otherwise and
-``poses.csv`` is written only when it is not."""
+POSE_COLUMNS = ("time_s", "robot", "x", "y", "yaw", "state", "carrying")
+"""Columns of the optional pose table (``poses.csv``, :meth:`Recorder.poses_table`):
+one row per robot per pose-sampling instant (:meth:`Recorder.poses`)."""
 
 
 def ms_to_s(ms: int) -> str:
@@ -157,8 +160,10 @@ class Recorder:
         self.sample_rows: list[tuple[int, str, int]] = []
         self.event_rows: list[tuple] = []
         self.last_sample_ms: int | None = None
-        self.pose_rows: list[tuple] = []
-        """Optional ``(time_ms, body, id, x, y, yaw)`` rows (:data:`POSE_COLUMNS`)."""
+        self.pose_rows: list[tuple[int, int, float, float, float, str, str]] = []
+        """Optional ``(time_ms, robot, x, y, yaw, state, carrying)`` rows (:data:`POSE_COLUMNS`)."""
+        self.last_pose_ms: int | None = None
+        self.poses_on = False
 
     def sample(self, now_ms: int, counts: dict[str, int]) -> None:
         """Record the species counts at ``now_ms`` (once per instant)."""
@@ -201,12 +206,31 @@ class Recorder:
         df.insert(0, "time_s", df.pop("time_ms").astype("int64") / 1000.0)
         return _typed_events(df)
 
+    def poses(self, now_ms: int, xyyaw, states, carrying) -> None:
+        """Record every robot's pose, state and load at ``now_ms`` (once per instant).
+
+        Args:
+            now_ms: Simulated time (ms).
+            xyyaw: Robot poses, shape ``(R, 3)``: x, y (m), yaw (rad).
+            states: State name of each robot.
+            carrying: Species each robot carries (``"0"`` none).
+        """
+        self.poses_on = True
+        if self.last_pose_ms == now_ms:
+            return
+        self.last_pose_ms = now_ms
+        rows = self.pose_rows
+        for r, ((x, y, yaw), st, ca) in enumerate(
+            zip(xyyaw.tolist(), states, carrying, strict=True)
+        ):
+            rows.append((now_ms, r, round(x, 5), round(y, 5), round(yaw, 4), st, ca))
+
     def poses_table(self) -> pd.DataFrame:
-        """Recorded poses (:data:`POSE_COLUMNS`); empty when the engine records none."""
+        """Pose samples as a DataFrame with :data:`POSE_COLUMNS` (empty when not sampled)."""
         df = pd.DataFrame(self.pose_rows, columns=["time_ms", *POSE_COLUMNS[1:]])
         df.insert(0, "time_s", df.pop("time_ms").astype("int64") / 1000.0)
-        return df.astype({"body": str, "id": "int64", "x_m": "float64", "y_m": "float64",
-                          "yaw_rad": "float64"})  # fmt: skip
+        return df.astype({"robot": "int64", "x": "float64", "y": "float64", "yaw": "float64",
+                          "state": str, "carrying": str})  # fmt: skip
 
     # -- files -------------------------------------------------------------
     def species_csv(self) -> str:
@@ -232,12 +256,12 @@ class Recorder:
         self.events_table().to_parquet(path, index=False)
 
     def poses_csv(self) -> str:
-        """``poses.csv`` as text (:data:`POSE_COLUMNS`; metres and radians, 6 decimals)."""
+        """``poses.csv`` as text (:data:`POSE_COLUMNS`)."""
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
         w.writerow(POSE_COLUMNS)
-        for ms, body, i, x, y, yaw in self.pose_rows:
-            w.writerow((ms_to_s(ms), body, i, f"{x:.6f}", f"{y:.6f}", f"{yaw:.6f}"))
+        for ms, r, x, y, yaw, st, ca in self.pose_rows:
+            w.writerow((ms_to_s(ms), r, f"{x:.5f}", f"{y:.5f}", f"{yaw:.4f}", st, ca))
         return buf.getvalue()
 
     def write(self, out_dir: Path, summary: dict) -> None:
@@ -247,7 +271,7 @@ class Recorder:
         (out_dir / "species.csv").write_text(self.species_csv(), encoding="utf-8")
         (out_dir / "events.csv").write_text(self.events_csv(), encoding="utf-8")
         self.events_parquet(out_dir / "events.parquet")
-        if self.pose_rows:
+        if self.poses_on or self.pose_rows:
             (out_dir / "poses.csv").write_text(self.poses_csv(), encoding="utf-8")
         (out_dir / "summary.json").write_text(
             json.dumps(summary, indent=2, sort_keys=True) + "\n", encoding="utf-8"
