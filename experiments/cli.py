@@ -7,7 +7,9 @@ Subcommands:
 * ``sweep``: a grid of scenarios crossed with replicates, local or on Dask;
 * ``report``: one offline HTML page from a results folder;
 * ``bench``: the benchmarks of the reaction, physics and robot layers;
-* ``plan``: print (and validate) an assembly plan.
+* ``plan``: print (and validate) an assembly plan;
+* ``model``: phase-resolved reaction models of the robots: ``calibrate``
+  from event logs, ``nominal`` (geometry only), ``predict`` a population.
 
 Every error a user can cause ends as one line on stderr naming the bad
 value and what is valid, with exit status 2 and no traceback. Commands that
@@ -152,7 +154,36 @@ def build_parser() -> argparse.ArgumentParser:
 
     plan = sub.add_parser("plan", help="print and validate an assembly plan")
     plan.add_argument("--plan", type=Path, help="plan TOML file (default: the report's)")
+    _add_model_parser(sub)
     return parser
+
+
+def _add_model_parser(sub) -> None:
+    model = sub.add_parser("model", help="phase-resolved reaction models of the robots")
+    msub = model.add_subparsers(dest="model_command", parser_class=_Parser)
+    cal = msub.add_parser("calibrate", help="measure every phase from event logs")
+    cal.add_argument("runs", type=Path, nargs="+", help="run folders or sweep folders (events)")
+    cal.add_argument("--out", type=Path, required=True, help="model file to write (TOML)")
+    cal.add_argument("--plan", type=Path, help="plan TOML file (default: the report's)")
+    cal.add_argument("--bootstrap", type=_int_at_least(1, "--bootstrap"), default=1000)
+    cal.add_argument("--seed", type=_seed, default=0)
+    nom = msub.add_parser("nominal", help="geometry-only model (nominal controller phases)")
+    nom.add_argument("--out", type=Path, required=True, help="model file to write (TOML)")
+    nom.add_argument("--plan", type=Path, help="plan TOML file (default: the report's)")
+    nom.add_argument("--strategy", default="planned", help="planned or stochastic")
+    pre = msub.add_parser("predict", help="predict a population from a model file")
+    pre.add_argument("model", type=Path, help="model file (TOML)")
+    pre.add_argument("--robots", type=_int_at_least(1, "--robots"), required=True)
+    pre.add_argument("--puzzles", type=_int_at_least(0, "--puzzles"))
+    pre.add_argument("--pieces", help="base piece counts, e.g. 1=2,2=4,3=2,4=2")
+    pre.add_argument("--arena-radius", type=_positive_float("--arena-radius"))
+    pre.add_argument("--strategy", help="planned or stochastic (default: the model's)")
+    pre.add_argument("--t-end", type=_positive_float("--t-end"), required=True, help="s")
+    pre.add_argument("--points", type=_int_at_least(1, "--points"), required=True)
+    pre.add_argument("--method", default="ssa", help="ode, ssa or lna")
+    pre.add_argument("--trajectories", type=_int_at_least(1, "--trajectories"), default=1000)
+    pre.add_argument("--seed", type=_seed, default=0)
+    pre.add_argument("--out", type=Path, required=True, help="output folder")
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -262,6 +293,59 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _parse_pieces(text: str) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for item in text.split(","):
+        name, sep, count = item.partition("=")
+        if not sep or not name.strip() or not count.strip().isdigit():
+            raise UsageError(f"--pieces must look like 1=2,2=4 (species=count >= 0), got {text!r}")
+        out[name.strip()] = int(count)
+    return out
+
+
+def _model_file_target(path: Path) -> None:
+    if path.is_dir() or not path.parent.is_dir():
+        raise UsageError(f"--out {str(path)!r} must be a file in an existing folder")
+
+
+def _cmd_model(args: argparse.Namespace) -> int:
+    from reactions import phase_model as pm
+    from reactions.plan import load_plan
+
+    if args.model_command is None:
+        raise UsageError("swarm-assembly model: a command is required: calibrate, nominal, predict")
+    if args.model_command in ("calibrate", "nominal"):
+        _model_file_target(args.out)
+        plan = load_plan(args.plan) if args.plan else None
+        if args.model_command == "calibrate":
+            model = pm.calibrate(args.runs, plan, bootstrap=args.bootstrap, seed=args.seed)
+        else:
+            if args.strategy not in ("planned", "stochastic"):
+                raise UsageError(f"--strategy {args.strategy!r} is invalid; valid: planned, stochastic")
+            model = pm.nominal_model(plan, args.strategy)
+        pm.save_model(model, args.out)
+        print(f"model ({model.calibrated_on.get('kind')}, {model.calibrated_on.get('runs', 0)} "
+              f"runs) -> {args.out}")
+        return 0
+    if (args.puzzles is None) == (args.pieces is None):
+        raise UsageError("swarm-assembly model predict: give --puzzles K or --pieces (one of them)")
+    pieces = _parse_pieces(args.pieces) if args.pieces is not None else None
+    model = pm.load_model(args.model)
+    pred = pm.predict(model, args.robots, args.puzzles, pieces, args.arena_radius, args.strategy,
+                      args.t_end, args.points, args.method, args.trajectories, args.seed)
+    inputs = {"model": str(args.model), "robots": args.robots, "puzzles": args.puzzles,
+              "pieces": pieces, "arena_radius": args.arena_radius,
+              "strategy": args.strategy or model.strategy, "t_end": args.t_end,
+              "points": args.points, "method": args.method,
+              "trajectories": args.trajectories if args.method == "ssa" else None,
+              "seed": args.seed}
+    with atomic_output_dir(args.out) as tmp:
+        pm.write_prediction(pred, tmp, inputs)
+    print(f"model predict ({args.method}): completed {pred.completed_mean[-1]:.3f} "
+          f"(sd {pred.completed_sd[-1]:.3f}) at {args.t_end:g} s -> {args.out}")
+    return 0
+
+
 COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "run": _cmd_run,
     "crn": _cmd_crn,
@@ -269,6 +353,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
     "report": _cmd_report,
     "bench": _cmd_bench,
     "plan": _cmd_plan,
+    "model": _cmd_model,
 }
 
 

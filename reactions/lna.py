@@ -135,3 +135,63 @@ def _joint(net, eq, times, method, rtol, atol) -> LnaResult:
     cov = sol.y[n:].T.reshape(times.size, n, n)
     cov = 0.5 * (cov + cov.transpose(0, 2, 1))
     return LnaResult(times, net.species, sol.y[:n].T.copy(), cov, method)
+
+
+def solve_lna_stepped(net: ReactionNetwork, times: np.ndarray, max_step: float = 1.0,
+                      rtol: float = 1e-7, atol: float = 1e-6) -> LnaResult:
+    """The LNA for large networks: covariance stepped exactly with frozen coefficients.
+
+    The mean is solved by the rate equations (LSODA, analytic Jacobian) on a
+    grid of steps of at most ``max_step`` seconds; over each step ``J`` and
+    ``D = S^T diag(r) S`` are frozen at the step's midpoint and the
+    covariance is advanced exactly for them (Van Loan's block exponential:
+    ``C <- F C F^T + Q``, ``F = exp(J h)``, ``Q = int_0^h exp(J s) D exp(J^T s) ds``).
+    No ``n^2``-dimensional ODE is solved, so a network of a few hundred
+    species takes seconds; the error is that of freezing the coefficients
+    over a step (second order in ``max_step``).
+    """
+    from scipy.linalg import expm
+
+    from reactions.ode import solve_ode
+
+    times = np.asarray(times, dtype=float)
+    n = net.n_species
+    if max_step <= 0:
+        raise SolverError(f"max_step must be > 0 (s), got {max_step!r}")
+    grid = [0.0]
+    for a, b in zip(np.concatenate([[0.0], times[:-1]]), times, strict=True):
+        m = max(1, int(np.ceil((b - a) / max_step))) if b > a else 0
+        grid += list(np.linspace(a, b, m + 1)[1:])
+    grid = np.unique(np.concatenate([grid, times]))
+    mids = 0.5 * (grid[:-1] + grid[1:])
+    both = np.unique(np.concatenate([grid, mids]))
+    if both[-1] <= 0:
+        return LnaResult(times, net.species, np.tile(net.initial.astype(float), (times.size, 1)),
+                         np.zeros((times.size, n, n)), "stepped")
+    sol = solve_ode(net, both, rtol=rtol, atol=atol)
+    at = {float(t): sol.counts[i] for i, t in enumerate(both)}
+    eq = RateEquations(net)
+    st = eq.st
+    cov = np.zeros((n, n))
+    out_cov = np.zeros((times.size, n, n))
+    pos = {float(t): i for i, t in enumerate(times)}
+    for t in times[times <= 0]:
+        out_cov[pos[float(t)]] = 0.0
+    block = np.zeros((2 * n, 2 * n))
+    for a, b, mid in zip(grid[:-1], grid[1:], mids, strict=True):
+        h = b - a
+        x = at[float(mid)]
+        jac = st @ eq.rate_jacobian(x)
+        diff = (st * eq.rates(x)) @ st.T
+        block[:n, :n] = -jac * h
+        block[:n, n:] = diff * h
+        block[n:, :n] = 0.0
+        block[n:, n:] = jac.T * h
+        e = expm(block)
+        f = e[n:, n:].T
+        cov = f @ cov @ f.T + f @ e[:n, n:]
+        cov = 0.5 * (cov + cov.T)
+        if float(b) in pos:
+            out_cov[pos[float(b)]] = cov
+    mean = np.array([at[float(t)] for t in times])
+    return LnaResult(times, net.species, mean, out_cov, "stepped")

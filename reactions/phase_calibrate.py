@@ -1,0 +1,299 @@
+"""Phase parameters measured from the robot simulation's event logs.
+
+Input: the ``robot_state`` rows of ``events.csv`` (``time_s, kind, robot,
+from_state, to_state``) of runs of one training population. Every robot's
+rows give its visits to the controller's states (entered at one transition,
+left at the next; a visit still open when the run ends is censored and
+dropped). From them:
+
+* pick-up phases (ALIGN_WITH_PIECE, APPROACH_PIECE, ROTATE_PIECE): a visit
+  succeeds when it leads to the next phase (ROTATE_PIECE: to
+  SEARCH_FOR_ROBOT), otherwise it fails (a timeout with its back-up, a
+  silent piece, a piece claimed by another robot);
+* pairings: the robot's stay in ALIGN_WITH_ROBOT / WAIT / APPROACH_ROBOT
+  from leaving SEARCH_FOR_ROBOT until SEPARATE_ROBOTS (success) or back to
+  a search state (failure). In a successful pairing the lower-id robot
+  ("robot 1", report 3.1.6) visits exactly ALIGN_WITH_ROBOT, WAIT,
+  APPROACH_ROBOT: its three visit durations are the pair's align, wait and
+  approach phases (robot 2 waits while robot 1 aligns and re-aligns while
+  robot 1 waits);
+* SEPARATE_ROBOTS: visits followed by SEARCH_FOR_ROBOT are the keeper's,
+  by SEARCH_FOR_PIECE a detaching robot's.
+
+Each estimate (success probability; mean and coefficient of variation of
+successful and failed durations) gets a percentile bootstrap 95% interval
+from resampling whole runs (the visits of one run are not independent).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from reactions.errors import ReactionsError
+from reactions.phase_network import (
+    PAIR_PHASES,
+    PAIRING,
+    PICKUP_PHASES,
+    SEPARATE_KEEP,
+    SEPARATE_LEAVE,
+    Phase,
+)
+
+SEARCH_PIECE = "SEARCH_FOR_PIECE"
+SEARCH_ROBOT = "SEARCH_FOR_ROBOT"
+SEPARATE = "SEPARATE_ROBOTS"
+NEXT_ON_SUCCESS = {"ALIGN_WITH_PIECE": "APPROACH_PIECE", "APPROACH_PIECE": "ROTATE_PIECE",
+                   "ROTATE_PIECE": SEARCH_ROBOT}
+ROBOT1_PATTERN = ("ALIGN_WITH_ROBOT", "WAIT", "APPROACH_ROBOT")
+DEFAULT_BOOTSTRAP = 1000
+STATS = ("p_success", "mean_s", "cv", "fail_mean_s", "fail_cv")
+
+
+def robot_visits(events: pd.DataFrame) -> pd.DataFrame:
+    """Closed state visits of every robot of one run.
+
+    Args:
+        events: The run's events (columns ``time_s, kind, robot, from_state, to_state``).
+
+    Returns:
+        Columns ``robot, state, t_in, t_out, duration_s, next_state`` in
+        time order per robot.
+    """
+    missing = {"time_s", "kind", "robot", "from_state", "to_state"} - set(events.columns)
+    if missing:
+        raise ReactionsError(f"events table lacks columns {sorted(missing)}")
+    rs = events[events["kind"] == "robot_state"]
+    rows = []
+    for robot, g in rs.groupby("robot", sort=True):
+        g = g.sort_values("time_s", kind="stable")
+        t_prev = 0.0
+        for t, a, b in zip(g["time_s"].to_numpy(float), g["from_state"], g["to_state"],
+                           strict=True):
+            rows.append((int(robot), str(a), t_prev, float(t), str(b)))
+            t_prev = float(t)
+    out = pd.DataFrame(rows, columns=["robot", "state", "t_in", "t_out", "next_state"])
+    out["duration_s"] = out["t_out"] - out["t_in"]
+    return out
+
+
+@dataclass
+class RunSamples:
+    """Phase duration samples of one run: ``ok[phase]``, ``fail[phase]`` lists of seconds."""
+
+    ok: dict[str, list[float]]
+    fail: dict[str, list[float]]
+
+
+def run_samples(visits: pd.DataFrame) -> RunSamples:
+    """Successful and failed durations of every phase in one run's visits."""
+    ok: dict[str, list[float]] = {}
+    fail: dict[str, list[float]] = {}
+    for _robot, g in visits.groupby("robot", sort=True):
+        states = g["state"].tolist()
+        nexts = g["next_state"].tolist()
+        durs = g["duration_s"].tolist()
+        i = 0
+        while i < len(states):
+            st = states[i]
+            if st in NEXT_ON_SUCCESS:
+                good = nexts[i] == NEXT_ON_SUCCESS[st]
+                (ok if good else fail).setdefault(st, []).append(durs[i])
+            elif st == SEPARATE:
+                key = SEPARATE_KEEP if nexts[i] == SEARCH_ROBOT else SEPARATE_LEAVE
+                ok.setdefault(key, []).append(durs[i])
+            elif st == SEARCH_ROBOT and nexts[i] == PAIR_PHASES[0]:
+                j = i + 1
+                while j < len(states) and nexts[j] in PAIR_PHASES:
+                    j += 1
+                if j >= len(states):
+                    break  # the pairing is still going on at the end of the run
+                pattern = tuple(states[i + 1 : j + 1])
+                total = float(sum(durs[i + 1 : j + 1]))
+                if nexts[j] == SEPARATE:
+                    ok.setdefault(PAIRING, []).append(total)
+                    if pattern == ROBOT1_PATTERN:
+                        for name, d in zip(PAIR_PHASES, durs[i + 1 : j + 1], strict=True):
+                            ok.setdefault(name, []).append(d)
+                else:
+                    fail.setdefault(PAIRING, []).append(total)
+                i = j
+            i += 1
+    return RunSamples(ok, fail)
+
+
+def _stats(ok: np.ndarray, fail: np.ndarray) -> dict[str, float]:
+    n = ok.size + fail.size
+    out = {"p_success": ok.size / n if n else math.nan}
+    for key, arr in (("", ok), ("fail_", fail)):
+        mean = float(arr.mean()) if arr.size else math.nan
+        sd = float(arr.std(ddof=1)) if arr.size > 1 else math.nan
+        out[f"{key}mean_s"] = mean
+        out[f"{key}cv"] = sd / mean if arr.size > 1 and mean > 0 else math.nan
+    return out
+
+
+@dataclass
+class PhaseEstimate:
+    """One phase's estimates with bootstrap 95% intervals.
+
+    Attributes:
+        n_success: Successful visits (pairings: robot episodes) over all runs.
+        n_fail: Failed ones.
+        value: Point estimate per statistic of :data:`STATS` (NaN where no data).
+        ci95: ``(low, high)`` per statistic.
+    """
+
+    n_success: int
+    n_fail: int
+    value: dict[str, float]
+    ci95: dict[str, tuple[float, float]]
+
+    def phase(self) -> Phase:
+        """The :class:`Phase` these estimates give (no data: instantaneous, always succeeds)."""
+        v = self.value
+
+        def num(key: str, default: float) -> float:
+            x = v.get(key, math.nan)
+            return default if not math.isfinite(x) else float(x)
+
+        return Phase(num("p_success", 1.0), num("mean_s", 0.0), num("cv", 1.0),
+                     num("fail_mean_s", 0.0), num("fail_cv", 1.0))
+
+
+PHASE_NAMES = (*PICKUP_PHASES, PAIRING, *PAIR_PHASES, SEPARATE_KEEP, SEPARATE_LEAVE)
+
+
+def estimate_phases(samples: list[RunSamples], bootstrap: int = DEFAULT_BOOTSTRAP,
+                    seed: int = 0) -> dict[str, PhaseEstimate]:
+    """Point estimates and run-bootstrap 95% intervals of every phase.
+
+    Args:
+        samples: One :class:`RunSamples` per run of the training population.
+        bootstrap: Bootstrap resamples of the runs.
+        seed: Seed of the resampling (same seed, same intervals).
+
+    Raises:
+        ReactionsError: without runs, or for a bootstrap count below 1.
+    """
+    if not samples:
+        raise ReactionsError("no runs to calibrate on; give run or sweep folders with events")
+    if isinstance(bootstrap, bool) or not isinstance(bootstrap, int) or bootstrap < 1:
+        raise ReactionsError(f"bootstrap must be an integer >= 1, got {bootstrap!r}")
+    rng = np.random.default_rng(seed)
+    draws = rng.integers(0, len(samples), size=(bootstrap, len(samples)))
+    out: dict[str, PhaseEstimate] = {}
+    for name in PHASE_NAMES:
+        oks = [np.asarray(s.ok.get(name, []), float) for s in samples]
+        fails = [np.asarray(s.fail.get(name, []), float) for s in samples]
+        ok_all, fail_all = np.concatenate(oks), np.concatenate(fails)
+        value = _stats(ok_all, fail_all)
+        boot = {k: [] for k in STATS}
+        for row in draws:
+            st = _stats(np.concatenate([oks[i] for i in row]),
+                        np.concatenate([fails[i] for i in row]))
+            for k in STATS:
+                boot[k].append(st[k])
+        ci = {}
+        for k in STATS:
+            arr = np.asarray(boot[k], float)
+            arr = arr[np.isfinite(arr)]
+            ci[k] = ((float(np.quantile(arr, 0.025)), float(np.quantile(arr, 0.975)))
+                     if arr.size and math.isfinite(value[k]) else (math.nan, math.nan))
+        out[name] = PhaseEstimate(int(ok_all.size), int(fail_all.size), value, ci)
+    return out
+
+
+# --------------------------------------------------------------------- reading runs
+@dataclass
+class RunRecord:
+    """One simulation run: its events and its population.
+
+    Attributes:
+        source: Where it was read from.
+        events: Its events table.
+        robots: Robots.
+        pieces: Base piece counts.
+        arena_radius: Arena circumradius (m).
+        strategy: ``"planned"`` or ``"stochastic"``.
+    """
+
+    source: str
+    events: pd.DataFrame
+    robots: int
+    pieces: dict[str, int]
+    arena_radius: float
+    strategy: str
+
+
+def read_runs(paths: Iterable[str], arena_rule, plan) -> list[RunRecord]:
+    """Runs of run folders (``events.csv`` + ``summary.json``) and sweep folders.
+
+    A sweep folder (``sweep.json``) gives every finished replicate with
+    events (``parts/*/events.parquet`` and ``row.json``).
+
+    Args:
+        paths: Folders.
+        arena_rule: ``(robots, pieces) -> circumradius`` for sweeps without an arena radius.
+        plan: The plan (a sweep's ``puzzles`` are puzzles' worth of it).
+
+    Raises:
+        ReactionsError: for a folder that is neither, or that has no events.
+    """
+    import json
+    from pathlib import Path
+
+    runs: list[RunRecord] = []
+    for raw in paths:
+        path = Path(raw)
+        if (path / "sweep.json").is_file():
+            runs += _sweep_runs(path, arena_rule, plan)
+        elif (path / "events.csv").is_file() and (path / "summary.json").is_file():
+            summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
+            events = pd.read_csv(path / "events.csv", dtype={"from_state": str, "to_state": str})
+            runs.append(RunRecord(str(path), events, int(summary["robots"]),
+                                  {str(k): int(v) for k, v in summary["pieces"].items()},
+                                  float(summary["arena_radius"]),
+                                  str(summary.get("strategy", "planned"))))
+        else:
+            raise ReactionsError(
+                f"{str(path)!r} is neither a run folder (events.csv, summary.json) nor a "
+                "sweep folder (sweep.json) written with events = true")
+    return runs
+
+
+def _sweep_runs(path, arena_rule, plan) -> list[RunRecord]:
+    import json
+
+    config = json.loads((path / "sweep.json").read_text(encoding="utf-8")).get("config", {})
+    base = config.get("base", {})
+    out = []
+    parts = sorted((path / "parts").glob("*/row.json")) if (path / "parts").is_dir() else []
+    for row_path in parts:
+        row = json.loads(row_path.read_text(encoding="utf-8"))
+        ev_path = row_path.parent / "events.parquet"
+        if row.get("status") != "ok" or not ev_path.is_file():
+            continue
+        setting = {**base, **{k: v for k, v in row.items() if v is not None}}
+        robots = int(setting["robots"])
+        pieces = _sweep_pieces(setting, plan)
+        radius = setting.get("arena_radius")
+        if radius is None:
+            radius = arena_rule(robots, sum(pieces.values()))
+        out.append(RunRecord(f"{path}/{row_path.parent.name}", pd.read_parquet(ev_path),
+                             robots, pieces, float(radius),
+                             str(setting.get("strategy", "planned"))))
+    if not out:
+        raise ReactionsError(f"sweep folder {str(path)!r} has no finished runs with events "
+                             "(write it with events = true)")
+    return out
+
+
+def _sweep_pieces(setting: Mapping, plan) -> dict[str, int]:
+    if isinstance(setting.get("pieces"), Mapping):
+        return {str(k): int(v) for k, v in setting["pieces"].items()}
+    return plan.puzzles_worth(int(setting.get("puzzles", 1)))

@@ -1,0 +1,499 @@
+"""Phase-resolved robot models: calibrate from event logs, save as TOML, predict populations.
+
+* :func:`calibrate` measures every phase of the robot controller from the
+  ``events.csv`` of runs of one training population
+  (:mod:`reactions.phase_calibrate`); encounter constants come from
+  geometry (radio range, cruising speed, arena area), nothing is fitted to
+  a yield curve.
+* :func:`nominal_model` is the geometry-only variant: phase durations from
+  the controllers' nominal speeds, distances and timeouts, nothing measured.
+* :func:`save_model` / :func:`load_model`: the TOML model file, which
+  records what it was calibrated on.
+* :func:`predict`: build the network of another population
+  (:func:`reactions.phase_network.phase_network`) and solve it by ODE, SSA
+  or LNA; moments per plan species (the simulation's ``species.csv``
+  names) and, for SSA, completion times.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from reactions.errors import ReactionsError
+from reactions.phase_calibrate import (
+    DEFAULT_BOOTSTRAP,
+    STATS,
+    PhaseEstimate,
+    estimate_phases,
+    read_runs,
+    robot_visits,
+    run_samples,
+)
+from reactions.phase_network import (
+    ALL_PHASES,
+    MAX_STAGES,
+    STRATEGIES,
+    Geometry,
+    Phase,
+    PhaseNetwork,
+    PhaseParameters,
+    phase_network,
+)
+from reactions.plan import AssemblyPlan, make_plan, report_plan
+from reactions.rates import hexagon_area
+
+MODEL_KIND = "phase_network"
+MODEL_VERSION = 1
+METHODS = ("ode", "ssa", "lna")
+COMPLETION_QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
+LNA_MAX_STEP_S = 1.0
+"""Longest step (s) over which the LNA freezes its coefficients (:func:`reactions.lna.solve_lna_stepped`)."""
+
+# The arena rule of the robot simulation (physics.arena.HexArena.for_population):
+# floor area grows with the bodies' footprint, at the density of 4 robots and 5 pieces
+# in the 0.9 m arena; never below 0.5 m. Recorded in every model file.
+ARENA_RULE = {"default_circumradius": 0.9, "min_circumradius": 0.5, "body_radius": 0.064,
+              "piece_size": 0.05, "reference_robots": 4, "reference_pieces": 5}
+
+# Controller constants of the geometry-only variant (abm.controllers.states, physics).
+STEP_S = 0.032
+WHEEL_RADIUS = 0.0212
+WHEEL_TRACK = 0.09156
+SPIN_FAST, SPIN_SLOW, SLOW_ANGLE = 4.0, 1.5, math.acos(0.8)
+APPROACH_WHEEL = 2.0
+SERVO_SPEED = 3.0
+SERVO_REST_S = 15 * STEP_S
+SEPARATE_S = 50 * STEP_S
+
+
+def arena_radius_for(robots: int, pieces: int, rule: Mapping[str, float] = ARENA_RULE) -> float:
+    """Circumradius (m) the robot simulation gives a population (its default arena rule)."""
+    def footprint(r: float, p: float) -> float:
+        return r * math.pi * rule["body_radius"] ** 2 + p * rule["piece_size"] ** 2
+
+    scale = math.sqrt(footprint(robots, pieces)
+                      / footprint(rule["reference_robots"], rule["reference_pieces"]))
+    return max(rule["min_circumradius"], rule["default_circumradius"] * scale)
+
+
+@dataclass
+class PhaseModel:
+    """A calibrated phase-resolved model.
+
+    Attributes:
+        plan: The assembly plan.
+        strategy: Strategy of the training runs (the default of :func:`predict`).
+        params: Phase parameters and geometry.
+        estimates: Per phase, its :class:`PhaseEstimate` (empty for the nominal variant).
+        calibrated_on: Provenance: sources, runs, populations, bootstrap, seed, kind.
+        stochastic: ``bond_probability`` and ``detachment_rate`` for the stochastic strategy.
+    """
+
+    plan: AssemblyPlan
+    strategy: str
+    params: PhaseParameters
+    estimates: dict[str, PhaseEstimate] = field(default_factory=dict)
+    calibrated_on: dict = field(default_factory=dict)
+    stochastic: dict = field(default_factory=lambda: {"bond_probability": 0.5,
+                                                       "detachment_rate": 3.125e-4})
+
+
+def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
+              bootstrap: int = DEFAULT_BOOTSTRAP, seed: int = 0,
+              geometry: Geometry | None = None) -> PhaseModel:
+    """Measure every phase from the event logs of run or sweep folders.
+
+    Args:
+        paths: Run folders (``events.csv``, ``summary.json``) or sweep folders
+            written with ``events = true``; together one training population.
+        plan: The plan the runs used (default: the report's).
+        bootstrap: Bootstrap resamples of the runs for the 95% intervals.
+        seed: Seed of the bootstrap.
+        geometry: Encounter geometry (default: the report's radio range and speed).
+
+    Raises:
+        ReactionsError: for missing folders or events, or runs of several strategies.
+    """
+    plan = plan or report_plan()
+    if not paths:
+        raise ReactionsError("give at least one run or sweep folder to calibrate on")
+    runs = read_runs([str(p) for p in paths], arena_radius_for, plan)
+    strategies = sorted({r.strategy for r in runs})
+    if len(strategies) != 1:
+        raise ReactionsError(f"runs of several strategies {strategies}; calibrate on one")
+    samples = [run_samples(robot_visits(r.events)) for r in runs]
+    estimates = estimate_phases(samples, bootstrap, seed)
+    params = PhaseParameters({n: e.phase() for n, e in estimates.items()},
+                             geometry or Geometry())
+    pops = sorted({(r.robots, sum(r.pieces.values()), round(r.arena_radius, 6)) for r in runs})
+    info = {"kind": "events", "sources": [str(p) for p in paths], "runs": len(runs),
+            "populations": [{"robots": a, "pieces": b, "arena_radius": c} for a, b, c in pops],
+            "bootstrap": bootstrap, "seed": seed}
+    return PhaseModel(plan, strategies[0], params, estimates, info)
+
+
+def _spin_time() -> tuple[float, float]:
+    """Mean and cv of the time to turn towards an emitter at a uniformly random bearing."""
+    fast = WHEEL_RADIUS * SPIN_FAST * 2 / WHEEL_TRACK  # robot rad/s
+    slow = WHEEL_RADIUS * SPIN_SLOW * 2 / WHEEL_TRACK
+    theta = np.linspace(0.0, math.pi, 2001)
+    t = np.where(theta > SLOW_ANGLE, (theta - SLOW_ANGLE) / fast + SLOW_ANGLE / slow,
+                 theta / slow)
+    return float(t.mean()), float(t.std() / t.mean())
+
+
+def nominal_model(plan: AssemblyPlan | None = None, strategy: str = "planned",
+                  geometry: Geometry | None = None) -> PhaseModel:
+    """The geometry-only variant: phases from nominal speeds, distances and timeouts.
+
+    Spins turn at the controllers' spin speeds through a uniformly random
+    bearing; approaches drive at the approach speed from radio range to
+    contact (robot body, bar and piece); the servo turns a piece through a
+    uniformly random angle and rests; separations last their 50 steps. No
+    phase fails (timeouts are never reached at nominal speeds).
+    """
+    geo = geometry or Geometry()
+    spin_mean, spin_cv = _spin_time()
+    drive = WHEEL_RADIUS * APPROACH_WHEEL  # m/s
+    reach = ARENA_RULE["body_radius"] + ARENA_RULE["piece_size"]
+    approach_piece = max(geo.radio_range - reach, 0.0) / drive
+    approach_robot = max(geo.radio_range - 2 * reach, 0.0) / (2 * drive)
+    rotate = math.pi / 2 / SERVO_SPEED + SERVO_REST_S
+    fixed = 0.0
+    phases = {
+        "ALIGN_WITH_PIECE": Phase(1.0, spin_mean, spin_cv),
+        "APPROACH_PIECE": Phase(1.0, approach_piece, fixed),
+        "ROTATE_PIECE": Phase(1.0, rotate, 1 / math.sqrt(3)),
+        "PAIRING": Phase(1.0, 0.0, 1.0),
+        "ALIGN_WITH_ROBOT": Phase(1.0, spin_mean, spin_cv),
+        "WAIT": Phase(1.0, spin_mean, spin_cv),
+        "APPROACH_ROBOT": Phase(1.0, approach_robot, fixed),
+        "SEPARATE_KEEP": Phase(1.0, SEPARATE_S, fixed),
+        "SEPARATE_LEAVE": Phase(1.0, SEPARATE_S, fixed),
+    }
+    info = {"kind": "nominal", "sources": [], "runs": 0, "populations": []}
+    return PhaseModel(plan or report_plan(), strategy, PhaseParameters(phases, geo), {}, info)
+
+
+# ------------------------------------------------------------------------ model file
+def _fmt(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else "nan"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(_fmt(v) for v in value) + "]"
+    raise ReactionsError(f"cannot write {value!r} to a model file")
+
+
+def model_to_toml(model: PhaseModel) -> str:
+    """The model file's text (see ``docs/phase_network.md``)."""
+    info = model.calibrated_on
+    lines = ["# Phase-resolved robot-level reaction model (reactions.phase_model)",
+             "[model]", f"kind = {_fmt(MODEL_KIND)}", f"version = {MODEL_VERSION}",
+             f"strategy = {_fmt(model.strategy)}", f"max_stages = {MAX_STAGES}", "",
+             "[plan]", f"base = {_fmt(list(model.plan.base_species))}",
+             f"bonds = {_fmt([b.equation for b in model.plan.bonds])}", "",
+             "[calibrated_on]", f"kind = {_fmt(info.get('kind', 'events'))}",
+             f"sources = {_fmt(info.get('sources', []))}", f"runs = {int(info.get('runs', 0))}"]
+    for key in ("bootstrap", "seed"):
+        if key in info:
+            lines.append(f"{key} = {int(info[key])}")
+    for pop in info.get("populations", []):
+        lines += ["", "[[calibrated_on.populations]]",
+                  *(f"{k} = {_fmt(v)}" for k, v in pop.items())]
+    geo = model.params.geometry
+    lines += ["", "[geometry]", f"radio_range = {_fmt(geo.radio_range)}",
+              f"speed = {_fmt(geo.speed)}", f"contact_range = {_fmt(geo.contact_range)}",
+              "", "[arena_rule]", *(f"{k} = {_fmt(v)}" for k, v in ARENA_RULE.items()),
+              "", "[stochastic]"]
+    for key, value in model.stochastic.items():
+        if isinstance(value, Mapping):
+            value_text = "{ " + ", ".join(f"{json.dumps(k)} = {_fmt(float(v))}"
+                                          for k, v in value.items()) + " }"
+        else:
+            value_text = _fmt(float(value))
+        lines.append(f"{key} = {value_text}")
+    for name in ALL_PHASES:
+        ph = model.params.phase(name)
+        lines += ["", f"[phases.{name}]"]
+        lines += [f"{k} = {_fmt(float(getattr(ph, k)))}" for k in STATS]
+        lines += [f"stages = {ph.stages}", f"fail_stages = {ph.fail_stages}"]
+        est = model.estimates.get(name)
+        if est is not None:
+            lines += [f"n_success = {est.n_success}", f"n_fail = {est.n_fail}"]
+            lines += [f"{k}_ci95 = {_fmt([float(x) for x in est.ci95[k]])}" for k in STATS]
+    return "\n".join(lines) + "\n"
+
+
+def save_model(model: PhaseModel, path: str | Path) -> Path:
+    """Write the model file atomically (a temporary file renamed into place)."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(model_to_toml(model), encoding="utf-8")
+    tmp.replace(path)
+    return path
+
+
+def _num(table: Mapping, key: str, where: str) -> float:
+    value = table.get(key)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ReactionsError(f"model file: {where}.{key} = {value!r}; valid: a number")
+    return float(value)
+
+
+def load_model(path: str | Path) -> PhaseModel:
+    """Read a model file written by :func:`save_model`.
+
+    Raises:
+        ReactionsError: if the file is missing, not TOML, or not a phase model.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise ReactionsError(f"cannot read model file {str(path)!r}: {err.strerror}") from err
+    except tomllib.TOMLDecodeError as err:
+        raise ReactionsError(f"model file {str(path)!r} is not valid TOML: {err}") from err
+    head = data.get("model", {})
+    if head.get("kind") != MODEL_KIND:
+        raise ReactionsError(f"{str(path)!r} is not a phase model file "
+                             f"([model] kind = {MODEL_KIND!r} missing)")
+    strategy = head.get("strategy")
+    if strategy not in STRATEGIES:
+        raise ReactionsError(f"model file: strategy {strategy!r}; valid: {', '.join(STRATEGIES)}")
+    plan_t = data.get("plan", {})
+    plan = make_plan(plan_t.get("base", []), plan_t.get("bonds", []))
+    g = data.get("geometry", {})
+    geo = Geometry(_num(g, "radio_range", "geometry"), _num(g, "speed", "geometry"),
+                   _num(g, "contact_range", "geometry"))
+    phases, estimates = {}, {}
+    for name, t in data.get("phases", {}).items():
+        if name not in ALL_PHASES:
+            raise ReactionsError(f"model file: unknown phase {name!r}; valid: "
+                                 f"{', '.join(ALL_PHASES)}")
+        vals = {k: (math.nan if not isinstance(t.get(k), int | float) else float(t[k]))
+                for k in STATS}
+        phases[name] = Phase(*(_num(t, k, f"phases.{name}") for k in STATS))
+        if "n_success" in t:
+            ci = {k: tuple(float(x) for x in t.get(f"{k}_ci95", [math.nan, math.nan]))
+                  for k in STATS}
+            estimates[name] = PhaseEstimate(int(t["n_success"]), int(t["n_fail"]), vals, ci)
+    stoch = dict(data.get("stochastic", {}))
+    return PhaseModel(plan, strategy, PhaseParameters(phases, geo), estimates,
+                      dict(data.get("calibrated_on", {})), stoch)
+
+
+# ------------------------------------------------------------------------ predicting
+@dataclass
+class Prediction:
+    """A model's prediction for one population.
+
+    Attributes:
+        times: Output times (s).
+        species: Plan species (the simulation's ``species.csv`` names).
+        mean: Mean count per time and species, (K, n).
+        sd: Standard deviation (0 for ODE), (K, n).
+        completed_mean: Mean completed final products over time (K,).
+        completed_sd: Its sd (K,).
+        completion_times: SSA only: per trajectory, the times at which the
+            1st, 2nd ... final product completed (NaN if not by the end),
+            (trajectories, possible).
+        network: The network that was solved.
+        area: Arena area (m^2).
+    """
+
+    times: np.ndarray
+    species: tuple[str, ...]
+    mean: np.ndarray
+    sd: np.ndarray
+    completed_mean: np.ndarray
+    completed_sd: np.ndarray
+    completion_times: np.ndarray | None
+    network: PhaseNetwork
+    area: float
+
+    def moments_table(self) -> pd.DataFrame:
+        """``time_s, species, mean, sd`` (time-major)."""
+        k, n = self.mean.shape
+        return pd.DataFrame({"time_s": np.repeat(self.times, n),
+                             "species": np.tile(np.array(self.species, dtype=object), k),
+                             "mean": self.mean.ravel(), "sd": self.sd.ravel()})
+
+    def completion_table(self) -> pd.DataFrame | None:
+        """SSA: quantiles of the time of the k-th completed product (``k, fraction_done, q..``)."""
+        if self.completion_times is None:
+            return None
+        rows = []
+        for i in range(self.completion_times.shape[1]):
+            col = self.completion_times[:, i]
+            done = np.isfinite(col)
+            row = {"k": i + 1, "fraction_done": float(done.mean())}
+            for q in COMPLETION_QUANTILES:
+                # quantiles over all trajectories; not done counts as +inf
+                v = np.quantile(np.where(done, col, np.inf), q, method="inverted_cdf")
+                row[f"q{round(q * 100):02d}_s"] = float(v) if np.isfinite(v) else math.nan
+            rows.append(row)
+        return pd.DataFrame(rows)
+
+
+def _validate_int(name: str, value, low: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+        raise ReactionsError(f"{name} must be an integer >= {low}, got {value!r}")
+    return int(value)
+
+
+def population_network(model: PhaseModel, robots: int, pieces: Mapping[str, int],
+                       arena_radius: float | None = None,
+                       strategy: str | None = None) -> tuple[PhaseNetwork, float]:
+    """The phase network of a population and its arena area (m^2)."""
+    robots = _validate_int("robots", robots, 1)
+    total = sum(int(v) for v in pieces.values())
+    radius = arena_radius if arena_radius is not None else arena_radius_for(robots, total)
+    if not (isinstance(radius, int | float) and math.isfinite(radius) and radius > 0):
+        raise ReactionsError(f"arena radius must be a number > 0 (m), got {radius!r}")
+    area = hexagon_area(float(radius))
+    strategy = strategy or model.strategy
+    st = model.stochastic
+    net = phase_network(model.plan, model.params, robots, dict(pieces), area, strategy,
+                        st.get("bond_probability", 0.5), st.get("detachment_rate", 0.0))
+    return net, area
+
+
+def predict(model: PhaseModel, robots: int, puzzles: int | None = None,
+            pieces: Mapping[str, int] | None = None, arena_radius: float | None = None,
+            strategy: str | None = None, t_end: float = 900.0, points: int = 91,
+            method: str = "ssa", trajectories: int = 1000, seed: int = 0) -> Prediction:
+    """Predict a population: mean and sd of every plan species, completion times (SSA).
+
+    Args:
+        model: The model.
+        robots: Robots.
+        puzzles: Puzzles' worth of pieces (or give ``pieces``).
+        pieces: Base piece counts.
+        arena_radius: Arena circumradius (m); default the simulation's rule.
+        strategy: ``"planned"`` or ``"stochastic"`` (default: the model's).
+        t_end: End time (s).
+        points: Output times from 0 to ``t_end`` inclusive.
+        method: ``ode``, ``ssa`` or ``lna``.
+        trajectories: SSA trajectories.
+        seed: SSA seed.
+
+    Raises:
+        ReactionsError: naming any bad value.
+    """
+    from reactions.ssa import time_grid
+
+    if method not in METHODS:
+        raise ReactionsError(f"unknown method {method!r}; valid: {', '.join(METHODS)}")
+    if (puzzles is None) == (pieces is None):
+        raise ReactionsError("give either puzzles or pieces")
+    if pieces is None:
+        pieces = model.plan.puzzles_worth(_validate_int("puzzles", puzzles, 0))
+    else:
+        unknown = set(pieces) - set(model.plan.base_species)
+        if unknown:
+            raise ReactionsError(f"unknown base species {sorted(unknown)}; "
+                                 f"valid: {', '.join(model.plan.base_species)}")
+        pieces = {b: _validate_int(f"pieces[{b}]", pieces.get(b, 0), 0)
+                  for b in model.plan.base_species}
+    if strategy is not None and strategy not in STRATEGIES:
+        raise ReactionsError(f"strategy {strategy!r} is invalid; valid: {', '.join(STRATEGIES)}")
+    times = time_grid(t_end, points)
+    pn, area = population_network(model, robots, pieces, arena_radius, strategy)
+    w = pn.observable_matrix()
+    fin = [model.plan.species.index(f) for f in model.plan.finals]
+    wf = w[fin].sum(axis=0)
+    completion = None
+    if method == "ode":
+        from reactions.ode import solve_ode
+
+        x = solve_ode(pn.network, times).counts
+        mean, sd = x @ w.T, np.zeros((times.size, w.shape[0]))
+        cm, cs = x @ wf, np.zeros(times.size)
+    elif method == "lna":
+        from reactions.lna import solve_lna_stepped
+
+        res = solve_lna_stepped(pn.network, times, max_step=LNA_MAX_STEP_S)
+        mean = res.mean @ w.T
+        sd = np.sqrt(np.clip(np.einsum("ij,kjl,il->ki", w, res.cov, w), 0, None))
+        cm = res.mean @ wf
+        cs = np.sqrt(np.clip(np.einsum("j,kjl,l->k", wf, res.cov, wf), 0, None))
+    else:
+        mean, sd, cm, cs, completion = _ssa_moments(
+            pn, times, w, wf, _validate_int("trajectories", trajectories, 1), seed,
+            model.plan.max_products(pieces))
+    return Prediction(times, model.plan.species, mean, sd, cm, cs, completion, pn, area)
+
+
+def _ssa_moments(pn: PhaseNetwork, times: np.ndarray, w: np.ndarray, wf: np.ndarray,
+                 trajectories: int, seed: int, possible: int):
+    """SSA paths of the plan species (from event logs) and completion times."""
+    from reactions.ssa import simulate_ssa
+
+    net = pn.network
+    res = simulate_ssa(net, times, trajectories, seed, quantiles=None, event_log=True)
+    s_obs = net.stoichiometry @ w.T  # change of each plan species per reaction
+    x0 = w @ net.initial
+    fin_change = net.stoichiometry @ wf  # change of the completed count per reaction
+    paths = np.empty((trajectories, times.size, w.shape[0]))
+    done = np.full((trajectories, max(possible, 0)), np.nan)
+    for i, log in enumerate(res.event_logs):
+        cum = np.vstack([np.zeros(w.shape[0]), np.cumsum(s_obs[log.reactions], axis=0)])
+        pos = np.searchsorted(log.times, times, side="right")
+        paths[i] = x0 + cum[pos]
+        steps = fin_change[log.reactions]
+        finished = np.cumsum(steps)
+        for k in range(min(possible, int(finished[-1]) if finished.size else 0)):
+            done[i, k] = log.times[int(np.argmax(finished >= k + 1))]
+    mean = paths.mean(axis=0)
+    sd = paths.std(axis=0, ddof=1) if trajectories > 1 else np.zeros_like(mean)
+    fin_paths = _completed_paths(res, net, wf, times, trajectories)
+    cm = fin_paths.mean(axis=0)
+    cs = fin_paths.std(axis=0, ddof=1) if trajectories > 1 else np.zeros(times.size)
+    return mean, sd, cm, cs, done
+
+
+def _completed_paths(res, net, wf, times, trajectories) -> np.ndarray:
+    change = net.stoichiometry @ wf
+    x0 = float(wf @ net.initial)
+    out = np.empty((trajectories, times.size))
+    for i, log in enumerate(res.event_logs):
+        cum = np.concatenate([[0.0], np.cumsum(change[log.reactions])])
+        out[i] = x0 + cum[np.searchsorted(log.times, times, side="right")]
+    return out
+
+
+def write_prediction(pred: Prediction, out_dir: str | Path, inputs: Mapping) -> None:
+    """``moments.csv`` (``time_s,species,mean,sd``), ``completion.csv`` (SSA), ``summary.json``."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    table = pred.moments_table()
+    lines = ["time_s,species,mean,sd"]
+    lines += [f"{t!r},{s},{m!r},{d!r}" for t, s, m, d in
+              zip(table["time_s"].astype(float), table["species"], table["mean"].astype(float),
+                  table["sd"].astype(float), strict=True)]
+    (out / "moments.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
+    comp = pred.completion_table()
+    if comp is not None:
+        comp.to_csv(out / "completion.csv", index=False, float_format="%.6g")
+    summary = {**{k: v for k, v in inputs.items()},
+               "species": list(pred.species), "network_species": pred.network.network.n_species,
+               "network_reactions": pred.network.network.n_reactions,
+               "arena_area_m2": pred.area,
+               "final_completed_mean": float(pred.completed_mean[-1]),
+               "final_completed_sd": float(pred.completed_sd[-1])}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str) + "\n",
+                                      encoding="utf-8")
