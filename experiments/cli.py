@@ -321,7 +321,9 @@ def _cmd_model(args: argparse.Namespace) -> int:
             model = pm.calibrate(args.runs, plan, bootstrap=args.bootstrap, seed=args.seed)
         else:
             if args.strategy not in ("planned", "stochastic"):
-                raise UsageError(f"--strategy {args.strategy!r} is invalid; valid: planned, stochastic")
+                raise UsageError(
+                    f"--strategy {args.strategy!r} is invalid; valid: planned, stochastic"
+                )
             model = pm.nominal_model(plan, args.strategy)
         pm.save_model(model, args.out)
         print(f"model ({model.calibrated_on.get('kind')}, {model.calibrated_on.get('runs', 0)} "

@@ -55,7 +55,8 @@ MODEL_VERSION = 1
 METHODS = ("ode", "ssa", "lna")
 COMPLETION_QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 LNA_MAX_STEP_S = 1.0
-"""Longest step (s) over which the LNA freezes its coefficients (:func:`reactions.lna.solve_lna_stepped`)."""
+"""Longest step (s) over which the LNA freezes its coefficients
+(:func:`reactions.lna.solve_lna_stepped`)."""
 
 # The arena rule of the robot simulation (physics.arena.HexArena.for_population):
 # floor area grows with the bodies' footprint, at the density of 4 robots and 5 pieces
