@@ -1,173 +1,342 @@
-"""Experiment 4: reaction models against the robot simulation (planned strategy).
+"""Experiment 4: phase-resolved reaction models against the robot simulation (planned).
 
-Sweep ``configs/models.toml`` (robots x puzzles, with event logs); the first
-grid point is the training population. For every population the geometric,
-least-squares-fitted and event-log-fitted models of
-:mod:`experiments.model_compare` are solved by ODE, SSA and LNA and set beside
-the simulation's mean and sd. Outputs: ``merit.csv`` (NRMSE of the mean
-yield curve, ratio of sds, time to half yield per population x model x
-method), ``rates.csv`` (every rate constant used), ``mle_fit.csv`` (firings,
-exposure and 95% intervals of the event-log fit), ``curves.csv`` and one
-figure per population ``models_<R>r_<K>p.png``.
+1. Sweep the training population (``configs/models.toml``, with event logs)
+   and calibrate the phase-resolved model on it
+   (:func:`reactions.phase_model.calibrate`: every phase duration and
+   success probability from ``events``; encounter constants from geometry;
+   nothing fitted to a yield curve).
+2. Sweep each test population of :data:`TEST_POPULATIONS` (other sizes, one
+   at least 4x the training one, one in another arena) and predict it with
+   three models, no constant changed: ``phase`` (calibrated),
+   ``phase_nominal`` (geometry only: phases from the controllers' nominal
+   speeds, distances and timeouts) and ``lumped`` (the instantaneous
+   robot network of :func:`reactions.builders.robot_network` with geometric
+   constants), each by ODE, SSA and LNA.
+3. ``merit.csv``: per population, model and method, with 95% intervals from
+   resampling the simulation's replicates: NRMSE of the mean yield curve
+   (RMSE over the simulation's final mean yield), ratio of the times to half
+   the simulation's final mean yield, model sd over simulation sd of the
+   completed count at the simulation's time to half yield, and (SSA) the
+   two-sample KS test of the completion time of each product (the k-th
+   completed puzzle; not completed by the end counts as later than the end).
+   ``model.toml`` is the calibrated model, ``curves.csv`` every curve,
+   ``models_<R>r_<K>p[_a<radius>].png`` one figure per population.
 
-Run: ``python -m experiments.exp_models OUT [--small] [--workers N]``.
+Run: ``python -m experiments.exp_models OUT [--small] [--workers N]``;
+:func:`evaluate` does steps 2-3 on sweeps already run.
 """
 
 from __future__ import annotations
 
+import math
 import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from scipy import stats
 
 from experiments import model_compare as mc
 from experiments import plots
 from experiments.exp_common import (
+    SweepTables,
     experiment_main,
     load_config,
     run_experiment_sweep,
     with_overrides,
     write_findings,
 )
+from reactions.optimize import first_crossing
 
 NAME = "models"
+TEST_POPULATIONS: tuple[tuple[int, int, float | None], ...] = (
+    (4, 1, None), (16, 4, None), (32, 8, None), (8, 2, 1.6), (12, 3, None), (24, 6, None))
+"""(robots, puzzles, arena radius or None for the simulation's rule) of the test populations."""
 SMALL = {"replicates": 2, "base.duration_s": 40.0, "base.sample_interval_s": 4.0,
-         "grid": {"robots": [4, 3], "puzzles": [1]}}
-MODELS = ("geometric", "fitted_lsq", "fitted_mle")
+         "grid": {"robots": [4], "puzzles": [1]}}
+SMALL_TESTS: tuple[tuple[int, int, float | None], ...] = ((3, 1, None), (4, 1, 1.2))
+MODELS = ("phase", "phase_nominal", "lumped")
 METHODS = ("ode", "ssa", "lna")
+SSA_TRAJECTORIES = 1000
+SMALL_TRAJECTORIES = 100
+BOOTSTRAP = 1000
 
 
-def _plot_population(pop: mc.Population, solved: dict, path: Path) -> None:
-    fig, axes = plt.subplots(1, len(MODELS), figsize=(14, 4.2), sharey=True)
+@dataclass
+class SimPopulation:
+    """A simulated population: its statistics and per-replicate curves."""
+
+    pop: mc.Population
+    arena_radius: float | None
+    completed: np.ndarray  # (replicates, K) completed count per replicate and time
+    completion_times: np.ndarray  # (replicates, possible) time of the k-th product (NaN: not)
+
+    @property
+    def label(self) -> str:
+        arena = f", arena {self.pop.circumradius:.2f} m" if self.arena_radius else ""
+        return f"{self.pop.label}{arena}"
+
+    @property
+    def tag(self) -> str:
+        arena = f"_a{self.arena_radius:g}" if self.arena_radius else ""
+        return f"{self.pop.robots}r_{self.pop.puzzles}p{arena}"
+
+
+def sim_population(tables: SweepTables, plan, robots: int, puzzles: int,
+                   arena_radius: float | None, t_end: float) -> SimPopulation:
+    """Statistics, per-replicate completed counts and completion times of one population."""
+    pop = mc.population_stats(tables.species, tables.replicates, plan, robots, puzzles,
+                              arena_radius, t_end)
+    rows = tables.replicates
+    runs = rows[(rows["robots"] == robots) & (rows["puzzles"] == puzzles)
+                & (rows["status"] == "ok")]["run"].tolist()
+    finals = set(plan.finals)
+    sp = tables.species[tables.species["run"].isin(runs)
+                        & tables.species["species"].astype(str).isin(finals)]
+    curves = np.zeros((len(runs), pop.times.size))
+    done = np.full((len(runs), max(pop.possible, 0)), np.nan)
+    for i, run in enumerate(runs):
+        g = sp[sp["run"] == run].groupby("time_s")["count"].sum().sort_index()
+        if len(g):
+            idx = np.searchsorted(g.index.to_numpy(float), pop.times, side="right") - 1
+            curves[i] = np.where(idx >= 0, g.to_numpy(float)[np.clip(idx, 0, None)], 0.0)
+        if tables.events is not None:
+            ev = tables.events[(tables.events["run"] == run) & (tables.events["kind"] == "bond")]
+            t = np.sort(ev[ev["product"].astype(str).isin(finals)]["time_s"].to_numpy(float))
+            t = t[t <= t_end][: done.shape[1]]
+            done[i, : t.size] = t
+    return SimPopulation(pop, arena_radius, curves, done)
+
+
+def _half_time(times: np.ndarray, curve: np.ndarray, level: float) -> float:
+    t = first_crossing(times, curve, level)
+    return math.nan if t is None else float(t)
+
+
+def merit_with_intervals(sim: SimPopulation, mean: np.ndarray, sd: np.ndarray | None,
+                         completion: np.ndarray | None, rng: np.random.Generator,
+                         bootstrap: int = BOOTSTRAP) -> dict[str, float]:
+    """Figures of merit of one model curve against one simulated population, with 95% CIs.
+
+    Intervals resample the simulation's replicates (the model's own SSA
+    error, 1000 trajectories, is small beside 30 replicates and is not
+    resampled).
+    """
+    pop = sim.pop
+    poss = max(pop.possible, 1)
+    times = pop.times
+    n = sim.completed.shape[0]
+
+    def figures(curves: np.ndarray) -> tuple[float, float, float]:
+        sim_mean = curves.mean(axis=0) / poss
+        final = float(sim_mean[-1])
+        if final <= 0:
+            return math.nan, math.nan, math.nan
+        nrmse = float(np.sqrt(np.mean((mean / poss - sim_mean) ** 2))) / final
+        t_sim = _half_time(times, sim_mean, 0.5 * final)
+        t_mod = _half_time(times, mean / poss, 0.5 * final)
+        ratio = t_mod / t_sim if t_sim > 0 else math.nan
+        sd_ratio = math.nan
+        if sd is not None and math.isfinite(t_sim) and curves.shape[0] > 1:
+            k = int(np.searchsorted(times, t_sim))
+            k = min(k, times.size - 1)
+            s_sim = float(curves[:, k].std(ddof=1))
+            sd_ratio = float(sd[k]) / s_sim if s_sim > 0 else math.nan
+        return nrmse, ratio, sd_ratio
+
+    point = figures(sim.completed)
+    boots = np.array([figures(sim.completed[rng.integers(0, n, n)]) for _ in range(bootstrap)])
+    out = {"replicates": n}
+    for j, name in enumerate(("nrmse", "t_half_ratio", "sd_ratio_at_half")):
+        col = boots[:, j][np.isfinite(boots[:, j])]
+        out[name] = point[j]
+        out[f"{name}_lo"] = float(np.quantile(col, 0.025)) if col.size else math.nan
+        out[f"{name}_hi"] = float(np.quantile(col, 0.975)) if col.size else math.nan
+    sim_mean = sim.completed.mean(axis=0) / poss
+    out["t_half_sim_s"] = _half_time(times, sim_mean, 0.5 * sim_mean[-1]) if sim_mean[-1] else None
+    out["final_yield_sim"] = float(sim_mean[-1])
+    out["final_yield_model"] = float(mean[-1] / poss)
+    if completion is not None and pop.possible:
+        late = 10.0 * float(times[-1])  # not completed by the end: later than any completion
+        ps = []
+        for k in range(pop.possible):
+            a = np.nan_to_num(sim.completion_times[:, k], nan=late)
+            b = np.nan_to_num(completion[:, k], nan=late)
+            ps.append(float(stats.ks_2samp(a, b).pvalue))
+        out["ks_p_min"] = min(ps)
+        out["ks_p_each"] = ";".join(f"{p:.3g}" for p in ps)
+    return out
+
+
+def _lumped_prediction(plan, sim: SimPopulation, method: str, seed: int, trajectories: int):
+    from reactions.builders import geometric_rates, robot_network
+
+    pop = sim.pop
+    geo = geometric_rates(pop.circumradius)
+    net = robot_network(plan, pop.puzzles, pop.robots, geo["pickup"], geo["bond"])
+    fin = [net.index[s] for s in plan.finals]
+    if method == "ode":
+        from reactions.ode import solve_ode
+
+        return solve_ode(net, pop.times).counts[:, fin].sum(axis=1), None, None
+    if method == "lna":
+        from reactions.lna import solve_lna
+
+        res = solve_lna(net, pop.times)
+        w = np.zeros(net.n_species)
+        w[fin] = 1.0
+        var = np.einsum("i,kij,j->k", w, res.cov, w)
+        return res.mean[:, fin].sum(axis=1), np.sqrt(np.clip(var, 0, None)), None
+    from reactions.ssa import simulate_ssa
+
+    res = simulate_ssa(net, pop.times, trajectories, seed, quantiles=None, event_log=True)
+    change = net.stoichiometry[:, fin].sum(axis=1)
+    curves = np.empty((trajectories, pop.times.size))
+    done = np.full((trajectories, max(pop.possible, 0)), np.nan)
+    for i, log in enumerate(res.event_logs):
+        cum = np.concatenate([[0.0], np.cumsum(change[log.reactions])])
+        curves[i] = cum[np.searchsorted(log.times, pop.times, side="right")]
+        t = log.times[change[log.reactions] > 0][: done.shape[1]]
+        done[i, : t.size] = t
+    return curves.mean(axis=0), curves.std(axis=0, ddof=1), done
+
+
+def predict_population(model_name: str, method: str, models: dict, plan, sim: SimPopulation,
+                       seed: int, trajectories: int):
+    """(mean completed, sd or None, SSA completion times or None) on the population's times."""
+    from reactions.phase_model import predict
+
+    if model_name == "lumped":
+        return _lumped_prediction(plan, sim, method, seed, trajectories)
+    pop = sim.pop
+    t_end = float(pop.times[-1])
+    points = round(t_end / float(np.diff(pop.times).min())) + 1 if pop.times.size > 1 else 2
+    pred = predict(models[model_name], pop.robots, pop.puzzles, arena_radius=pop.circumradius,
+                   t_end=t_end, points=points, method=method, trajectories=trajectories,
+                   seed=seed)
+    mean = np.interp(pop.times, pred.times, pred.completed_mean)
+    sd = None if method == "ode" else np.interp(pop.times, pred.times, pred.completed_sd)
+    return mean, sd, pred.completion_times
+
+
+def _plot(sim: SimPopulation, curves: dict, path: Path) -> None:
+    pop = sim.pop
     poss = max(pop.possible, 1)
     t = pop.times / 60
-    for ax, model in zip(axes, MODELS, strict=True):
-        sim_m, sim_s = pop.finals_mean / poss, pop.finals_sd / poss
-        ax.plot(t, sim_m, color="black", lw=2, label=f"simulation mean (n={pop.replicates})")
-        ax.fill_between(t, np.clip(sim_m - sim_s, 0, 1), np.clip(sim_m + sim_s, 0, 1),
-                        color="gray", alpha=0.3,
-                        label="simulation ± 1 sd")
-        styles = {"ode": ("tab:blue", "-"), "ssa": ("tab:orange", "--"), "lna": ("tab:green", ":")}
-        for method in METHODS:
-            res = solved[model][method]
-            color, ls = styles[method]
-            m, s = res["mean"] / poss, res["sd"] / poss
-            ax.plot(t, m, color=color, ls=ls, label=f"{method.upper()} mean")
-            if method != "ode":
-                ax.fill_between(t, np.clip(m - s, 0, 1), np.clip(m + s, 0, 1), color=color,
-                                alpha=0.12,
-                                label=f"{method.upper()} ± 1 sd")
-        ax.set_title(f"{model}: {pop.label}", fontsize=10)
-        ax.set_xlabel("simulated time (min)")
-        ax.grid(alpha=0.3)
-    axes[0].set_ylabel("yield (completed / possible)")
-    axes[-1].legend(fontsize=7, loc="upper left")
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    m, s = sim.completed.mean(axis=0) / poss, sim.completed.std(axis=0, ddof=1) / poss
+    ax.plot(t, m, color="black", lw=2, label=f"simulation mean (n={sim.completed.shape[0]})")
+    ax.fill_between(t, np.clip(m - s, 0, 1), np.clip(m + s, 0, 1), color="gray", alpha=0.3,
+                    label="simulation ± 1 sd")
+    colors = {"phase": "tab:blue", "phase_nominal": "tab:green", "lumped": "tab:red"}
+    for model, (mean, sd) in curves.items():
+        ax.plot(t, mean / poss, color=colors[model], label=f"{model} (SSA mean)")
+        ax.fill_between(t, np.clip((mean - sd) / poss, 0, 1), np.clip((mean + sd) / poss, 0, 1),
+                        color=colors[model], alpha=0.12)
+    ax.set_title(sim.label, fontsize=10)
+    ax.set_xlabel("simulated time (min)")
+    ax.set_ylabel("yield (completed / possible)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
     plots.save(fig, path)
+
+
+def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, float | None]],
+             out_dir: str | Path, t_end: float, trajectories: int = SSA_TRAJECTORIES,
+             bootstrap: int = BOOTSTRAP, seed: int = 0) -> pd.DataFrame:
+    """Calibrate on ``train``, predict every test population, write merit.csv and curves.csv."""
+    from reactions.phase_model import calibrate, nominal_model, save_model
+    from reactions.plan import report_plan
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    plan = report_plan()
+    model = calibrate([train.folder], plan, bootstrap=bootstrap, seed=seed)
+    save_model(model, out / "model.toml")
+    models = {"phase": model, "phase_nominal": nominal_model(plan)}
+    rng = np.random.default_rng(seed)
+    merit_rows, curve_rows = [], []
+    for i, (tables, robots, puzzles, radius) in enumerate(tests):
+        sim = sim_population(tables, plan, robots, puzzles, radius, t_end)
+        ssa_curves = {}
+        for model_name in MODELS:
+            for method in METHODS:
+                mean, sd, comp = predict_population(model_name, method, models, plan, sim,
+                                                    seed + 1000 + i, trajectories)
+                row = merit_with_intervals(sim, mean, sd, comp if method == "ssa" else None,
+                                           rng, bootstrap)
+                merit_rows.append({"population": sim.label, "robots": robots,
+                                   "puzzles": puzzles, "arena_radius": sim.pop.circumradius,
+                                   "model": model_name, "method": method, **row})
+                curve_rows.append(pd.DataFrame({
+                    "population": sim.label, "source": f"{model_name}/{method}",
+                    "time_s": sim.pop.times, "mean_completed": mean,
+                    "sd_completed": sd if sd is not None else 0.0}))
+                if method == "ssa":
+                    ssa_curves[model_name] = (mean, sd)
+        curve_rows.append(pd.DataFrame({
+            "population": sim.label, "source": "simulation", "time_s": sim.pop.times,
+            "mean_completed": sim.completed.mean(axis=0),
+            "sd_completed": sim.completed.std(axis=0, ddof=1) if len(sim.completed) > 1 else 0.0}))
+        _plot(sim, ssa_curves, out / f"models_{sim.tag}.png")
+    merit = pd.DataFrame(merit_rows)
+    merit.to_csv(out / "merit.csv", index=False)
+    pd.concat(curve_rows, ignore_index=True).to_csv(out / "curves.csv", index=False)
+    return merit
+
+
+def _findings(merit: pd.DataFrame, model_path: Path) -> list[str]:
+    lines = []
+    ssa = merit[merit["method"] == "ssa"]
+
+    def ci(row, name: str) -> str:
+        v, lo, hi = (getattr(row, name), getattr(row, f"{name}_lo"), getattr(row, f"{name}_hi"))
+        return f"{v:.2f} [{lo:.2f}, {hi:.2f}]" if math.isfinite(v) else "n/a"
+
+    for row in ssa.itertuples():
+        p = getattr(row, "ks_p_min", math.nan)
+        ks = f"; KS p (min over products) {p:.3g}" if isinstance(p, float) and p == p else ""
+        lines.append(f"{row.population}, {row.model} (SSA, n={row.replicates} simulation "
+                     f"replicates): NRMSE {ci(row, 'nrmse')}, time-to-half ratio "
+                     f"{ci(row, 't_half_ratio')}, sd ratio at half yield "
+                     f"{ci(row, 'sd_ratio_at_half')}{ks}.")
+    lines.append(f"Calibrated model (every parameter with its 95% interval): {model_path.name}.")
+    return lines
 
 
 def run(out_dir: str | Path, small: bool = False, workers: int | None = None) -> dict:
     """Run experiment 4 into ``out_dir`` and return its metrics."""
-    from reactions.builders import geometric_rates, planned_network
-    from reactions.plan import report_plan
-
     out = Path(out_dir)
     config = load_config(NAME)
     if small:
         config = with_overrides(config, SMALL)
-    tables = run_experiment_sweep(config, out, "sweep", workers=workers)
-    plan = report_plan()
-    radius = config["base"].get("arena_radius")
     t_end = float(config["base"]["duration_s"])
-    points = [(int(r), int(k)) for r in config["grid"]["robots"] for k in config["grid"]["puzzles"]]
-    pops = [mc.population_stats(tables.species, tables.replicates, plan, r, k, radius, t_end)
-            for r, k in points]
-    train = pops[0]
-    geo_train = geometric_rates(train.circumradius)
-    lsq = mc.fit_lsq(plan, train, geo_train)
-    logs = mc.event_logs(tables.events, tables.replicates,
-                         planned_network(plan, train.puzzles, 1.0), plan,
-                         train.robots, train.puzzles)
-    piece_geo = geo_train["bond"]
-    mle, mle_table = mc.fit_mle(plan, logs, train.puzzles, float(train.times[-1]), piece_geo)
-    mle_table.to_csv(out / "mle_fit.csv", index=False)
-    merit_rows, rate_rows, curve_rows = [], [], []
-    for i, pop in enumerate(pops):
-        geo = geometric_rates(pop.circumradius)
-        shrink = train.area / pop.area
-        nets = {
-            "geometric": mc._robot_net(plan, pop, geo["pickup"], geo["bond"]),
-            "fitted_lsq": mc._robot_net(plan, pop, lsq["pickup"] * shrink, lsq["bond"] * shrink),
-            "fitted_mle": planned_network(plan, pop.puzzles,
-                                          {k: v * shrink for k, v in mle.items()}),
-        }
-        for model, net in nets.items():
-            for reaction in net.reactions:
-                rate_rows.append({"robots": pop.robots, "puzzles": pop.puzzles, "model": model,
-                                  "reaction": reaction.name, "rate": reaction.rate})
-        solved = {m: mc.solve_three(plan, net, pop.times, seed=1000 + i)
-                  for m, net in nets.items()}
-        _plot_population(pop, solved, out / f"models_{pop.robots}r_{pop.puzzles}p.png")
-        for model in MODELS:
-            for method in METHODS:
-                res = solved[model][method]
-                merit_rows.append({"robots": pop.robots, "puzzles": pop.puzzles,
-                                   "training": i == 0, "model": model, "method": method,
-                                   **mc.merit(pop, res["mean"], res["sd"])})
-                curve_rows.append(pd.DataFrame({
-                    "robots": pop.robots, "puzzles": pop.puzzles, "source": f"{model}/{method}",
-                    "time_s": pop.times, "mean_completed": res["mean"],
-                    "sd_completed": res["sd"]}))
-        curve_rows.append(pd.DataFrame({
-            "robots": pop.robots, "puzzles": pop.puzzles, "source": "simulation",
-            "time_s": pop.times, "mean_completed": pop.finals_mean,
-            "sd_completed": pop.finals_sd}))
-    merit = pd.DataFrame(merit_rows)
-    merit.to_csv(out / "merit.csv", index=False)
-    pd.DataFrame(rate_rows).to_csv(out / "rates.csv", index=False)
-    pd.concat(curve_rows, ignore_index=True).to_csv(out / "curves.csv", index=False)
-    ode = merit[merit["method"] == "ode"]
-    lna = merit[merit["method"] == "lna"]
-    metrics = {"training": train.label, "duration_s": t_end,
-               "lsq_pickup_rate": lsq["pickup"], "lsq_bond_rate": lsq["bond"],
-               "geometric_pickup_rate": geo_train["pickup"], "geometric_bond_rate": piece_geo}
-    findings = [f"Training population: {train.label}; {len(pops)} populations, "
-                f"{config['replicates']} replicates each, {t_end:.0f} s."]
-    for model in MODELS:
-        sel = ode[ode["model"] == model]
-        test = sel[~sel["training"]]
-        train_row = sel[sel["training"]].iloc[0]
-        metrics[f"rmse_{model}_train"] = float(train_row["rmse_yield"])
-        metrics[f"rmse_{model}_test_mean"] = (float(test["rmse_yield"].mean()) if len(test)
-                                              else None)
-        metrics[f"nrmse_{model}_train"] = float(train_row["nrmse"])
-        metrics[f"nrmse_{model}_test_mean"] = float(test["nrmse"].mean()) if len(test) else None
-        sdr = lna[lna["model"] == model]["sd_ratio"].dropna()
-        metrics[f"sd_ratio_lna_{model}_median"] = float(sdr.median()) if len(sdr) else None
-        text = (f"{model}: ODE mean-yield RMSE {metrics[f'rmse_{model}_train']:.2f} "
-                f"(NRMSE {metrics[f'nrmse_{model}_train']:.2f}) on the training population")
-        if len(test):
-            text += (f", {metrics[f'rmse_{model}_test_mean']:.2f} "
-                     f"(NRMSE {metrics[f'nrmse_{model}_test_mean']:.2f}) on the others (mean)")
-        if metrics[f"sd_ratio_lna_{model}_median"] is not None:
-            text += (f"; LNA/simulation sd ratio of completed puzzles at the end (median) "
-                     f"{metrics[f'sd_ratio_lna_{model}_median']:.2f}")
-        findings.append(text + ".")
-    findings.append(f"Geometric pick-up constant {geo_train['pickup']:.3g} /s vs fitted "
-                    f"{lsq['pickup']:.3g} /s; geometric bond constant {piece_geo:.3g} /s vs "
-                    f"fitted {lsq['bond']:.3g} /s (training arena).")
-    identified = mle_table[mle_table["identified"]]
-    if len(identified):
-        findings.append("Event-log MLE per bond (1/s per pair, 95% CI): " + "; ".join(
-            f"{r.reaction} {r.rate:.3g} [{r.ci95_low:.3g}, {r.ci95_high:.3g}]"
-            for r in identified.itertuples()) + ".")
-    else:
-        findings.append("No bond fired in the training runs: the event-log fit fell back to "
-                        "the geometric constant.")
-    write_findings(out, "Experiment 4: reaction models against the simulation",
-                   f"{'small' if small else 'full'}: grid {config['grid']}", findings, metrics)
-    metrics["merit_rows"] = len(merit)
+    train = run_experiment_sweep(config, out, "train", workers=workers)
+    tests = []
+    for robots, puzzles, radius in (SMALL_TESTS if small else TEST_POPULATIONS):
+        over = {"grid": {"robots": [robots], "puzzles": [puzzles]}}
+        if radius is not None:
+            over["base.arena_radius"] = radius
+        name = f"test_{robots}r_{puzzles}p" + (f"_a{radius:g}" if radius else "")
+        tables = run_experiment_sweep(with_overrides(config, over), out, name, workers=workers)
+        tests.append((tables, robots, puzzles, radius))
+    merit = evaluate(train, tests, out, t_end,
+                     trajectories=SMALL_TRAJECTORIES if small else SSA_TRAJECTORIES,
+                     bootstrap=100 if small else BOOTSTRAP)
+    findings = [f"Training population: {config['grid']['robots'][0]} robots, "
+                f"{config['grid']['puzzles'][0]} puzzles, {config['replicates']} replicates "
+                f"of {t_end:.0f} s; {len(tests)} test populations."]
+    findings += _findings(merit, out / "model.toml")
+    phase = merit[(merit["model"] == "phase") & (merit["method"] == "ssa")]
+    metrics = {"duration_s": t_end, "test_populations": len(tests),
+               "phase_nrmse_max": float(phase["nrmse"].max()) if len(phase) else None,
+               "merit_rows": len(merit)}
+    write_findings(out, "Experiment 4: phase-resolved reaction models against the simulation",
+                   f"{'small' if small else 'full'}: train {config['grid']}, tests "
+                   f"{list(SMALL_TESTS if small else TEST_POPULATIONS)}", findings, metrics)
     return metrics
 
 

@@ -28,6 +28,12 @@ _EXPORTS = {
     "fit_mean_trajectories": "reactions.fitting",
     "optimize_stochastic": "reactions.optimize",
     "run_crn": "reactions.commands",
+    "phase_network": "reactions.phase_network",
+    "calibrate": "reactions.phase_model",
+    "nominal_model": "reactions.phase_model",
+    "load_model": "reactions.phase_model",
+    "save_model": "reactions.phase_model",
+    "predict": "reactions.phase_model",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -55,11 +55,12 @@ def test_exp_models_small(tmp_path):
 
     exp_models.run(tmp_path, small=True, workers=2)
     merit = pd.read_csv(tmp_path / "merit.csv")
-    assert set(merit["model"]) == {"geometric", "fitted_lsq", "fitted_mle"}
+    assert set(merit["model"]) == {"phase", "phase_nominal", "lumped"}
     assert set(merit["method"]) == {"ode", "ssa", "lna"}
-    assert merit["rmse_yield"].notna().all()
-    assert (tmp_path / "models_4r_1p.png").exists() and (tmp_path / "models_3r_1p.png").exists()
-    assert (tmp_path / "mle_fit.csv").exists()
+    assert {"nrmse", "nrmse_lo", "nrmse_hi", "t_half_ratio", "sd_ratio_at_half"} <= set(merit)
+    assert (tmp_path / "model.toml").exists()
+    assert (tmp_path / "models_3r_1p.png").exists()
+    assert (tmp_path / "models_4r_1p_a1.2.png").exists()
     _findings(tmp_path)
 
 
