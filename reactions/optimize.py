@@ -120,7 +120,7 @@ def evaluate_design(
 def _counts_of(plan: AssemblyPlan, net: ReactionNetwork) -> dict[str, int]:
     totals = dict.fromkeys(plan.base_species, 0)
     for s, n in net.initial_counts().items():
-        for b, c in plan.composition[s].items():
+        for b, c in plan.composition.get(s, {}).items():  # robot species hold nothing at t = 0
             totals[b] += c * n
     return totals
 
@@ -138,6 +138,9 @@ def optimize_stochastic(
     equilibrium_factor: float = 100.0,
     points: int = 101,
     max_evaluations: int = 2000,
+    phase_params=None,
+    robots: int | None = None,
+    area: float | None = None,
 ) -> OptimizationResult:
     """Bond probabilities and detachment rates that optimise the assembly.
 
@@ -154,9 +157,18 @@ def optimize_stochastic(
         equilibrium_factor: Equilibrium is taken at this multiple of T.
         points: Points of the yield curve.
         max_evaluations: Budget of objective evaluations.
+        phase_params: Optional :class:`reactions.phase_network.PhaseParameters`
+            (e.g. ``load_model(path).params``): the model of the expected counts
+            is then the phase-resolved robot network of the stochastic strategy
+            (:func:`reactions.phase_network.phase_network`) with ``robots``
+            robots in an arena of ``area`` m^2; ``encounter_rate`` is unused
+            (its contact constant comes from the parameters' geometry).
+        robots: Robots (with ``phase_params``).
+        area: Arena area in m^2 (with ``phase_params``).
 
     Raises:
-        SolverError: on a bad objective, horizon, weight or bound.
+        SolverError: on a bad objective, horizon, weight or bound, or
+            ``phase_params`` without ``robots`` and ``area``.
     """
     if objective not in OBJECTIVES:
         raise SolverError(f"unknown objective {objective!r}; valid: {', '.join(OBJECTIVES)}")
@@ -166,6 +178,8 @@ def optimize_stochastic(
         raise SolverError(f"target_yield must lie in (0, 1], got {target_yield!r}")
     if flux_weight < 0 or not max_detachment > 0:
         raise SolverError("flux_weight must be >= 0 and max_detachment > 0")
+    if phase_params is not None and (robots is None or area is None):
+        raise SolverError("the phase-resolved model needs robots and area (m^2)")
     base = _base_counts(plan, counts)
     names = [b.name for b in plan.bonds]
     nb = len(names) if per_bond else 1
@@ -178,6 +192,11 @@ def optimize_stochastic(
             p, d = np.repeat(p, len(names)), np.repeat(d, len(names))
         probs = dict(zip(names, p.tolist(), strict=True))
         detach = dict(zip(names, d.tolist(), strict=True))
+        if phase_params is not None:
+            from reactions.phase_network import phase_network
+
+            return phase_network(plan, phase_params, robots, base, area, "stochastic",
+                                 probs, detach).network
         return stochastic_network(plan, base, probs, encounter_rate, detach)
 
     def score(v: np.ndarray) -> float:

@@ -221,3 +221,14 @@ def test_cli_calibrate_and_predict(tmp_path, capsys):
         assert not (tmp_path / "bad").exists()
     assert main(["model", "calibrate", str(tmp_path / "nope"), "--out", str(model)]) == 2
     assert "neither a run folder" in capsys.readouterr().err
+
+
+def test_optimiser_accepts_the_phase_model():
+    from reactions.optimize import optimize_stochastic
+
+    res = optimize_stochastic(LETTERS, 2, 0.0, 300.0, phase_params=PARAMS, robots=4, area=1.0,
+                              per_bond=False, max_evaluations=6, points=11)
+    assert 0.0 <= res.yield_at_horizon <= 1.0
+    assert "idle" in res.network.species
+    with pytest.raises(ReactionsError, match="robots and area"):
+        optimize_stochastic(LETTERS, 2, 0.0, 300.0, phase_params=PARAMS)
