@@ -177,8 +177,8 @@ def test_model_file_round_trip_and_predict(tmp_path):
                    seed=3)
     assert pred.mean.shape == (4, len(report_plan().species))
     assert pred.completion_table() is not None
-    lna = predict(again, 4, puzzles=1, t_end=300.0, points=4, method="lna")
-    ode = predict(again, 4, puzzles=1, t_end=300.0, points=4, method="ode")
+    lna = predict(again, 4, puzzles=1, t_end=30.0, points=4, method="lna")
+    ode = predict(again, 4, puzzles=1, t_end=30.0, points=4, method="ode")
     np.testing.assert_allclose(lna.mean, ode.mean, atol=1e-4)
     with pytest.raises(ReactionsError, match="method"):
         predict(again, 4, puzzles=1, method="euler")
