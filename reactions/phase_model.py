@@ -54,7 +54,7 @@ MODEL_KIND = "phase_network"
 MODEL_VERSION = 1
 METHODS = ("ode", "ssa", "lna")
 COMPLETION_QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
-LNA_MAX_STEP_S = 1.0
+LNA_MAX_STEP_S = 2.0
 """Longest step (s) over which the LNA freezes its coefficients
 (:func:`reactions.lna.solve_lna_stepped`)."""
 
