@@ -3,7 +3,7 @@
 Subcommands:
 
 * ``run``: the agent-based simulation (the report's scenario by default);
-* ``crn``: a reaction network by ODE, SSA or LNA;
+* ``crn``: a reaction network by ODE, SSA or LNA, or its export to SBML / TOML;
 * ``sweep``: a grid of scenarios crossed with replicates, local or on Dask;
 * ``report``: one offline HTML page from a results folder;
 * ``bench``: the benchmarks of the reaction, physics and robot layers;
@@ -12,9 +12,13 @@ Subcommands:
   from event logs, ``nominal`` (geometry only), ``predict`` a population.
 
 Every error a user can cause ends as one line on stderr naming the bad
-value and what is valid, with exit status 2 and no traceback. Commands that
-write a folder write it atomically (:mod:`experiments.outputs`): on error
-nothing is left behind and nothing already there is lost.
+value and what is valid, with exit status 2 and no traceback; input files
+and output folders are checked before any work starts
+(:mod:`experiments.inputs`, :mod:`experiments.outputs`). Commands that write a
+folder write it atomically: on error nothing is left behind and nothing
+already there is lost. SIGINT and SIGTERM end a command with one line and
+exit status 130 or 143 (:mod:`experiments.signals`); a sweep stopped by a
+lost machine ends with one line and exit status 1 (rerun to resume).
 """
 
 from __future__ import annotations
@@ -26,8 +30,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from abm.errors import AbmError
-from experiments.errors import ExperimentError
-from experiments.outputs import atomic_output_dir
+from experiments import signals
+from experiments.errors import ExperimentError, ResumableError
+from experiments.inputs import bounded_float, bounded_int, read_input_file
+from experiments.outputs import atomic_output_dir, check_output_target, kept_note
 from physics.errors import PhysicsError
 from reactions.errors import ReactionsError
 
@@ -35,6 +41,8 @@ USER_ERRORS = (ReactionsError, PhysicsError, AbmError, ExperimentError)
 """Error families that are the user's doing: reported in one line, exit 2."""
 
 EXIT_USAGE = 2
+EXIT_RESUMABLE = 1
+MAX_WORKERS = 1024
 
 
 class UsageError(ExperimentError):
@@ -101,59 +109,176 @@ def _seed(text: str) -> int:
     return value
 
 
+def _path(option: str) -> Callable[[str], Path]:
+    """An argparse type for a path option: refuses '' (which Path reads as '.')."""
+
+    def parse(text: str) -> Path:
+        if not text.strip():
+            raise argparse.ArgumentTypeError(f"{option} {text!r} is empty; valid: a path")
+        if "\x00" in text:
+            raise argparse.ArgumentTypeError(f"{option} {text!r} holds a NUL byte; valid: a path")
+        return Path(text)
+
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser (exposed for the docs and the tests)."""
     parser = _Parser(
         prog="swarm-assembly",
         description="Swarm-robotic assembly: robots on PyBullet + SimPy, and reaction networks.",
     )
-    parser.add_argument("--version", action="store_true", help="print the version and exit")
+    parser.add_argument(
+        "--version", action="store_true", help="print the version and exit (default: off)"
+    )
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    from abm.scenario import (
+        MAX_DURATION_S,
+        MAX_PIECES,
+        MAX_ROBOTS,
+        NUMERIC_BOUNDS,
+        STRATEGIES,
+        Scenario,
+    )
+    from reactions import limits
 
-    run = sub.add_parser("run", help="run the agent-based simulation (default: the report's)")
-    run.add_argument("--config", type=Path, help="scenario TOML file")
-    run.add_argument("--robots", type=_int_at_least(1, "--robots"))
-    run.add_argument("--puzzles", type=_int_at_least(0, "--puzzles"))
-    run.add_argument("--arena-radius", type=_positive_float("--arena-radius"))
-    run.add_argument("--strategy", help="planned (the report's) or stochastic")
+    seed = bounded_int("--seed", 0, 2**63 - 1)
+
+    d = Scenario()
+    run = sub.add_parser(
+        "run",
+        help="run the agent-based simulation (default: the report's scenario)",
+        description="Run one scenario and write its folder: scenario.toml, summary.json, "
+        "species.csv, events.csv, events.parquet, yield.png. Options override the config "
+        "file's keys (docs/scenario.md lists them all); the defaults are the report's.",
+    )
+    run.add_argument(
+        "--config",
+        type=_path("--config"),
+        help="scenario TOML file, e.g. a run folder's scenario.toml "
+        "(default: none, the report's scenario)",
+    )
+    run.add_argument(
+        "--robots",
+        type=bounded_int("--robots", 1, MAX_ROBOTS),
+        metavar="N",
+        help=f"number of robots (default: the config's, else {d.robots})",
+    )
+    run.add_argument(
+        "--puzzles",
+        type=bounded_int("--puzzles", 0, MAX_PIECES),
+        metavar="K",
+        help="K puzzles' worth of pieces, replacing the config's pieces "
+        "(default: the config's, else 1)",
+    )
+    low, high, _ = NUMERIC_BOUNDS["arena_radius"]
+    run.add_argument(
+        "--arena-radius",
+        type=bounded_float("--arena-radius", low, high, unit="m"),
+        metavar="M",
+        help="arena circumradius in metres (default: the config's, else scaled with the "
+        "population: 0.9 for the report's 4 robots and 5 pieces)",
+    )
+    run.add_argument(
+        "--strategy",
+        metavar="NAME",
+        help=f"{' or '.join(STRATEGIES)} (default: the config's, else {d.strategy})",
+    )
     run.add_argument(
         "--bond-prob",
-        type=_probability("--bond-prob"),
-        help="stochastic strategy: every reaction's bond probability",
+        type=bounded_float("--bond-prob", 0.0, 1.0),
+        metavar="P",
+        help="stochastic strategy: every bond's probability "
+        f"(default: the config's, else {d.bond_prob})",
     )
-    run.add_argument("--duration", type=_positive_float("--duration"), help="simulated seconds")
-    run.add_argument("--seed", type=_seed)
-    run.add_argument("--animate", action="store_true", help="also write run.gif")
-    run.add_argument("--no-plot", action="store_true", help="do not write yield.png")
-    run.add_argument("--quiet", action="store_true", help="no progress bar")
-    run.add_argument("--out", type=Path, required=True, help="output folder")
+    low = NUMERIC_BOUNDS["duration_s"][0]
+    run.add_argument(
+        "--duration",
+        type=bounded_float("--duration", low, MAX_DURATION_S, unit="s"),
+        metavar="S",
+        help=f"simulated seconds at most (default: the config's, else {d.duration_s:g})",
+    )
+    run.add_argument(
+        "--seed",
+        type=seed,
+        help=f"seed of the run; same seed, same files (default: the config's, else {d.seed})",
+    )
+    run.add_argument("--animate", action="store_true", help="also write run.gif (default: off)")
+    run.add_argument("--no-plot", action="store_true", help="do not write yield.png (default: off)")
+    run.add_argument("--quiet", action="store_true", help="no progress bar (default: off)")
+    run.add_argument(
+        "--out", type=_path("--out"), required=True,
+        help="output folder (required; replaced atomically)",
+    )  # fmt: skip
 
-    crn = sub.add_parser("crn", help="solve a reaction network (ODE, SSA or LNA)")
-    crn.add_argument("method", help="ode, ssa or lna")
-    crn.add_argument("--network", type=Path, required=True, help="network TOML file")
-    crn.add_argument("--t-end", type=_positive_float("--t-end"), required=True, help="end time, s")
-    crn.add_argument("--points", type=_int_at_least(1, "--points"), required=True)
-    crn.add_argument("--trajectories", type=_int_at_least(1, "--trajectories"), default=1000)
-    crn.add_argument("--seed", type=_seed, default=0)
-    crn.add_argument("--out", type=Path, required=True, help="output folder")
+    crn = sub.add_parser("crn", help="solve a reaction network (ODE, SSA or LNA), or export it")
+    crn.add_argument(
+        "method", help="ode, ssa or lna; or export (write --sbml and/or --toml) (required)"
+    )
+    crn.add_argument("--network", type=_path("--network"),
+                     help="network file: TOML, or SBML (.xml, .sbml) (this or --plan "
+                          "is required; default: none)")
+    crn.add_argument("--plan", type=_path("--plan"),
+                     help="instead of --network: build the network of this plan TOML file "
+                          "(the same file a robot run reads) (default: none)")
+    crn.add_argument("--puzzles", type=bounded_int("--puzzles", 0, MAX_PIECES),
+                     help="with --plan: puzzles' worth of base pieces (default: none)")
+    crn.add_argument("--robots", type=bounded_int("--robots", 0, MAX_ROBOTS), default=4,
+                     help="with --plan --model robot: number of robots (default: %(default)s)")
+    crn.add_argument("--model", default="planned",
+                     help="with --plan: planned, stochastic or robot (default: %(default)s)")
+    crn.add_argument("--arena-radius", type=bounded_float("--arena-radius", 0.0, 1000.0,
+                                                          low_open=True, unit="m"),
+                     help="with --plan: arena circumradius for the encounter rates "
+                          "(default: the report's 0.9 m)")
+    crn.add_argument("--t-end", type=bounded_float("--t-end", 0.0, limits.MAX_T_END_S,
+                                                   low_open=True, unit="s"),
+                     help="end time, s (required for ode, ssa, lna; default: none)")
+    crn.add_argument("--points", type=bounded_int("--points", limits.MIN_POINTS,
+                                                  limits.MAX_POINTS),
+                     help="number of output times from 0 to --t-end (required for ode, ssa, "
+                     "lna; default: none)")
+    crn.add_argument("--trajectories", default=1000,
+                     type=bounded_int("--trajectories", 1, limits.MAX_TRAJECTORIES),
+                     help="ssa: number of trajectories (default: %(default)s)")
+    crn.add_argument("--seed", type=seed, default=0, help="ssa: seed (default: %(default)s)")
+    crn.add_argument("--out", type=_path("--out"),
+                     help="output folder (required for ode, ssa, lna; default: none)")
+    crn.add_argument("--sbml", type=_path("--sbml"),
+                     help="export: SBML file to write (default: none)")
+    crn.add_argument("--toml", type=_path("--toml"),
+                     help="export: network TOML file to write (default: none)")
 
     sweep = sub.add_parser("sweep", help="a parameter grid crossed with replicates")
-    sweep.add_argument("config", type=Path, help="sweep TOML file")
-    sweep.add_argument("--out", type=Path, required=True, help="results folder (resumable)")
-    sweep.add_argument("--workers", type=_int_at_least(1, "--workers"))
-    sweep.add_argument("--scheduler", help="address of a running Dask scheduler, tcp://host:port")
-    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    sweep.add_argument("config", type=_path("sweep config"), help="sweep TOML file (required)")
+    sweep.add_argument("--out", type=_path("--out"), required=True,
+                       help="results folder (required; resumable)")
+    sweep.add_argument("--workers", type=bounded_int("--workers", 1, MAX_WORKERS),
+                       help="local worker processes (default: every core)")
+    sweep.add_argument("--scheduler", help="address of a running Dask scheduler, "
+                       "tcp://host:port (default: none, run locally)")
+    sweep.add_argument("--retry-errors", action="store_true",
+                       help="run again the replicates stored with status 'error' (default: off)")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar (default: off)")
 
     report = sub.add_parser("report", help="one offline HTML page from a results folder")
-    report.add_argument("results", type=Path)
+    report.add_argument("results", type=_path("results folder"), help="results folder (required)")
 
     bench = sub.add_parser("bench", help="benchmarks: crn, physics, abm, sweep")
-    bench.add_argument("target", help="crn, physics, abm or sweep")
-    bench.add_argument("--json", action="store_true", help="machine-readable output")
-    bench.add_argument("--sizes", help="comma-separated robot counts (physics, abm)")
+    bench.add_argument("target", help="crn, physics, abm or sweep (required)")
+    bench.add_argument(
+        "--json", action="store_true", help="machine-readable output (default: off, a table)"
+    )
+    bench.add_argument(
+        "--sizes",
+        help="comma-separated robot counts, physics and abm (default: the benchmark's own)",
+    )
 
-    plan = sub.add_parser("plan", help="print and validate an assembly plan")
-    plan.add_argument("--plan", type=Path, help="plan TOML file (default: the report's)")
+    plan = sub.add_parser("plan", help="print and validate an assembly plan, with its geometry")
+    plan.add_argument("--plan", type=_path("--plan"), help="plan TOML file (default: the report's)")
+    plan.add_argument("--picture", type=_path("--picture"),
+                      help="folder to draw each base piece and product into (PNG) "
+                           "(default: none, print only)")
     _add_model_parser(sub)
     return parser
 
@@ -186,10 +311,8 @@ def _add_model_parser(sub) -> None:
     pre.add_argument("--out", type=Path, required=True, help="output folder")
 
 
-def _cmd_run(args: argparse.Namespace) -> int:
-    from abm.engine.simulation import run_scenario
-    from abm.scenario import Scenario
-
+def run_overrides(args: argparse.Namespace) -> dict:
+    """The scenario keys the ``run`` options set (options left out are absent)."""
     overrides = {
         "robots": args.robots,
         "puzzles": args.puzzles,
@@ -199,50 +322,174 @@ def _cmd_run(args: argparse.Namespace) -> int:
         "duration_s": args.duration,
         "seed": args.seed,
     }
-    overrides = {k: v for k, v in overrides.items() if v is not None}
-    scenario = Scenario.from_toml(args.config, **overrides)
-    with atomic_output_dir(args.out) as tmp:
-        summary = run_scenario(
-            scenario, tmp, animate=args.animate, plot=not args.no_plot, progress=not args.quiet
-        )
+    return {k: v for k, v in overrides.items() if v is not None}
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    """``run``: :func:`abm.run`, then :meth:`abm.RunResult.write` into an atomic folder."""
+    from abm import Scenario, run
+
+    if args.config is not None:
+        read_input_file(args.config, "--config")
+    check_output_target(args.out)
+    scenario = Scenario.from_toml(args.config, **run_overrides(args))
+    result = run(scenario, progress=not args.quiet, frames=args.animate)
+    kept: list[str] = []
+    with atomic_output_dir(args.out, kept=kept) as tmp:
+        result.write(tmp, plot=not args.no_plot, animate=args.animate)
+    summary = result.summary
     print(
-        f"completed {summary['completed']} of {summary.get('possible', '?')} "
+        f"completed {summary['completed']} of {summary['possible']} "
         f"(yield {summary['yield']:.3f}) in {summary['sim_time_s']:.1f} simulated s, "
         f"{summary['real_time_factor']:.1f}x real time -> {args.out}"
     )
+    _print_kept(args.out, kept)
     return 0
 
 
-def _cmd_crn(args: argparse.Namespace) -> int:
-    from reactions.commands import run_crn
+def _print_kept(out: Path, kept: list[str]) -> None:
+    note = kept_note(out, kept)
+    if note:
+        print(note)
 
-    with atomic_output_dir(args.out) as tmp:
-        run_crn(
-            args.method, args.network, args.t_end, args.points, args.trajectories, args.seed, tmp
+
+def _cmd_crn(args: argparse.Namespace) -> int:
+    from reactions.commands import METHODS, solve, write_crn
+
+    if args.method == "export":
+        return _cmd_crn_export(args)
+    if args.method not in METHODS:
+        raise UsageError(
+            f"unknown crn method {args.method!r}; valid: {', '.join(METHODS)}, export"
         )
+    given = [f"--{n}" for n in ("sbml", "toml") if getattr(args, n) is not None]
+    if given:
+        raise UsageError(f"swarm-assembly crn {args.method}: {', '.join(given)} only with export")
+    missing = [f"--{n.replace('_', '-')}" for n in ("t_end", "points", "out")
+               if getattr(args, n) is None]  # fmt: skip
+    if missing:
+        raise UsageError(
+            f"swarm-assembly crn {args.method}: the following arguments are required: "
+            + ", ".join(missing)
+        )
+    source = _crn_source(args)
+    check_output_target(args.out)
+    result = solve(args.method, source, args.t_end, args.points, args.trajectories, args.seed)
+    kept: list[str] = []
+    label = args.network if args.network is not None else args.plan
+    with atomic_output_dir(args.out, kept=kept) as tmp:
+        write_crn(result, args.method, label, tmp)
     print(f"{args.method}: wrote moments.csv, summary.json and the plot to {args.out}")
+    _print_kept(args.out, kept)
+    return 0
+
+
+def _crn_source(args: argparse.Namespace):
+    """The network file (``--network``) or the network built from ``--plan``."""
+    from reactions.commands import MODELS, network_from_plan
+
+    if (args.network is None) == (args.plan is None):
+        raise UsageError("crn: give --network FILE or --plan FILE (one of them)")
+    if args.network is not None:
+        stray = [f for f, v in (("--puzzles", args.puzzles),) if v is not None]
+        if stray:
+            raise UsageError(f"crn: {', '.join(stray)} only with --plan")
+        read_input_file(args.network, "--network", fmt="network")
+        return args.network
+    if args.model not in MODELS:
+        raise UsageError(f"--model {args.model!r} is unknown; valid: {', '.join(MODELS)}")
+    if args.puzzles is None:
+        raise UsageError("crn --plan needs --puzzles K (puzzles' worth of base pieces)")
+    read_input_file(args.plan, "--plan")
+    return network_from_plan(args.plan, args.puzzles, args.model, args.robots, args.arena_radius)
+
+
+def _cmd_crn_export(args: argparse.Namespace) -> int:
+    """``crn export``: the network file as SBML (``--sbml``) and/or TOML (``--toml``)."""
+    from reactions.commands import export_network
+
+    unused = [f"--{n.replace('_', '-')}" for n in ("t_end", "points", "out")
+              if getattr(args, n) is not None]  # fmt: skip
+    if unused:
+        raise UsageError(
+            f"swarm-assembly crn export: {', '.join(unused)} not used; export writes --sbml "
+            "and/or --toml"
+        )
+    read_input_file(args.network, "--network", fmt="network")
+    written = export_network(args.network, sbml=args.sbml, toml=args.toml)
+    print("export: wrote " + ", ".join(str(p) for p in written))
     return 0
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    from experiments.sweep import run_sweep
+    from experiments.sweep import check_scheduler_address, closing_line, run_sweep
 
-    run_sweep(
+    read_input_file(args.config, "sweep config")
+    check_output_target(args.out)
+    if args.scheduler is not None:
+        check_scheduler_address(args.scheduler)
+    summary = run_sweep(
         args.config,
         args.out,
         workers=args.workers,
         scheduler=args.scheduler,
         progress=not args.quiet,
+        retry_errors=args.retry_errors,
     )
+    print(closing_line(summary))
     return 0
+
+
+def _check_results_folder(results: Path) -> None:
+    """The report's folder exists, is writable, and its JSON files are readable objects."""
+    import os
+
+    text = str(results)
+    if not text.strip():
+        raise UsageError("results folder '' is empty; valid: a results folder")
+    if not results.exists():
+        raise UsageError(f"results folder {text!r} does not exist; valid: a results folder")
+    if not results.is_dir():
+        raise UsageError(f"results folder {text!r} is not a folder; valid: a results folder")
+    if not os.access(results, os.W_OK | os.X_OK):
+        raise UsageError(f"results folder {text!r} is not writable (report.html goes there)")
+    for folder, dirs, files in os.walk(results):
+        dirs[:] = [d for d in dirs if d not in ("parts", "__pycache__") and not d.startswith(".")]
+        for name in ("findings.json", "summary.json", "sweep.json"):
+            path = Path(folder) / name
+            if name in files or name in dirs:
+                data = read_input_file(path, name, fmt="json")
+                if not isinstance(data, dict):
+                    raise UsageError(f"{name} {str(path)!r} holds a {type(data).__name__}; "
+                                     "valid: a JSON object")
+                if name == "findings.json":
+                    _check_findings(data, path)
+
+
+FINDINGS_TYPES = {"title": str, "settings": (str, dict, list), "findings": list, "metrics": dict}
+"""Types of the findings.json keys the report shows (others are ignored)."""
+
+
+def _check_findings(data: dict, path: Path) -> None:
+    for key, kind in FINDINGS_TYPES.items():
+        if key in data and not isinstance(data[key], kind):
+            valid = kind.__name__ if isinstance(kind, type) else " or ".join(
+                k.__name__ for k in kind)
+            raise UsageError(f"findings.json {str(path)!r}: {key} = {data[key]!r:.40} is a "
+                             f"{type(data[key]).__name__}; valid: a JSON {valid}")
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
     from experiments.report import build_report
 
+    _check_results_folder(args.results)
     path = build_report(args.results)
     print(f"report: {path}")
     return 0
+
+
+MAX_SIZE = 256
+"""Largest robot count a benchmark size may ask for."""
 
 
 def _parse_sizes(text: str | None) -> list[int] | None:
@@ -251,9 +498,11 @@ def _parse_sizes(text: str | None) -> list[int] | None:
     try:
         sizes = [int(s) for s in text.split(",") if s.strip()]
     except ValueError:
-        raise UsageError(f"--sizes must be comma-separated integers >= 1, got {text!r}") from None
-    if not sizes or min(sizes) < 1:
-        raise UsageError(f"--sizes must be comma-separated integers >= 1, got {text!r}")
+        raise UsageError(f"--sizes must be comma-separated integers in [1, {MAX_SIZE}], "
+                         f"got {text!r}") from None
+    if not sizes or min(sizes) < 1 or max(sizes) > MAX_SIZE:
+        raise UsageError(f"--sizes must be comma-separated integers in [1, {MAX_SIZE}], "
+                         f"got {text!r}")
     return sizes
 
 
@@ -283,13 +532,35 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _cmd_plan(args: argparse.Namespace) -> int:
     from reactions.plan import load_plan, report_plan
 
-    plan = load_plan(args.plan) if args.plan else report_plan()
+    if args.plan is not None:
+        read_input_file(args.plan, "--plan")
+    from physics.puzzle import Puzzle, PuzzleError
+
+    plan = load_plan(args.plan) if args.plan is not None else report_plan()
+    try:
+        puzzle = Puzzle(plan)
+    except PuzzleError as err:
+        raise UsageError(f"plan cannot be assembled by robots: {err}") from err
+    if args.picture is not None:
+        check_output_target(args.picture)
     for bond in plan.bonds:
         print(bond.equation)
     for s in plan.species:
         comp = " + ".join(f"{n}x{b}" for b, n in plan.composition[s].items())
         print(f"species {s}: {comp}")
     print("finals: " + ", ".join(plan.finals))
+    for t, faces in puzzle.faces.items():
+        print(f"piece {t}: side magnets {', '.join(faces)}")
+    for line in puzzle.describe():
+        print(line)
+    if args.picture is not None:
+        from physics.render import render_puzzle_images
+
+        kept: list[str] = []
+        with atomic_output_dir(args.picture, kept=kept) as tmp:
+            files = render_puzzle_images(tmp, puzzle)
+        print(f"wrote {len(files)} pictures to {args.picture}")
+        _print_kept(args.picture, kept)
     return 0
 
 
@@ -361,6 +632,7 @@ COMMANDS: dict[str, Callable[[argparse.Namespace], int]] = {
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``swarm-assembly``; returns the exit status."""
+    signals.install()
     try:
         args = build_parser().parse_args(argv)
         if args.version:
@@ -371,13 +643,27 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command is None:
             raise UsageError("swarm-assembly: a command is required: " + ", ".join(COMMANDS))
         return COMMANDS[args.command](args)
+    except ResumableError as err:
+        print(f"error: {_one_line(err)}", file=sys.stderr)
+        return EXIT_RESUMABLE
     except USER_ERRORS as err:
-        message = " ".join(str(err).split()) or type(err).__name__
-        print(f"error: {message}", file=sys.stderr)
+        print(f"error: {_one_line(err)}", file=sys.stderr)
         return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:
+        print(f"interrupted by {signals.signal_name(err)}: {_interrupted_note(argv)}",
+              file=sys.stderr)
+        return signals.exit_status(err)
+
+
+def _one_line(err: BaseException) -> str:
+    return " ".join(str(err).split()) or type(err).__name__
+
+
+def _interrupted_note(argv: Sequence[str] | None) -> str:
+    words = list(sys.argv[1:] if argv is None else argv)
+    if "sweep" in words[:1]:
+        return "finished replicates are kept; run the same command again to resume"
+    return "nothing half-written is left; files already in --out are kept"
 
 
 if __name__ == "__main__":

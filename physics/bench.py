@@ -23,7 +23,6 @@ import numpy as np
 import pybullet as p
 
 from physics.arena import HexArena
-from physics.puzzle import default_outward_face
 from physics.robot import MAX_WHEEL_SPEED, wheel_twist
 from physics.stepping import CONTROL_STEP
 from physics.world import World
@@ -51,7 +50,7 @@ BRAITENBERG_WEIGHTS = np.array(
         [50000, -40000], [40000, -20000], [-5000, -5000], [-10000, -10000],
     ]
 )  # fmt: skip
-"""Webots' Khepera III Braitenberg weights (domain.md section 2), (left, right) per sensor."""
+"""Webots' Khepera III Braitenberg weights, (left, right) per sensor (docs/domain_notes.md, 2)."""
 
 
 def braitenberg(ir: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -81,7 +80,8 @@ class _Backend:
         events = self.world.step()
         for kind, _, q in events.locks:  # a held piece arms its outward face (CARRIED)
             if kind == "bar":
-                self.world.set_outward_face(q, default_outward_face(self.world.piece_type(q)))
+                face = self.world.puzzle.default_outward_face(self.world.piece_type(q))
+                self.world.set_outward_face(q, face)
         self.ir = self.world.read_ir()
 
 

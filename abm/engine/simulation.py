@@ -27,6 +27,7 @@ import numpy as np
 from abm.controllers.io import Received
 from abm.engine.assemblies import AssemblyBook
 from abm.engine.bodies import BodyInterface, PlanConnectorRule
+from abm.engine.mechanism import Mechanism, MechanismContext
 from abm.engine.piece_agents import PieceAgents
 from abm.engine.radio import RadioFaults, RadioMedium
 from abm.engine.scheduler import CONTROL_STEP_MS, ControlClock
@@ -35,6 +36,7 @@ from abm.errors import ScenarioError
 from abm.outputs.animation import Animator
 from abm.outputs.recorder import Recorder
 from abm.scenario import Scenario
+from physics.puzzle import PIECE_SIZE
 
 try:
     VERSION = metadata.version("swarm-assembly")
@@ -46,29 +48,23 @@ RELEASE_GRACE_MS = 10_000
 """Longest wait after the last completion for the robots to release it (ms)."""
 
 
-
 def _controller_factories(scenario: Scenario):
-    """Robot and piece controller constructors for the scenario's strategy."""
-    from abm.controllers.piece import PieceController
-    from abm.controllers.robot import RobotController
-    from abm.controllers.strategy import make_strategy
+    """The strategy and the robot and piece controller constructors (the registry)."""
+    from abm.controllers.registry import entry
+    from abm.mechanisms.collision_bonding import strategy_params
 
-    if scenario.strategy == "stochastic":
-        from abm.controllers.stochastic import StochasticPieceController as PieceController
-        from abm.controllers.stochastic import StochasticRobotController as RobotController
-        from abm.mechanisms.collision_bonding import strategy_params
-
-        strategy = make_strategy("stochastic", scenario.plan, **strategy_params(scenario))
-    else:
-        strategy = make_strategy(scenario.strategy, scenario.plan)
+    parts = entry(scenario.strategy)
+    puzzle = scenario.puzzle
+    params = strategy_params(scenario) if parts.strategy.bonds_on_contact else {}
+    strategy = parts.strategy(puzzle, **params)
 
     def robot(r: int):
-        return RobotController(r, scenario.plan, strategy, stall_escape=scenario.stall_escape)
+        return parts.robot(r, scenario.plan, strategy, stall_escape=scenario.stall_escape)
 
     def piece(agent_id: int, piece_type: str):
-        return PieceController(agent_id, piece_type, scenario.plan)
+        return parts.piece(agent_id, piece_type, puzzle)
 
-    return robot, piece
+    return strategy, robot, piece
 
 
 class Simulation:
@@ -101,7 +97,8 @@ class Simulation:
         from physics.errors import PhysicsConfigError
 
         self.scenario = scenario
-        make_robot, make_piece = _controller_factories(scenario)
+        self.strategy, make_robot, make_piece = _controller_factories(scenario)
+        self.puzzle = scenario.puzzle
         seeds = np.random.SeedSequence(scenario.seed).spawn(4)
         world_rng, place_rng, radio_rng, self.agent_rng = (np.random.default_rng(s) for s in seeds)
         R, P = scenario.robots, scenario.n_pieces
@@ -123,10 +120,14 @@ class Simulation:
             self.piece_types,
             lambda p: self.book.species_of[p],
             lambda p: self.book.group_of[p],
-            _puzzle_face_pairs(self.plan),
+            self.puzzle.face_pairs(),
         )
         self.world = World(
-            arena, rng=world_rng, ir_noise=scenario.faults.ir_noise, connector_rule=self.rule
+            arena,
+            rng=world_rng,
+            ir_noise=scenario.faults.ir_noise,
+            connector_rule=self.rule,
+            puzzle=self.puzzle,
         )
         try:
             self.world.place_random(R, self.piece_types, place_rng)
@@ -153,7 +154,7 @@ class Simulation:
         self.possible = scenario.possible
         self.completion_ms: int | None = None
         self.animator = (
-            Animator(arena.circumradius, self.piece_types, piece_half=_piece_half())
+            Animator(arena.circumradius, self.piece_types, piece_half=PIECE_SIZE / 2)
             if animate
             else None
         )
@@ -164,9 +165,20 @@ class Simulation:
         self.step_hooks: list = []
         """Callables ``hook(sim, k, now_ms)`` run after each world step's events
         (before the radio): the plug for fault injection and the stochastic
-        strategy's bonding (issue 5). They draw from ``sim.agent_rng`` and log
+        strategy's bonding. They draw from ``sim.agent_rng`` and log
         with ``sim.recorder.event(now_ms, "fault", ...)``."""
-        self.hooks = _mechanism_hooks(self)
+        self.context = MechanismContext(
+            scenario=scenario, plan=self.plan, puzzle=self.puzzle, strategy=self.strategy,
+            world=self.world, body=self.body, book=self.book, robots=self.robots,
+            pieces=self.pieces, radio=self.radio, recorder=self.recorder, clock=self.clock,
+            agent_rng=self.agent_rng, n_robots=R,
+        )  # fmt: skip
+        self.hooks: list[Mechanism] = _mechanism_hooks(self.context)
+
+    @property
+    def broken_robots(self) -> set[int]:
+        """Robots broken down by the faults mechanism (empty without faults)."""
+        return self.context.broken_robots
 
     # -- the control step ------------------------------------------------
     def step(self, k: int) -> bool:
@@ -269,23 +281,23 @@ class Simulation:
             if kind == "bar":
                 book.bar_unlock(a, b)
                 self.pieces.touch(b)
-                rec.event(now, "unlock", robot=a, piece=b, reactants="bar")
+                rec.event(now, "unlock", robot=a, piece=b, magnet="bar")
             else:
                 side_changed = True
                 self.pieces.touch(a)
                 self.pieces.touch(b)
-                rec.event(now, "unlock", piece=a, reactants="side", product=str(b))
+                rec.event(now, "unlock", piece=a, other_piece=b, magnet="side")
         for kind, a, b in events.locks:
             if kind == "bar":
                 book.bar_lock(k, a, b)
                 self.pieces.touch(b)
-                rec.event(now, "lock", robot=a, piece=b, reactants="bar")
+                rec.event(now, "lock", robot=a, piece=b, magnet="bar")
             else:
                 side_locks.append((a, b))
                 side_changed = True
                 self.pieces.touch(a)
                 self.pieces.touch(b)
-                rec.event(now, "lock", piece=a, reactants="side", product=str(b))
+                rec.event(now, "lock", piece=a, other_piece=b, magnet="side")
         if side_changed:
             for bond in book.regroup(k, self.world.groups(), side_locks):
                 rec.event(
@@ -362,6 +374,7 @@ class Simulation:
             "species_final": self.book.species_counts(),
             "packets_lost": self.radio.lost,
             "version": VERSION,
+            "scenario": self.scenario.to_dict(),
             **(
                 {"stall_escapes": sum(c.n_escapes for c in self.robots)}
                 if self.scenario.stall_escape
@@ -375,43 +388,18 @@ class Simulation:
         self.world.close()
 
 
-def _mechanism_hooks(sim) -> list:
-    """Per-step mechanism hooks: collision bonding and faults (``abm/mechanisms/``);
-    empty for a planned run without faults.
-
-    Each hook has ``before_step(k, now)``, ``after_world(k, now, events)``
-    (before the events are handled), ``after_events(k, now)`` and ``summary()``.
-    """
+def _mechanism_hooks(context: MechanismContext) -> list[Mechanism]:
+    """The run's mechanisms: collision bonding and faults (``abm/mechanisms/``);
+    empty for a planned run without faults."""
     from abm.mechanisms.collision_bonding import StochasticAssembly
     from abm.mechanisms.faults import FaultInjector
 
-    hooks = (FaultInjector.attach(sim), StochasticAssembly.attach(sim))
+    hooks = (FaultInjector.attach(context), StochasticAssembly.attach(context))
     return [h for h in hooks if h is not None]
 
 
 def _name(state) -> str:
     return getattr(state, "value", state)
-
-
-def _piece_half() -> float:
-    try:
-        from physics.puzzle import PIECE_SIZE
-
-        return PIECE_SIZE / 2
-    except ImportError:  # pragma: no cover
-        return 0.025
-
-
-def _puzzle_face_pairs(plan):
-    """Bond name -> allowed face pairings from ``physics/puzzle.py`` (None: any faces)."""
-    try:
-        from physics import puzzle
-    except ImportError:  # pragma: no cover
-        return None
-    pairs = getattr(puzzle, "BOND_FACES", None)
-    if pairs is None:
-        return None
-    return {name: {(*a, *b)} for name, (a, b) in pairs.items()}
 
 
 def run_scenario(
@@ -422,13 +410,12 @@ def run_scenario(
     plot: bool = True,
     progress: bool = False,
 ) -> dict:
-    """Run a scenario and write its outputs.
+    """Run a scenario and write its outputs (a thin wrapper of :func:`abm.run`).
 
     Args:
         scenario: What to simulate.
-        out_dir: Existing folder for ``summary.json``, ``species.csv``,
-            ``events.csv``, ``yield.png`` (unless ``plot=False``) and
-            ``run.gif`` (if ``animate``); ``None`` writes nothing and adds
+        out_dir: Existing folder for the run's files
+            (:meth:`abm.RunResult.write`); ``None`` writes nothing and adds
             ``species_table`` and ``events_table`` (DataFrames) to the summary.
         animate: Also write ``run.gif``.
         plot: Write ``yield.png``.
@@ -441,27 +428,10 @@ def run_scenario(
         ScenarioError: bodies that do not fit, or a bad arena.
         InvariantError: an invariant violated during the run.
     """
-    sim = Simulation(scenario, animate=animate and out_dir is not None)
-    try:
-        summary = sim.run(progress=progress)
-    finally:
-        sim.close()
-    if out_dir is None:
-        summary["species_table"] = sim.recorder.species_table()
-        summary["events_table"] = sim.recorder.events_table()
-        return summary
-    out_dir = Path(out_dir)
-    sim.recorder.write(out_dir, summary)
-    if plot:
-        from abm.outputs.plots import plot_yield
+    from abm.results import run
 
-        plot_yield(
-            sim.recorder.species_table(),
-            scenario.plan.finals,
-            sim.possible,
-            out_dir / "yield.png",
-            title=f"{scenario.robots} robots, {scenario.n_pieces} pieces, seed {scenario.seed}",
-        )
-    if sim.animator is not None:
-        sim.animator.write(out_dir / "run.gif")
-    return summary
+    result = run(scenario, progress, frames=animate and out_dir is not None)
+    if out_dir is None:
+        return {**result.summary, "species_table": result.species, "events_table": result.events}
+    result.write(out_dir, plot=plot, animate=animate)
+    return result.summary
