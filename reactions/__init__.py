@@ -55,6 +55,13 @@ _EXPORTS = {
     "optimize_stochastic": "reactions.optimize",
     # the crn command
     "run_crn": "reactions.commands",
+    # phase-resolved robot models
+    "phase_network": "reactions.phase_network",
+    "calibrate": "reactions.phase_model",
+    "nominal_model": "reactions.phase_model",
+    "load_model": "reactions.phase_model",
+    "save_model": "reactions.phase_model",
+    "predict": "reactions.phase_model",
     # errors
     "ReactionsError": "reactions.errors",
     "NetworkError": "reactions.errors",
