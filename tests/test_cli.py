@@ -25,8 +25,8 @@ def _one_line_error(capsys, argv):
     [
         ([], "a command is required"),
         (["run", "--robots", "x", "--out", "o"], "integer in [1, 10000], got 'x'"),
-        (["run", "--robots", "0", "--out", "o"], "--robots must be an integer in [1, 10000], got 0"),
-        (["run", "--puzzles", "-1", "--out", "o"], "--puzzles must be an integer in [0, 1024]"),
+        (["run", "--robots", "0", "--out", "o"], "--robots must be an integer in [1, 10000]"),
+        (["run", "--puzzles", "-1", "--out", "o"], "--puzzles must be an integer in [0, 12500]"),
         (["run", "--duration", "0", "--out", "o"], "--duration must be a finite number in [0.032"),
         (["run", "--bond-prob", "1.5", "--out", "o"], "finite number in [0, 1]"),
         (["run"], "--out"),
