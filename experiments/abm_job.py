@@ -75,11 +75,11 @@ def run_abm_job(job: Mapping[str, Any], seed: int, base_dir: Path,
         events: Keep the event table.
 
     Returns:
-        The summary of ``abm.engine.simulation.run_scenario`` (``completed``,
+        The summary of ``abm.results.run_scenario`` (``completed``,
         ``yield``, ``completion_time_s``, ``sim_time_s``, ``species_table``,
         ``events_table``).
     """
-    from abm.engine.simulation import run_scenario
+    from abm.results import run_scenario
 
     scenario = build_scenario(job, seed, base_dir)
     summary = dict(run_scenario(scenario, None, animate=False, plot=False, progress=False))

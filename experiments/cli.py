@@ -303,28 +303,42 @@ def _add_model_parser(sub) -> None:
     model = sub.add_parser("model", help="phase-resolved reaction models of the robots")
     msub = model.add_subparsers(dest="model_command", parser_class=_Parser)
     cal = msub.add_parser("calibrate", help="measure every phase from event logs")
-    cal.add_argument("runs", type=Path, nargs="+", help="run folders or sweep folders (events)")
-    cal.add_argument("--out", type=Path, required=True, help="model file to write (TOML)")
-    cal.add_argument("--plan", type=Path, help="plan TOML file (default: the report's)")
-    cal.add_argument("--bootstrap", type=_int_at_least(1, "--bootstrap"), default=1000)
-    cal.add_argument("--seed", type=_seed, default=0)
+    cal.add_argument("runs", type=Path, nargs="+",
+                     help="run folders or sweep folders with events (required)")
+    cal.add_argument("--out", type=_path("--out"), required=True,
+                     help="model file to write (TOML) (required)")
+    cal.add_argument("--plan", type=_path("--plan"), help="plan TOML file (default: the report's)")
+    cal.add_argument("--bootstrap", type=_int_at_least(1, "--bootstrap"), default=1000,
+                     help="bootstrap resamples of the runs (default: %(default)s)")
+    cal.add_argument("--seed", type=_seed, default=0,
+                     help="bootstrap seed (default: %(default)s)")
     nom = msub.add_parser("nominal", help="geometry-only model (nominal controller phases)")
-    nom.add_argument("--out", type=Path, required=True, help="model file to write (TOML)")
-    nom.add_argument("--plan", type=Path, help="plan TOML file (default: the report's)")
-    nom.add_argument("--strategy", default="planned", help="planned or stochastic")
+    nom.add_argument("--out", type=_path("--out"), required=True,
+                     help="model file to write (TOML) (required)")
+    nom.add_argument("--plan", type=_path("--plan"), help="plan TOML file (default: the report's)")
+    nom.add_argument("--strategy", default="planned",
+                     help="planned or stochastic (default: %(default)s)")
     pre = msub.add_parser("predict", help="predict a population from a model file")
-    pre.add_argument("model", type=Path, help="model file (TOML)")
-    pre.add_argument("--robots", type=_int_at_least(1, "--robots"), required=True)
-    pre.add_argument("--puzzles", type=_int_at_least(0, "--puzzles"))
-    pre.add_argument("--pieces", help="base piece counts, e.g. 1=2,2=4,3=2,4=2")
-    pre.add_argument("--arena-radius", type=_positive_float("--arena-radius"))
+    pre.add_argument("model", type=_path("model file"), help="model file (TOML) (required)")
+    pre.add_argument("--robots", type=_int_at_least(1, "--robots"), required=True,
+                     help="number of robots (required)")
+    pre.add_argument("--puzzles", type=_int_at_least(0, "--puzzles"),
+                     help="puzzles' worth of pieces (default: none; or give --pieces)")
+    pre.add_argument("--pieces",
+                     help="base piece counts, e.g. 1=2,2=4,3=2,4=2 (default: none)")
+    pre.add_argument("--arena-radius", type=_positive_float("--arena-radius"),
+                     help="arena circumradius, m (default: the model's arena rule)")
     pre.add_argument("--strategy", help="planned or stochastic (default: the model's)")
-    pre.add_argument("--t-end", type=_positive_float("--t-end"), required=True, help="s")
-    pre.add_argument("--points", type=_int_at_least(1, "--points"), required=True)
-    pre.add_argument("--method", default="ssa", help="ode, ssa or lna")
-    pre.add_argument("--trajectories", type=_int_at_least(1, "--trajectories"), default=1000)
-    pre.add_argument("--seed", type=_seed, default=0)
-    pre.add_argument("--out", type=Path, required=True, help="output folder")
+    pre.add_argument("--t-end", type=_positive_float("--t-end"), required=True,
+                     help="end time, s (required)")
+    pre.add_argument("--points", type=_int_at_least(1, "--points"), required=True,
+                     help="output times from 0 to T (required)")
+    pre.add_argument("--method", default="ssa", help="ode, ssa or lna (default: %(default)s)")
+    pre.add_argument("--trajectories", type=_int_at_least(1, "--trajectories"), default=1000,
+                     help="ssa trajectories (default: %(default)s)")
+    pre.add_argument("--seed", type=_seed, default=0, help="ssa seed (default: %(default)s)")
+    pre.add_argument("--out", type=_path("--out"), required=True,
+                     help="output folder (required)")
 
 
 def run_overrides(args: argparse.Namespace) -> dict:

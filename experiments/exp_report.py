@@ -42,8 +42,8 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
     Returns:
         The metrics written to ``findings.json``.
     """
-    from abm.engine.simulation import run_scenario
     from abm.outputs.recorder import read_events
+    from abm.results import run_scenario
     from abm.scenario import Scenario
 
     out = Path(out_dir)

@@ -33,7 +33,8 @@ import pandas as pd
 from scipy import stats
 
 from abm.controllers.deviations import DEVIATIONS
-from abm.engine.simulation import Simulation, run_scenario
+from abm.engine.simulation import Simulation
+from abm.results import run_scenario
 from abm.scenario import Faults, Scenario
 from reactions.plan import report_plan
 

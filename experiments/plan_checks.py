@@ -15,7 +15,7 @@ import statistics
 import sys
 from pathlib import Path
 
-from abm.engine.simulation import run_scenario
+from abm.results import run_scenario
 from abm.scenario import Scenario
 from experiments import plans_dir
 from reactions.plan import AssemblyPlan, load_plan

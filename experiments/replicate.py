@@ -8,7 +8,7 @@ an exception inside the job becomes a row with ``status = "error"``.
 Job kinds (the ``kind`` of the sweep config):
 
 - ``abm``: the robot simulation; ``base`` holds ``abm.scenario.Scenario``
-  keys; the replicate runs ``abm.engine.simulation.run_scenario(scenario, None)``.
+  keys; the replicate runs ``abm.results.run_scenario(scenario, None)``.
 - ``crn``: one stochastic trajectory of a reaction network
   (see :mod:`experiments.crn_job`).
 - ``python``: ``target = "package.module:function"``; the function is called

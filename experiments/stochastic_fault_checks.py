@@ -30,7 +30,8 @@ from collections import defaultdict
 
 import numpy as np
 
-from abm.engine.simulation import Simulation, run_scenario
+from abm.engine.simulation import Simulation
+from abm.results import run_scenario
 from abm.scenario import Faults, Scenario
 
 SOAK_FAULTS = Faults(

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from abm.engine.simulation import Simulation, run_scenario
+from abm.engine.simulation import Simulation
 from abm.errors import ScenarioError
 from abm.mechanisms.faults import BROKEN, BrokenRobot, FaultInjector, fault_rngs
+from abm.results import run_scenario
 from abm.scenario import Faults, Scenario
 
 PIECES = {"1": 2, "2": 4, "3": 2, "4": 2}

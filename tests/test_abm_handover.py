@@ -1,6 +1,7 @@
 """A piece released by one robot and caught by another in the same step."""
 
-from abm.engine.simulation import Simulation, run_scenario
+from abm.engine.simulation import Simulation
+from abm.results import run_scenario
 from abm.scenario import Scenario
 from physics.stepping import StepEvents
 

@@ -6,9 +6,10 @@ from types import SimpleNamespace
 
 import pytest
 
-from abm.engine.simulation import Simulation, run_scenario
+from abm.engine.simulation import Simulation
 from abm.errors import InvariantError, ScenarioError
 from abm.outputs.recorder import EVENT_COLUMNS
+from abm.results import run_scenario
 from abm.scenario import Scenario
 
 SHORT = Scenario(duration_s=12.0)

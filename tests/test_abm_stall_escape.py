@@ -28,8 +28,8 @@ from abm.controllers.states import (
 )
 from abm.controllers.stochastic import StochasticRobotController
 from abm.engine.bodies import BodyInterface
-from abm.engine.simulation import run_scenario
 from abm.errors import ScenarioError
+from abm.results import run_scenario
 from abm.scenario import Scenario
 from physics.puzzle import Puzzle
 from reactions.plan import report_plan

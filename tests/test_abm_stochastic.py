@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from abm.engine.simulation import Simulation, run_scenario
+from abm.engine.simulation import Simulation
 from abm.errors import ScenarioError
 from abm.mechanisms.collision_bonding import (
     NoAutoLock,
@@ -12,6 +12,7 @@ from abm.mechanisms.collision_bonding import (
     network_parameters,
     strategy_params,
 )
+from abm.results import run_scenario
 from abm.scenario import Scenario
 from experiments.stochastic_fault_checks import exposure_rates
 from reactions.builders import stochastic_network

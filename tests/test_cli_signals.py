@@ -26,7 +26,7 @@ END_WITHIN_S = 10.0
 NETWORK = ('[initial]\nA = 100000\n[[reactions]]\nequation = "A -> B"\nrate = 1.0\n'
            '[[reactions]]\nequation = "B -> A"\nrate = 1.0\n')
 SWEEP = ('kind = "python"\nreplicates = 12\nseed = 3\n[base]\n'
-         'target = "experiments.toy_jobs:birth_curve"\nbusy_s = 0.3\n[grid]\nrate = [0.1]\n')
+         'target = "sweep_fixtures.toy_jobs:birth_curve"\nbusy_s = 0.3\n[grid]\nrate = [0.1]\n')
 
 
 def _session_alive(pgid: int) -> bool:

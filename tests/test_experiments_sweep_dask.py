@@ -29,7 +29,7 @@ BIN = Path(sys.executable).parent
 EXE = str(BIN / "swarm-assembly")
 DASK = str(BIN / "dask")
 CONFIG = ('name = "dask-loss"\nkind = "python"\nreplicates = 12\nseed = 11\n[base]\n'
-          'target = "experiments.toy_jobs:birth_curve"\nbusy_s = 0.25\n[grid]\n'
+          'target = "sweep_fixtures.toy_jobs:birth_curve"\nbusy_s = 0.25\n[grid]\n'
           'rate = [0.1, 0.3]\n')
 
 

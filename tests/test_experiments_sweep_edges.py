@@ -21,7 +21,7 @@ kind = "python"
 replicates = 3
 seed = 11
 [base]
-target = "experiments.toy_jobs:birth_curve"
+target = "sweep_fixtures.toy_jobs:birth_curve"
 fail_above = 0.3
 [grid]
 rate = [0.05, 0.2, 0.5]

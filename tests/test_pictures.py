@@ -17,9 +17,10 @@ from matplotlib.colors import to_hex, to_rgb
 from PIL import Image
 
 from abm.controllers.states import RobotState
-from abm.engine.simulation import Simulation, run_scenario
+from abm.engine.simulation import Simulation
 from abm.outputs import palette
 from abm.outputs.plots import yield_figure
+from abm.results import run_scenario
 from abm.scenario import Scenario
 from experiments.plots import label_colour, robot_state_spans
 from physics.puzzle import PIECE_SIZE

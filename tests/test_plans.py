@@ -8,8 +8,8 @@ import textwrap
 
 import pytest
 
-from abm.engine.simulation import run_scenario
 from abm.errors import ScenarioError
+from abm.results import run_scenario
 from abm.scenario import Scenario
 from experiments import plans_dir
 from experiments.plan_checks import check_run, population

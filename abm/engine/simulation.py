@@ -1,6 +1,6 @@
 """The run: physics world, controllers, radio and metrics on the SimPy clock.
 
-:func:`run_scenario` builds a :class:`Simulation` and runs it. One SimPy
+:func:`abm.results.run` builds a :class:`Simulation` and runs it. One SimPy
 process steps everything once per 32 ms control step (see
 ``docs/simulation.md``):
 
@@ -23,7 +23,6 @@ from __future__ import annotations
 import math
 import time
 from importlib import metadata
-from pathlib import Path
 
 import numpy as np
 
@@ -465,61 +464,3 @@ def _paced(step):
 
 def _name(state) -> str:
     return getattr(state, "value", state)
-
-
-def run_scenario(
-    scenario: Scenario,
-    out_dir: Path | None,
-    *,
-    animate: bool = False,
-    plot: bool = True,
-    progress: bool = False,
-    video: bool = False,
-    gui: bool = False,
-    poses_every_s: float | None = None,
-) -> dict:
-    """Run a scenario and write its outputs (a thin wrapper of :func:`abm.run`).
-
-    Args:
-        scenario: What to simulate.
-        out_dir: Existing folder for the run's files
-            (:meth:`abm.RunResult.write`: ``run.gif`` if ``animate``, ``run.mp4`` if
-            ``video``); ``None`` writes nothing and adds
-            ``species_table`` and ``events_table`` (DataFrames) to the summary.
-        animate: Also write ``run.gif``.
-        plot: Write ``yield.png``.
-        progress: Show a tqdm progress bar.
-        video: Also write ``run.mp4`` (H.264, needs imageio-ffmpeg or ffmpeg).
-        gui: Show the run live in PyBullet's GUI, paced to real time.
-        poses_every_s: Sample robot poses this often (s): ``poses.csv``, or
-            ``poses_table`` in the summary when ``out_dir`` is None.
-
-    Returns:
-        The summary dictionary.
-
-    Raises:
-        ScenarioError: bodies that do not fit, or a bad arena.
-        InvariantError: an invariant violated during the run.
-    """
-    if gui:
-        from physics.display import require_display
-
-        require_display()  # before PyBullet loads: it prints a banner, then exits without one
-    if video and out_dir is not None:
-        from abm.outputs.animation import ffmpeg_path
-
-        ffmpeg_path()  # no ffmpeg: fail before the run, not after it
-    from abm.results import run
-
-    keep = (animate or video) and out_dir is not None
-    result = run(scenario, progress, frames=keep, gui=gui, poses_every_s=poses_every_s)
-    if out_dir is None:
-        extra = {"poses_table": result.poses} if poses_every_s is not None else {}
-        return {
-            **result.summary,
-            "species_table": result.species,
-            "events_table": result.events,
-            **extra,
-        }
-    result.write(out_dir, plot=plot, animate=animate, video=video)
-    return result.summary
