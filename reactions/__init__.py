@@ -56,7 +56,6 @@ _EXPORTS = {
     # the crn command
     "run_crn": "reactions.commands",
     # phase-resolved robot models
-    "phase_network": "reactions.phase_network",
     "calibrate": "reactions.phase_model",
     "nominal_model": "reactions.phase_model",
     "load_model": "reactions.phase_model",

@@ -100,12 +100,12 @@ def test_run_interrupted(tmp_path, sig, moment):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
-@pytest.mark.parametrize("moment", [1.5, 6.0])
+@pytest.mark.parametrize("moment", [1.5, 3.0])
 def test_crn_ssa_interrupted_inside_the_kernel(tmp_path, sig, moment):
     out = _prepare(tmp_path)
     network = tmp_path / "net.toml"
     network.write_text(NETWORK)
-    argv = ["crn", "ssa", "--network", str(network), "--t-end", "400", "--points", "5",
+    argv = ["crn", "ssa", "--network", str(network), "--t-end", "450", "--points", "5",
             "--trajectories", "1", "--out", str(out)]
     status, err, took = _interrupt(argv, sig, _after(moment), tmp_path)
     _check(status, err, took, sig, out)
