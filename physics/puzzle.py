@@ -363,15 +363,6 @@ class Puzzle:
         """The face a lone carried piece of this type arms (its first consuming bond)."""
         return self.outward_face(base_type)
 
-    def product_faces(self, product: str) -> dict[int, str]:
-        """Cells of ``product`` that arm a face for its consuming bonds: cell -> face."""
-        out: dict[int, str] = {}
-        for bond in self.plan.consumers(product):
-            g = self.bonds[bond.name]
-            side = g.sides[0] if g.sides[0].species == product else g.sides[1]
-            out.setdefault(side.cell, side.face)
-        return out
-
     def compatible(self, type_a: str, face_a: str, type_b: str, face_b: str) -> bool:
         """Whether two (type, face) side magnets form one of the plan's bonds (order-free)."""
         pair = {(type_a, face_a), (type_b, face_b)}
@@ -415,10 +406,6 @@ class Puzzle:
                     return bond, side.face
             i = 0 if g.sides[0].species == species else 1
             species, cell = bond.product, g.maps[i][cell]
-
-    def piece_in_product(self, bond: Bond, side: int, cell: int) -> int:
-        """Product cell index of reactant ``side``'s cell ``cell``."""
-        return self._maps[bond.name][side][cell]
 
     def describe(self) -> list[str]:
         """Lines describing every bond's faces, keeper, turns and offsets."""

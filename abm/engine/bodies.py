@@ -154,32 +154,18 @@ class BodyInterface:
         angles = self._read_servos()
         empty = ()
         get = inboxes.get
+        n = self.n_robots
         if self.stall_escape:
             stalled = self.stalled().tolist()
-            xy = [tuple(p) for p in self._origin[: self.n_robots].tolist()]
-            return [
-                RobotSensorsWithAvoidance(
-                    step,
-                    ir[r],
-                    r in held,
-                    angles[r],
-                    get(r, empty),
-                    tuple(wheels[r]),
-                    stalled[r],
-                    xy[r],
-                )
-                for r in range(self.n_robots)
-            ]
+            xy = [tuple(p) for p in self._origin[:n].tolist()]
+        else:  # the dataclass defaults: no stall, no odometry
+            stalled, xy = [False] * n, [None] * n
         return [
             RobotSensorsWithAvoidance(
-                step,
-                ir[r],
-                r in held,
-                angles[r],
-                get(r, empty),
-                tuple(wheels[r]),
+                step, ir[r], r in held, angles[r], get(r, empty), tuple(wheels[r]),
+                stalled[r], xy[r],
             )
-            for r in range(self.n_robots)
+            for r in range(n)
         ]
 
     def stalled(self) -> np.ndarray:
