@@ -18,7 +18,10 @@ dropped). From them:
   approach phases (robot 2 waits while robot 1 aligns and re-aligns while
   robot 1 waits);
 * SEPARATE_ROBOTS: visits followed by SEARCH_FOR_ROBOT are the keeper's,
-  by SEARCH_FOR_PIECE a detaching robot's.
+  by SEARCH_FOR_PIECE a detaching robot's;
+* the retry of a failed pairing: the fraction of failed pairings after
+  which the robot begins a new pairing within :data:`RETRY_WITHIN_S` of
+  returning to SEARCH_FOR_ROBOT, and the mean time it took.
 
 Each estimate (success probability; mean and coefficient of variation of
 successful and failed durations) gets a percentile bootstrap 95% interval
@@ -29,7 +32,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
@@ -51,7 +54,12 @@ NEXT_ON_SUCCESS = {"ALIGN_WITH_PIECE": "APPROACH_PIECE", "APPROACH_PIECE": "ROTA
                    "ROTATE_PIECE": SEARCH_ROBOT}
 ROBOT1_PATTERN = ("ALIGN_WITH_ROBOT", "WAIT", "APPROACH_ROBOT")
 DEFAULT_BOOTSTRAP = 1000
-STATS = ("p_success", "mean_s", "cv", "fail_mean_s", "fail_cv")
+STATS = ("p_success", "mean_s", "cv", "fail_mean_s", "fail_cv", "retry", "retry_mean_s")
+RETRY_WITHIN_S = 5.0
+"""A failed pairing is retried when the robot, back in SEARCH_FOR_ROBOT, begins a
+new pairing within this time: the partner it failed with is still within radio
+range (back-ups are 27 cm and 47 cm), so about 90% of failed pairings are
+followed by a new one within a few seconds, against 15-30% of fresh searches."""
 
 
 def robot_visits(events: pd.DataFrame) -> pd.DataFrame:
@@ -83,16 +91,21 @@ def robot_visits(events: pd.DataFrame) -> pd.DataFrame:
 
 @dataclass
 class RunSamples:
-    """Phase duration samples of one run: ``ok[phase]``, ``fail[phase]`` lists of seconds."""
+    """Phase samples of one run: ``ok[phase]``, ``fail[phase]`` lists of seconds;
+    ``retry[phase]``: per failed visit, whether a new one began at once (pairings)."""
 
     ok: dict[str, list[float]]
     fail: dict[str, list[float]]
+    retry: dict[str, list[float]] = field(default_factory=dict)
+    retry_s: dict[str, list[float]] = field(default_factory=dict)
 
 
 def run_samples(visits: pd.DataFrame) -> RunSamples:
     """Successful and failed durations of every phase in one run's visits."""
     ok: dict[str, list[float]] = {}
     fail: dict[str, list[float]] = {}
+    retry: dict[str, list[float]] = {}
+    retry_s: dict[str, list[float]] = {}
     for _robot, g in visits.groupby("robot", sort=True):
         states = g["state"].tolist()
         nexts = g["next_state"].tolist()
@@ -121,14 +134,23 @@ def run_samples(visits: pd.DataFrame) -> RunSamples:
                             ok.setdefault(name, []).append(d)
                 else:
                     fail.setdefault(PAIRING, []).append(total)
+                    if j + 1 < len(states):  # the visit after the failure is closed
+                        again = (states[j + 1] == SEARCH_ROBOT and nexts[j + 1] == PAIR_PHASES[0]
+                                 and durs[j + 1] < RETRY_WITHIN_S)
+                        retry.setdefault(PAIRING, []).append(float(again))
+                        if again:
+                            retry_s.setdefault(PAIRING, []).append(durs[j + 1])
                 i = j
             i += 1
-    return RunSamples(ok, fail)
+    return RunSamples(ok, fail, retry, retry_s)
 
 
-def _stats(ok: np.ndarray, fail: np.ndarray) -> dict[str, float]:
+def _stats(ok: np.ndarray, fail: np.ndarray, retry: np.ndarray,
+           retry_s: np.ndarray) -> dict[str, float]:
     n = ok.size + fail.size
-    out = {"p_success": ok.size / n if n else math.nan}
+    out = {"p_success": ok.size / n if n else math.nan,
+           "retry": float(retry.mean()) if retry.size else math.nan,
+           "retry_mean_s": float(retry_s.mean()) if retry_s.size else math.nan}
     for key, arr in (("", ok), ("fail_", fail)):
         mean = float(arr.mean()) if arr.size else math.nan
         sd = float(arr.std(ddof=1)) if arr.size > 1 else math.nan
@@ -162,7 +184,8 @@ class PhaseEstimate:
             return default if not math.isfinite(x) else float(x)
 
         return Phase(num("p_success", 1.0), num("mean_s", 0.0), num("cv", 1.0),
-                     num("fail_mean_s", 0.0), num("fail_cv", 1.0))
+                     num("fail_mean_s", 0.0), num("fail_cv", 1.0), num("retry", 0.0),
+                     num("retry_mean_s", 0.0))
 
 
 PHASE_NAMES = (*PICKUP_PHASES, PAIRING, *PAIR_PHASES, SEPARATE_KEEP, SEPARATE_LEAVE)
@@ -190,12 +213,16 @@ def estimate_phases(samples: list[RunSamples], bootstrap: int = DEFAULT_BOOTSTRA
     for name in PHASE_NAMES:
         oks = [np.asarray(s.ok.get(name, []), float) for s in samples]
         fails = [np.asarray(s.fail.get(name, []), float) for s in samples]
+        retries = [np.asarray(s.retry.get(name, []), float) for s in samples]
+        delays = [np.asarray(s.retry_s.get(name, []), float) for s in samples]
         ok_all, fail_all = np.concatenate(oks), np.concatenate(fails)
-        value = _stats(ok_all, fail_all)
+        value = _stats(ok_all, fail_all, np.concatenate(retries), np.concatenate(delays))
         boot = {k: [] for k in STATS}
         for row in draws:
             st = _stats(np.concatenate([oks[i] for i in row]),
-                        np.concatenate([fails[i] for i in row]))
+                        np.concatenate([fails[i] for i in row]),
+                        np.concatenate([retries[i] for i in row]),
+                        np.concatenate([delays[i] for i in row]))
             for k in STATS:
                 boot[k].append(st[k])
         ci = {}

@@ -51,7 +51,7 @@ from reactions.plan import AssemblyPlan, make_plan, report_plan
 from reactions.rates import hexagon_area
 
 MODEL_KIND = "phase_network"
-MODEL_VERSION = 1
+MODEL_VERSION = 2
 METHODS = ("ode", "ssa", "lna")
 COMPLETION_QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 LNA_MAX_STEP_S = 2.0
@@ -218,6 +218,9 @@ def model_to_toml(model: PhaseModel) -> str:
     geo = model.params.geometry
     lines += ["", "[geometry]", f"radio_range = {_fmt(geo.radio_range)}",
               f"speed = {_fmt(geo.speed)}", f"contact_range = {_fmt(geo.contact_range)}",
+              f"search_scan = {_fmt(geo.search_scan)}",
+              f"robot_margin = {_fmt(geo.robot_margin)}",
+              f"piece_margin = {_fmt(geo.piece_margin)}",
               "", "[arena_rule]", *(f"{k} = {_fmt(v)}" for k, v in ARENA_RULE.items()),
               "", "[stochastic]"]
     for key, value in model.stochastic.items():
@@ -278,8 +281,12 @@ def load_model(path: str | Path) -> PhaseModel:
     plan_t = data.get("plan", {})
     plan = make_plan(plan_t.get("base", []), plan_t.get("bonds", []))
     g = data.get("geometry", {})
+    scan = g.get("search_scan", False)  # files without the key predate the scan
+    if not isinstance(scan, bool):
+        raise ReactionsError(f"model file: geometry.search_scan = {scan!r}; valid: true, false")
+    margins = {k: _num(g, k, "geometry") for k in ("robot_margin", "piece_margin") if k in g}
     geo = Geometry(_num(g, "radio_range", "geometry"), _num(g, "speed", "geometry"),
-                   _num(g, "contact_range", "geometry"))
+                   _num(g, "contact_range", "geometry"), scan, **margins)
     phases, estimates = {}, {}
     for name, t in data.get("phases", {}).items():
         if name not in ALL_PHASES:
@@ -287,6 +294,7 @@ def load_model(path: str | Path) -> PhaseModel:
                                  f"{', '.join(ALL_PHASES)}")
         vals = {k: (math.nan if not isinstance(t.get(k), int | float) else float(t[k]))
                 for k in STATS}
+        t = {"retry": 0.0, "retry_mean_s": 0.0, **t}  # older files: no retry
         phases[name] = Phase(*(_num(t, k, f"phases.{name}") for k in STATS))
         if "n_success" in t:
             ci = {k: tuple(float(x) for x in t.get(f"{k}_ci95", [math.nan, math.nan]))

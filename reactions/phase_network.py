@@ -22,8 +22,14 @@ use lower-case prefixes and must not clash with them):
 * plan species ``s``: a free piece or assembly lying on the floor (base
   pieces, released finals; in the stochastic strategy also parts dropped by
   a detachment);
-* ``idle``: robots in SEARCH_FOR_PIECE; ``carrying_<s>``: robots in
-  SEARCH_FOR_ROBOT with load ``s``;
+* ``scan_<i>``: robots that have just entered SEARCH_FOR_PIECE (for one
+  control step, :data:`SCAN_STAGES` Erlang stages, they hear the beacon of
+  every free piece within radio range: the search ends at once if one is
+  there); ``idle``: robots searching for a piece; ``carrying_<s>``: robots in SEARCH_FOR_ROBOT with
+  load ``s``; ``scan_carrying_<s>_<i>`` (planned strategy): robots that have
+  just entered SEARCH_FOR_ROBOT with load ``s`` and for one step hear every
+  searching robot within radio range (a compatible one there: the pairing
+  begins at once);
 * ``pk_<phase>_<s>_<i>``: a robot in stage ``i`` of pick-up phase
   ``<phase>`` (``al``, ``ap``, ``ro``) of a piece ``s`` (claimed);
   ``pkf_<phase>_<i>``: a robot in a failed pick-up phase (the piece is
@@ -31,7 +37,10 @@ use lower-case prefixes and must not clash with them):
 * ``pr<j>_<phase>_<i>``: a pair of robots bonding by the plan's bond ``j``
   (0-based) in phase ``al`` (ALIGN_WITH_ROBOT), ``wt`` (WAIT), ``ap``
   (APPROACH_ROBOT), or ``f`` (a pairing that fails; both robots return to
-  SEARCH_FOR_ROBOT with their loads);
+  SEARCH_FOR_ROBOT with their loads); ``pr<j>_r``: the two robots of a
+  failed pairing back in SEARCH_FOR_ROBOT near each other: after the
+  PAIRING phase's ``retry_mean_s`` (exponential) they pair again with its
+  ``retry`` probability, else search on;
 * ``sk_<s>_<i>``: a robot in SEPARATE_ROBOTS that keeps product ``s``;
   ``sl_<i>``: a robot in SEPARATE_ROBOTS that detaches (then SEARCH_FOR_PIECE).
 """
@@ -48,9 +57,29 @@ import numpy as np
 from reactions.errors import NetworkError, PlanError
 from reactions.network import ReactionNetwork, make_reaction
 from reactions.plan import AssemblyPlan, Bond, per_bond
-from reactions.rates import robot_part_rate, robot_robot_rate
+from reactions.rates import (
+    hexagon_circumradius,
+    hexagon_cover_fraction,
+    robot_part_rate,
+    robot_robot_rate,
+)
 
 IDLE = "idle"
+SCAN = "scan"
+SCAN_S = 0.032
+"""Mean lifetime (s) of a scan: one control step, in which a robot that has just
+begun to search hears the beacons of the free pieces in range (the radio
+delivers a packet at the receiver's next step)."""
+SCAN_STAGES = 4
+"""Erlang stages of a scan. With ``k`` stages and per-stage catch constant
+``c_k = (1 - q)^(-1/k) - 1`` (times ``k / SCAN_S``), a scan among ``F``
+targets each in range with probability ``q`` catches none with probability
+``(1 + c_k F)^(-k)``: exactly ``1 - q`` for one target, ``(1 - q)^F`` as
+``k`` grows (``k = 4``: 0.34 instead of 0.29 for ``q = 0.22``, ``F = 5``)."""
+ROBOT_WALL_MARGIN = 0.074
+"""Closest approach (m) of a robot's centre to a wall: body radius 0.064 plus the placement gap."""
+PIECE_WALL_MARGIN = 0.045
+"""Closest approach (m) of a piece's centre to a wall: half its diagonal 0.035 plus the gap."""
 CARRY_PREFIX = "carrying_"
 MAX_STAGES = 8
 """Most Erlang stages of a successful phase (cv down to about 0.35 is resolved)."""
@@ -99,6 +128,9 @@ class Phase:
         cv: Coefficient of variation of the successful duration.
         fail_mean_s: Mean duration (s) of a failed visit.
         fail_cv: Its coefficient of variation.
+        retry: Probability that a failed visit is soon followed by a new one
+            (a failed pairing whose two robots still hear each other).
+        retry_mean_s: Mean time (s) from the failure to the new visit.
     """
 
     p_success: float = 1.0
@@ -106,11 +138,15 @@ class Phase:
     cv: float = 1.0
     fail_mean_s: float = 0.0
     fail_cv: float = 1.0
+    retry: float = 0.0
+    retry_mean_s: float = 0.0
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.p_success <= 1.0:
-            raise NetworkError(f"phase p_success={self.p_success!r}; valid: 0 <= p <= 1")
-        for name in ("mean_s", "cv", "fail_mean_s", "fail_cv"):
+        for name in ("p_success", "retry"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 1.0:
+                raise NetworkError(f"phase {name}={v!r}; valid: 0 <= p <= 1")
+        for name in ("mean_s", "cv", "fail_mean_s", "fail_cv", "retry_mean_s"):
             v = getattr(self, name)
             if not math.isfinite(v) or v < 0:
                 raise NetworkError(f"phase {name}={v!r}; valid: a finite number >= 0")
@@ -135,15 +171,36 @@ class Geometry:
         speed: Braitenberg cruising speed (m/s).
         contact_range: Distance (m) between the centres of two carried
             loads at which they touch (stochastic strategy's encounters).
+        search_scan: A robot that begins to search hears at once every free
+            piece already within radio range (``scan``); off: every search
+            is a swept-strip search from scratch.
+        robot_margin: Closest approach (m) of a robot's centre to a wall.
+        piece_margin: Closest approach (m) of a piece's centre to a wall.
     """
 
     radio_range: float = 0.40
     speed: float = 0.23
     contact_range: float = 0.10
+    search_scan: bool = True
+    robot_margin: float = ROBOT_WALL_MARGIN
+    piece_margin: float = PIECE_WALL_MARGIN
 
     def pickup_rate(self, area: float) -> float:
         """Robot-piece encounter constant ``2 R v / A`` (per s per pair)."""
         return robot_part_rate(self.radio_range, self.speed, area)
+
+    def scan_probability(self, area: float) -> float:
+        """Probability that a given free piece is within radio range of a robot
+        at a uniformly random spot of the hexagonal arena of ``area`` m^2 (the
+        walls clip the radio disc: below ``pi R^2 / A``)."""
+        return hexagon_cover_fraction(self.radio_range, hexagon_circumradius(area),
+                                      self.robot_margin, self.piece_margin)
+
+    def partner_scan_probability(self, area: float) -> float:
+        """Probability that a given robot is within radio range of another, both at
+        uniformly random spots of the arena (the walls clip the radio disc)."""
+        return hexagon_cover_fraction(self.radio_range, hexagon_circumradius(area),
+                                      self.robot_margin, self.robot_margin)
 
     def pairing_rate(self, area: float) -> float:
         """Robot-robot encounter constant at radio range ``2 R (4 v / pi) / A``."""
@@ -184,6 +241,31 @@ def keeper_of(plan: AssemblyPlan, bond: Bond, keepers: Mapping[str, str] | None 
 def carrying(species: str) -> str:
     """Robot species carrying ``species``."""
     return f"{CARRY_PREFIX}{species}"
+
+
+def scanning(species: str) -> str:
+    """Stem of the robot species that have just begun to search for a partner for ``species``."""
+    return f"scan_{CARRY_PREFIX}{species}"
+
+
+def scan_constant(q: float, stages: int = SCAN_STAGES) -> float:
+    """Per-stage catch constant (per s per target) of a scan whose targets are each
+    within range with probability ``q`` (:data:`SCAN_STAGES`)."""
+    q = min(max(q, 0.0), 1.0 - 1e-9)
+    return stages * ((1.0 - q) ** (-1.0 / stages) - 1.0) / SCAN_S
+
+
+def _scan_chain(bld: _Builder, stem: str, load: Mapping[str, int], state: str,
+                after: str) -> list[str]:
+    """The :data:`SCAN_STAGES` stages ``stem_1 ...`` of a scan, the last leading to ``after``."""
+    if stem in bld.chains:
+        return bld.chains[stem]
+    names = [bld.add(f"{stem}_{i}", load, state) for i in range(1, SCAN_STAGES + 1)]
+    bld.chains[stem] = names
+    rate = SCAN_STAGES / SCAN_S
+    for a, b in itertools.pairwise([*names, after]):
+        bld.react([a], [b], rate, f"{stem}_stage")
+    return names
 
 
 @dataclass
@@ -327,7 +409,8 @@ def phase_network(
     Args:
         plan: The assembly plan.
         params: Phase parameters and encounter geometry.
-        robots: Number of robots (all in SEARCH_FOR_PIECE at t = 0).
+        robots: Number of robots (all beginning SEARCH_FOR_PIECE at t = 0: in
+            ``scan``, or ``idle`` without ``geometry.search_scan``).
         counts: Base piece counts (all free at t = 0).
         area: Arena floor area (m^2); encounter constants scale with 1 / area.
         strategy: ``"planned"`` (robots pair by the plan) or ``"stochastic"``
@@ -353,26 +436,42 @@ def phase_network(
     for s in plan.species:
         bld.add(s, {s: 1}, None)
     bld.add(IDLE, {}, "SEARCH_FOR_PIECE")
+    geo = params.geometry
+    scan = _scan_chain(bld, SCAN, {}, "SEARCH_FOR_PIECE", IDLE) if geo.search_scan else []
+    start = scan[0] if scan else IDLE
     nonfinal = [s for s in plan.species if s not in plan.finals]
     for s in nonfinal:
         bld.add(carrying(s), {s: 1}, "SEARCH_FOR_ROBOT")
-    geo = params.geometry
     k_pick = geo.pickup_rate(area)
+    if scan:  # each free piece is in range with probability q (no catch: about (1 - q)^F)
+        k_scan = scan_constant(geo.scan_probability(area))
     # Pick-up of every species a robot goes for: base pieces (and, stochastic, dropped parts).
     pickable = nonfinal if stochastic else list(plan.base_species)
+    pair_scan = geo.search_scan and not stochastic
+
+    def begin_search(species: str) -> str:
+        """The species a robot that begins SEARCH_FOR_ROBOT with ``species`` enters."""
+        if not pair_scan:
+            return carrying(species)
+        return _scan_chain(bld, scanning(species), {species: 1}, "SEARCH_FOR_ROBOT",
+                           carrying(species))[0]
+
     for s in pickable:
         seq = [(f"pk_{_CODES[n]}_{s}", f"pkf_{_CODES[n]}", params.phase(n), {s: 1}, n)
                for n in PICKUP_PHASES]
-        enter = _entries(seq, [IDLE], [s], [carrying(s)], bld, f"pickup_{s}")
+        enter = _entries(seq, [start], [s], [begin_search(s)], bld, f"pickup_{s}")
         for products, prob in enter:
             bld.react([IDLE, s], products, k_pick * prob, f"pickup_{s}")
-    leave = _separate_chain(bld, params.phase(SEPARATE_LEAVE), "sl", {}, [IDLE])
+            for stage in scan:
+                bld.react([stage, s], products, k_scan * prob, f"pickup_{s}_in_range")
+    leave = _separate_chain(bld, params.phase(SEPARATE_LEAVE), "sl", {}, [start])
     if stochastic:
         probs = per_bond(plan, bond_probability, "bond_probability")
         detach = per_bond(plan, detachment_rate, "detachment_rate")
         k_touch = geo.contact_rate(area)
     else:
         k_pair = geo.pairing_rate(area)
+    pair_entries: list[tuple[Bond, list[tuple[list[str], float]]]] = []
     for j, bond in enumerate(plan.bonds):
         a, b = bond.reactants
         left = [carrying(a), carrying(b)]
@@ -381,7 +480,7 @@ def phase_network(
             lock = [p, leave, leave]
         else:
             keep = _separate_chain(bld, params.phase(SEPARATE_KEEP), f"sk_{p}", {p: 1},
-                                   [carrying(p)])
+                                   [carrying(p) if stochastic else begin_search(p)])
             lock = [keep, leave]
         if stochastic:
             bld.react(left, lock, k_touch * probs[bond.name], bond.name)
@@ -401,9 +500,20 @@ def phase_network(
         first = [(f"pr{j}_x", f"pr{j}_f", Phase(pairing.p_success, 0.0, 1.0,
                                                  pairing.fail_mean_s, pairing.fail_cv),
                   pair_load, "ALIGN_WITH_ROBOT")]
-        enter = _entries(first + seq, left, [], lock, bld, f"pair_{bond.name}")
+        retried = pairing.retry > 0 and pairing.p_success < 1
+        after_fail = [bld.add(f"pr{j}_r", pair_load, "SEARCH_FOR_ROBOT")] if retried else left
+        enter = _entries(first + seq, after_fail, [], lock, bld, f"pair_{bond.name}")
         for products, prob in enter:
             bld.react(left, products, k_pair * prob, bond.name)
+        if retried:  # back in SEARCH_FOR_ROBOT, near each other: pair again, or search on
+            rate = 1.0 / max(pairing.retry_mean_s, SCAN_S)
+            bld.react(after_fail, left, (1.0 - pairing.retry) * rate, f"{bond.name}_no_retry")
+            for products, prob in enter:
+                bld.react(after_fail, products, pairing.retry * prob * rate,
+                          f"{bond.name}_retry")
+        pair_entries.append((bond, enter))
+    if pair_scan:
+        _partner_scan(bld, pair_entries, geo.partner_scan_probability(area))
     robot_names = [s for s in bld.species if s not in plan.species]
     _check_robot_names(plan, robot_names)
     initial = {s: 0 for s in bld.species}
@@ -411,13 +521,32 @@ def phase_network(
         if s not in plan.base_species:
             raise PlanError(f"unknown base species {s!r}; valid: {list(plan.base_species)}")
         initial[s] = int(n)
-    initial[IDLE] = robots
+    initial[start] = robots
     net = ReactionNetwork(bld.species, bld.reactions, initial)
     finals = set(plan.finals)
     fin = [j for j, r in enumerate(net.reactions)
            if any(s in finals and c > 0 for s, c in r.products)
            and not any(s in finals for s, _ in r.reactants)]
     return PhaseNetwork(net, plan, strategy, bld.load, bld.state, bld.robots, fin)
+
+
+def _partner_scan(bld: _Builder, pair_entries: list[tuple[Bond, list]], q: float) -> None:
+    """A robot that begins SEARCH_FOR_ROBOT pairs at once with a compatible searching
+    robot within radio range (each is there with probability ``q``), else searches on.
+
+    The scan chains ``scan_carrying_s_<i>`` end in ``carrying_s``; for every
+    plan bond ``a + b`` each stage meets each searching partner at
+    :func:`scan_constant` of ``q``, so a robot pairs before its scan ends
+    with probability about ``1 - (1 - q)^C`` (``C`` compatible partners searching).
+    """
+    k_scan = scan_constant(q)
+    for bond, enter in pair_entries:
+        a, b = bond.reactants
+        for me, other in {(a, b), (b, a)}:
+            for stage in bld.chains.get(scanning(me), []):
+                for products, prob in enter:
+                    bld.react([stage, carrying(other)], products, k_scan * prob,
+                              f"{bond.name}_in_range")
 
 
 def _separate_chain(bld: _Builder, ph: Phase, stem: str, load: Mapping[str, int],

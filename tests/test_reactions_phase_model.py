@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pandas as pd
@@ -59,7 +60,7 @@ def test_network_conserves_robots_and_pieces(plan, strategy):
     pn = phase_network(plan, PARAMS, 6, plan.puzzles_worth(2), 2.0, strategy,
                        detachment_rate=0.01)
     _conserved(pn)
-    assert pn.network.initial[pn.network.index["idle"]] == 6
+    assert pn.network.initial[pn.network.index["scan_1"]] == 6  # all begin searching
     assert pn.final_reactions
     times = np.linspace(0, 600, 7)
     from reactions.ode import solve_ode
@@ -101,7 +102,8 @@ def test_claimed_piece_is_not_free_and_mean_duration_is_kept():
     x = solve_ode(net, times, rtol=1e-10, atol=1e-12).counts
     free = x[:, net.index["a"]]
     busy = x[:, [net.index[s] for s in net.species if s.startswith("pk_")]].sum(axis=1)
-    np.testing.assert_allclose(free + busy + x[:, net.index["carrying_a"]], 1.0, atol=1e-8)
+    carried = x[:, [net.index[s] for s in net.species if "carrying_a" in s]].sum(axis=1)
+    np.testing.assert_allclose(free + busy + carried, 1.0, atol=1e-8)
     assert np.trapezoid(busy, times) == pytest.approx(6.0, rel=1e-3)
 
 
@@ -232,3 +234,118 @@ def test_optimiser_accepts_the_phase_model():
     assert "idle" in res.network.species
     with pytest.raises(ReactionsError, match="robots and area"):
         optimize_stochastic(LETTERS, 2, 0.0, 300.0, phase_params=PARAMS)
+
+
+def test_cover_fraction_of_the_radio_disc():
+    import math
+
+    from reactions.rates import hexagon_area, hexagon_cover_fraction
+
+    # a short range hardly touches the walls: pi R^2 / A
+    small = hexagon_cover_fraction(0.05, 1.0)
+    assert small == pytest.approx(math.pi * 0.05**2 / hexagon_area(1.0), rel=0.05)
+    # the report's radio disc in the report's arena is clipped by the walls
+    q = hexagon_cover_fraction(0.4, 0.9, 0.074, 0.045)
+    unclipped = math.pi * 0.16 / hexagon_area(0.9)
+    assert 0.85 * unclipped < q < 0.95 * unclipped
+    # against Monte Carlo: robot and piece uniform in their shrunk hexagons
+    rng = np.random.default_rng(5)
+
+    def uniform(margin, n):
+        pts = rng.uniform(-0.9, 0.9, size=(4 * n, 2))
+        ang = np.deg2rad(30 + 60 * np.arange(6))
+        keep = (pts @ np.c_[np.cos(ang), np.sin(ang)].T).max(1) <= 0.9 * math.sqrt(3) / 2 - margin
+        return pts[keep][:n]
+
+    r, p = uniform(0.074, 40000), uniform(0.045, 40000)
+    mc = float((np.hypot(*(r - p).T) <= 0.4).mean())
+    assert q == pytest.approx(mc, abs=0.006)
+    assert hexagon_cover_fraction(2.0, 0.9) == 1.0
+
+
+def _pickup_probability(geometry, t, pieces=200, area=200.0):
+    from reactions.ode import solve_ode
+
+    plan = make_plan(["a", "b"], ["a + b -> c"])
+    params = PhaseParameters({"ALIGN_WITH_PIECE": Phase(1.0, 1000.0, 1.0)}, geometry)
+    pn = phase_network(plan, params, 1, {"a": pieces, "b": 0}, area)
+    x = solve_ode(pn.network, np.array([0.0, t]), rtol=1e-10, atol=1e-12).counts[-1]
+    return sum(x[pn.network.index[s]] for s in pn.network.species if s.startswith("pk_"))
+
+
+def test_a_search_that_begins_with_a_piece_in_range_ends_at_once():
+    from reactions.phase_network import SCAN_S, SCAN_STAGES, Geometry, scan_constant
+
+    geo = Geometry()
+    q = geo.scan_probability(200.0)
+    # one robot among 200 pieces (the pieces barely deplete): the swept search alone ...
+    swept = _pickup_probability(Geometry(search_scan=False), 0.3)
+    assert swept == pytest.approx(1 - math.exp(-geo.pickup_rate(200.0) * 200 * 0.3), rel=0.01)
+    # ... and with the scan: none of the 200 in range with about (1 - q)^200 first
+    c = scan_constant(q) * SCAN_S / SCAN_STAGES
+    miss = (1 + 200 * c) ** -SCAN_STAGES
+    assert 0.3 < 1 - miss < 0.5 and (1 - q) ** 200 < miss
+    scanned = _pickup_probability(geo, 0.3)
+    assert scanned == pytest.approx(1 - miss + miss * swept, abs=0.01)
+
+
+def test_scan_stages_and_catch_constant():
+    from reactions.phase_network import SCAN_S, SCAN_STAGES, scan_constant
+
+    q = 0.2
+    c = scan_constant(q) * SCAN_S / SCAN_STAGES
+    assert (1 + c) ** -SCAN_STAGES == pytest.approx(1 - q)  # one target: exact
+    five = (1 + 5 * c) ** -SCAN_STAGES
+    assert (1 - q) ** 5 < five < 1 / (1 + 5 * -math.log1p(-q))  # between the limits
+    pn = phase_network(report_plan(), PARAMS, 4, report_plan().puzzles_worth(1), 2.0)
+    names = pn.network.species
+    assert [s for s in names if s.startswith("scan_") and not s.startswith("scan_c")] == [
+        f"scan_{i}" for i in range(1, SCAN_STAGES + 1)]
+    assert f"scan_carrying_5_{SCAN_STAGES}" in names  # a keeper of 5 scans for a 6
+    stoch = phase_network(report_plan(), PARAMS, 4, report_plan().puzzles_worth(1), 2.0,
+                          "stochastic")
+    assert not any(s.startswith("scan_carrying") for s in stoch.network.species)
+
+
+def test_without_the_scan_the_network_is_the_swept_one():
+    from reactions.phase_network import Geometry
+
+    params = PhaseParameters(PARAMS.phases, Geometry(search_scan=False))
+    pn = phase_network(report_plan(), params, 6, report_plan().puzzles_worth(2), 2.0)
+    assert pn.network.initial[pn.network.index["idle"]] == 6
+    assert not any(s.startswith("scan") for s in pn.network.species)
+
+
+def _failed_pairing_run(retry_after: float) -> pd.DataFrame:
+    """Two robots fail a pairing (10 s), search again, then pair after ``retry_after`` s."""
+    rows = []
+    for robot in (0, 1):
+        t = 1.0
+        for a, b, d in [("SEARCH_FOR_PIECE", "ALIGN_WITH_PIECE", 1.0),
+                        ("ALIGN_WITH_PIECE", "APPROACH_PIECE", 4.0),
+                        ("APPROACH_PIECE", "ROTATE_PIECE", 1.0),
+                        ("ROTATE_PIECE", "SEARCH_FOR_ROBOT", 3.0),
+                        ("SEARCH_FOR_ROBOT", "ALIGN_WITH_ROBOT", 10.0),
+                        ("ALIGN_WITH_ROBOT", "SEARCH_FOR_ROBOT", retry_after),
+                        ("SEARCH_FOR_ROBOT", "ALIGN_WITH_ROBOT", 30.0)]:
+            rows.append((t, "robot_state", robot, a, b))
+            t += d
+    return _events(rows)
+
+
+def test_calibration_measures_the_retry_of_failed_pairings():
+    runs = [_failed_pairing_run(0.5), _failed_pairing_run(2.5), _failed_pairing_run(60.0)]
+    est = estimate_phases([run_samples(robot_visits(r)) for r in runs], bootstrap=50)
+    pairing = est["PAIRING"]
+    assert pairing.n_fail == 6 and pairing.value["fail_mean_s"] == pytest.approx(10.0)
+    assert pairing.value["retry"] == pytest.approx(4 / 6)  # the 60 s search is no retry
+    assert pairing.value["retry_mean_s"] == pytest.approx(1.5)
+    ph = pairing.phase()
+    assert ph.retry == pytest.approx(4 / 6) and ph.retry_mean_s == pytest.approx(1.5)
+    pn = phase_network(report_plan(), PhaseParameters({**PARAMS.phases, "PAIRING": Phase(
+        0.7, 0.0, 1.0, 17.0, 1.0, 0.9, 2.0)}), 4, report_plan().puzzles_worth(1), 2.0)
+    out = [r for r in pn.network.reactions if r.reactants == (("pr0_r", 1),)]
+    again = sum(r.rate for r in out if any(s.startswith("pr0_") for s, _ in r.products))
+    assert again / sum(r.rate for r in out) == pytest.approx(0.9)
+    assert sum(r.rate for r in out) == pytest.approx(1 / 2.0)
+    _conserved(pn)
