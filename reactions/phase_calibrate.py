@@ -324,3 +324,110 @@ def _sweep_pieces(setting: Mapping, plan) -> dict[str, int]:
     if isinstance(setting.get("pieces"), Mapping):
         return {str(k): int(v) for k, v in setting["pieces"].items()}
     return plan.puzzles_worth(int(setting.get("puzzles", 1)))
+
+
+# ------------------------------------------------------------- the search for a piece
+IMMEDIATE_S = 0.1
+"""A search for a piece that ends within this time found a piece already in range."""
+
+
+def _free_timeline(events: pd.DataFrame, pieces: int) -> tuple[np.ndarray, np.ndarray]:
+    """Times at which the number of FREE pieces changes, and the number from then on."""
+    ps = events[events["kind"] == "piece_state"].sort_values("time_s", kind="stable")
+    times, counts, free = [0.0], [pieces], pieces
+    for t, a, b in zip(ps["time_s"].to_numpy(float), ps["from_state"], ps["to_state"],
+                       strict=True):
+        change = int(b == "FREE") - int(a == "FREE")
+        if change:
+            free += change
+            times.append(float(t))
+            counts.append(free)
+    return np.asarray(times), np.asarray(counts, float)
+
+
+def piece_searches(events: pd.DataFrame, pieces: int, t_end: float) -> pd.DataFrame:
+    """Every SEARCH_FOR_PIECE visit of one run with the free pieces it saw.
+
+    Returns:
+        Columns ``came`` (the state before; ``START`` at t = 0), ``duration_s``,
+        ``free_at_start``, ``exposure`` (free piece-seconds during the visit),
+        ``found`` (it ended in ALIGN_WITH_PIECE).
+    """
+    times, counts = _free_timeline(events, pieces)
+
+    def free_at(t: float) -> float:
+        return float(counts[np.searchsorted(times, t, side="right") - 1])
+
+    def exposure(a: float, b: float) -> float:
+        cut = np.concatenate([[a], times[(times > a) & (times < b)], [b]])
+        level = counts[np.searchsorted(times, cut[:-1], side="right") - 1]
+        return float((np.diff(cut) * level).sum())
+
+    rows = []
+    rs = events[events["kind"] == "robot_state"]
+    for _robot, g in rs.groupby("robot", sort=True):
+        g = g.sort_values("time_s", kind="stable")
+        t0, came = 0.0, "START"
+        searching = True
+        for t, a, b in zip(g["time_s"].to_numpy(float), g["from_state"], g["to_state"],
+                           strict=True):
+            if a == SEARCH_PIECE and searching:
+                rows.append((came, t - t0, free_at(t0 + 1e-9), exposure(t0, t),
+                             b == "ALIGN_WITH_PIECE"))
+                searching = False
+            if b == SEARCH_PIECE:
+                t0, came, searching = float(t), str(a), True
+        if searching and t_end > t0:
+            rows.append((came, t_end - t0, free_at(t0 + 1e-9), exposure(t0, t_end), False))
+    return pd.DataFrame(rows, columns=["came", "duration_s", "free_at_start", "exposure",
+                                       "found"])
+
+
+@dataclass
+class SearchCheck:
+    """The search for a piece in event logs against the geometric search.
+
+    Attributes:
+        searches: SEARCH_FOR_PIECE visits.
+        immediate: Those that ended within :data:`IMMEDIATE_S` (a piece was in range).
+        immediate_expected: The geometric expectation ``sum 1 - (1 - q)^F``
+            over visits (``q`` the cover fraction, ``F`` free pieces at the start).
+        immediate_ci95: Poisson-binomial 95% interval of the expectation (normal).
+        swept_found: Pick-ups after longer searches.
+        swept_exposure: Free piece-seconds of those searches.
+        swept_rate: ``swept_found / swept_exposure`` (per s per pair).
+        swept_rate_ci95: Its 95% interval (normal approximation to the Poisson count).
+        geometric_rate: ``2 R v / A``.
+    """
+
+    searches: int
+    immediate: int
+    immediate_expected: float
+    immediate_ci95: tuple[float, float]
+    swept_found: int
+    swept_exposure: float
+    swept_rate: float
+    swept_rate_ci95: tuple[float, float]
+    geometric_rate: float
+
+
+def piece_search_check(visits: pd.DataFrame, cover: float, geometric_rate: float) -> SearchCheck:
+    """Compare measured searches (:func:`piece_searches`, one arena) with the geometric search.
+
+    Args:
+        visits: Search visits of runs in one arena.
+        cover: Probability that a given free piece is in radio range of a robot.
+        geometric_rate: The swept-strip constant ``2 R v / A`` of that arena.
+    """
+    if visits.empty:
+        raise ReactionsError("no SEARCH_FOR_PIECE visits in the event logs")
+    quick = visits["duration_s"] < IMMEDIATE_S
+    p = 1.0 - (1.0 - cover) ** visits["free_at_start"].to_numpy(float)
+    expected, sd = float(p.sum()), float(np.sqrt((p * (1 - p)).sum()))
+    slow = visits[~quick]
+    found, exposure = int(slow["found"].sum()), float(slow["exposure"].sum())
+    rate = found / exposure if exposure > 0 else math.nan
+    half = 1.96 * math.sqrt(found) / exposure if exposure > 0 else math.nan
+    return SearchCheck(len(visits), int(quick.sum()), expected,
+                       (expected - 1.96 * sd, expected + 1.96 * sd), found, exposure, rate,
+                       (rate - half, rate + half), geometric_rate)

@@ -33,6 +33,8 @@ from reactions.phase_calibrate import (
     STATS,
     PhaseEstimate,
     estimate_phases,
+    piece_search_check,
+    piece_searches,
     read_runs,
     robot_visits,
     run_samples,
@@ -96,6 +98,8 @@ class PhaseModel:
         estimates: Per phase, its :class:`PhaseEstimate` (empty for the nominal variant).
         calibrated_on: Provenance: sources, runs, populations, bootstrap, seed, kind.
         stochastic: ``bond_probability`` and ``detachment_rate`` for the stochastic strategy.
+        search_check: Per training arena, the measured search for a piece against
+            the geometric one (:func:`search_check`); a record, not a parameter.
     """
 
     plan: AssemblyPlan
@@ -105,6 +109,7 @@ class PhaseModel:
     calibrated_on: dict = field(default_factory=dict)
     stochastic: dict = field(default_factory=lambda: {"bond_probability": 0.5,
                                                        "detachment_rate": 3.125e-4})
+    search_check: list[dict] = field(default_factory=list)
 
 
 def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
@@ -138,7 +143,29 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
     info = {"kind": "events", "sources": [str(p) for p in paths], "runs": len(runs),
             "populations": [{"robots": a, "pieces": b, "arena_radius": c} for a, b, c in pops],
             "bootstrap": bootstrap, "seed": seed}
-    return PhaseModel(plan, strategies[0], params, estimates, info)
+    return PhaseModel(plan, strategies[0], params, estimates, info,
+                      search_check=search_check(runs, params.geometry))
+
+
+SEARCH_CHECK_KEYS = ("arena_radius", "searches", "immediate", "immediate_expected",
+                     "immediate_ci95", "swept_found", "swept_exposure", "swept_rate",
+                     "swept_rate_ci95", "geometric_rate")
+
+
+def search_check(runs, geometry: Geometry) -> list[dict]:
+    """Per arena of ``runs``: searches that ended at once against ``1 - (1 - q)^F``,
+    and the swept-search constant against ``2 R v / A`` (:mod:`reactions.phase_calibrate`)."""
+    out = []
+    for radius in sorted({round(r.arena_radius, 6) for r in runs}):
+        group = [r for r in runs if round(r.arena_radius, 6) == radius]
+        visits = pd.concat([piece_searches(r.events, sum(r.pieces.values()),
+                                           float(r.events["time_s"].max())) for r in group])
+        area = hexagon_area(radius)
+        check = piece_search_check(visits, geometry.scan_probability(area),
+                                   geometry.pickup_rate(area))
+        out.append({"arena_radius": radius, **{k: getattr(check, k)
+                                                for k in SEARCH_CHECK_KEYS[1:]}})
+    return out
 
 
 def _spin_time() -> tuple[float, float]:
@@ -199,6 +226,12 @@ def _fmt(value) -> str:
     raise ReactionsError(f"cannot write {value!r} to a model file")
 
 
+def _plain(value):
+    if isinstance(value, tuple | list):
+        return [float(v) for v in value]
+    return value if isinstance(value, int) and not isinstance(value, bool) else float(value)
+
+
 def model_to_toml(model: PhaseModel) -> str:
     """The model file's text (see ``docs/phase_network.md``)."""
     info = model.calibrated_on
@@ -230,6 +263,9 @@ def model_to_toml(model: PhaseModel) -> str:
         else:
             value_text = _fmt(float(value))
         lines.append(f"{key} = {value_text}")
+    for check in model.search_check:
+        lines += ["", "[[search_check]]"]
+        lines += [f"{k} = {_fmt(_plain(check[k]))}" for k in SEARCH_CHECK_KEYS]
     for name in ALL_PHASES:
         ph = model.params.phase(name)
         lines += ["", f"[phases.{name}]"]
@@ -301,8 +337,9 @@ def load_model(path: str | Path) -> PhaseModel:
                   for k in STATS}
             estimates[name] = PhaseEstimate(int(t["n_success"]), int(t["n_fail"]), vals, ci)
     stoch = dict(data.get("stochastic", {}))
+    checks = [dict(c) for c in data.get("search_check", [])]
     return PhaseModel(plan, strategy, PhaseParameters(phases, geo), estimates,
-                      dict(data.get("calibrated_on", {})), stoch)
+                      dict(data.get("calibrated_on", {})), stoch, checks)
 
 
 # ------------------------------------------------------------------------ predicting

@@ -349,3 +349,27 @@ def test_calibration_measures_the_retry_of_failed_pairings():
     assert again / sum(r.rate for r in out) == pytest.approx(0.9)
     assert sum(r.rate for r in out) == pytest.approx(1 / 2.0)
     _conserved(pn)
+
+
+def test_piece_searches_and_the_search_check():
+    from reactions.phase_calibrate import piece_search_check, piece_searches
+
+    cols = ["time_s", "kind", "robot", "piece", "from_state", "to_state"]
+    ev = pd.DataFrame([
+        (0.064, "robot_state", 0, None, "SEARCH_FOR_PIECE", "ALIGN_WITH_PIECE"),  # at once
+        (0.096, "piece_state", None, 0, "FREE", "CLAIMED"),
+        (10.0, "robot_state", 1, None, "SEARCH_FOR_PIECE", "ALIGN_WITH_PIECE"),  # swept
+        (10.032, "piece_state", None, 1, "FREE", "CLAIMED"),
+        (20.0, "robot_state", 0, None, "ALIGN_WITH_PIECE", "SEARCH_FOR_PIECE"),
+        (20.0, "piece_state", None, 0, "CLAIMED", "FREE"),
+    ], columns=cols)
+    v = piece_searches(ev, pieces=3, t_end=30.0)
+    assert list(v["came"]) == ["START", "ALIGN_WITH_PIECE", "START"]
+    assert list(v["found"]) == [True, False, True]
+    # robot 1 saw 3 free pieces for 0.096 s, then 2 until 10 s; robot 0 searched 20-30 s
+    # with piece 0 free again: 2 free pieces
+    assert v["exposure"].tolist() == pytest.approx([0.064 * 3, 10 * 2.0, 3 * 0.096 + 2 * 9.904])
+    check = piece_search_check(v, cover=0.5, geometric_rate=0.1)
+    assert check.immediate == 1 and check.immediate_expected == pytest.approx(0.875 + 0.75 + 0.875)
+    assert check.swept_found == 1
+    assert check.swept_rate == pytest.approx(1 / (20.0 + 0.288 + 19.808))
