@@ -246,7 +246,8 @@ def _plot(sim: SimPopulation, curves: dict, path: Path) -> None:
 
 def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, float | None]],
              out_dir: str | Path, t_end: float, trajectories: int = SSA_TRAJECTORIES,
-             bootstrap: int = BOOTSTRAP, seed: int = 0) -> pd.DataFrame:
+             bootstrap: int = BOOTSTRAP, seed: int = 0, models: Sequence[str] = MODELS,
+             methods: Sequence[str] = METHODS) -> pd.DataFrame:
     """Calibrate on ``train``, predict every test population, write merit.csv and curves.csv."""
     from reactions.phase_model import calibrate, nominal_model, save_model
     from reactions.plan import report_plan
@@ -262,8 +263,8 @@ def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, fl
     for i, (tables, robots, puzzles, radius) in enumerate(tests):
         sim = sim_population(tables, plan, robots, puzzles, radius, t_end)
         ssa_curves = {}
-        for model_name in MODELS:
-            for method in METHODS:
+        for model_name in models:
+            for method in methods:
                 mean, sd, comp = predict_population(model_name, method, models, plan, sim,
                                                     seed + 1000 + i, trajectories)
                 row = merit_with_intervals(sim, mean, sd, comp if method == "ssa" else None,
