@@ -246,9 +246,12 @@ def _plot(sim: SimPopulation, curves: dict, path: Path) -> None:
 
 def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, float | None]],
              out_dir: str | Path, t_end: float, trajectories: int = SSA_TRAJECTORIES,
-             bootstrap: int = BOOTSTRAP, seed: int = 0, models: Sequence[str] = MODELS,
+             bootstrap: int = BOOTSTRAP, seed: int = 0, model_names: Sequence[str] = MODELS,
              methods: Sequence[str] = METHODS) -> pd.DataFrame:
-    """Calibrate on ``train``, predict every test population, write merit.csv and curves.csv."""
+    """Calibrate on ``train``, predict every test population, write merit.csv and curves.csv.
+
+    ``model_names`` and ``methods`` choose among :data:`MODELS` and :data:`METHODS`.
+    """
     from reactions.phase_model import calibrate, nominal_model, save_model
     from reactions.plan import report_plan
 
@@ -263,7 +266,7 @@ def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, fl
     for i, (tables, robots, puzzles, radius) in enumerate(tests):
         sim = sim_population(tables, plan, robots, puzzles, radius, t_end)
         ssa_curves = {}
-        for model_name in models:
+        for model_name in model_names:
             for method in methods:
                 mean, sd, comp = predict_population(model_name, method, models, plan, sim,
                                                     seed + 1000 + i, trajectories)
