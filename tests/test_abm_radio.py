@@ -1,5 +1,6 @@
 """Radio medium: range, next-step delivery, order, self, budget, neighbour search."""
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -219,13 +220,46 @@ def test_message_bound_covers_the_largest_report_messages():
     assert message_bytes(biggest) <= bound <= BYTES_PER_STEP
 
 
-def test_fast_maker_builds_equal_frozen_objects():
+def test_frozen_builder_builds_equal_frozen_objects():
     """The cheaper builder gives objects equal to the class's own (type, fields, hash)."""
-    from abm.controllers.io import Received
-    from abm.engine.radio import _fast_maker
+    from abm.controllers.io import PieceSensors, Received
+    from abm.engine.bodies import RobotSensorsWithAvoidance
+    from abm.engine.tuning import frozen_builder
 
-    build = _fast_maker(Received)
+    build = frozen_builder(Received)
     got, ref = build("m", (0.0, 0.0, -1.0), 0.25), Received("m", (0.0, 0.0, -1.0), 0.25)
     assert type(got) is Received and got == ref and hash(got) == hash(ref)
     assert repr(got) == repr(ref)
-    assert _fast_maker(tuple) is tuple
+    ir = np.arange(9.0)
+    fields = (3, ir, True, 0.5, (ref,), (1.0, 2.0), False, (0.1, 0.2))
+    robot = frozen_builder(RobotSensorsWithAvoidance)(*fields)
+    assert robot == RobotSensorsWithAvoidance(*fields) and robot.ir is ir
+    piece = frozen_builder(PieceSensors)(7, False, True, ())
+    assert piece == PieceSensors(7, False, True, ())
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        piece.step = 8
+    assert frozen_builder(tuple) is tuple
+
+
+def test_frozen_builder_refuses_what_it_cannot_copy():
+    """Classes with their own __init__ work, __post_init__ or unfrozen keep their constructor."""
+    from abm.engine.tuning import frozen_builder
+
+    @dataclasses.dataclass
+    class Loose:
+        a: int
+
+    @dataclasses.dataclass(frozen=True)
+    class Checked:
+        a: int
+
+        def __post_init__(self):
+            pass
+
+    @dataclasses.dataclass(frozen=True)
+    class Hidden:
+        a: int
+        b: int = dataclasses.field(default=0, init=False)
+
+    for cls in (Loose, Checked, Hidden):
+        assert frozen_builder(cls) is cls

@@ -29,6 +29,7 @@ import numpy as np
 from abm.controllers.braitenberg import braitenberg_speeds
 from abm.controllers.io import PieceCommand, PieceSensors, Received, RobotCommand, RobotSensors
 from abm.controllers.states import CONTROL_STEP_S, STALL_FRACTION, STALL_MIN_SPEED
+from abm.engine.tuning import frozen_builder
 from physics.magnets import ConnectorRule
 from physics.puzzle import FACE_AXES
 from physics.radio_geometry import report_directions
@@ -51,6 +52,9 @@ class RobotSensorsWithAvoidance(RobotSensors):
     braitenberg: tuple[float, float] | None = None
 
 
+
+_build_robot_sensors = frozen_builder(RobotSensorsWithAvoidance)
+_build_piece_sensors = frozen_builder(PieceSensors)
 
 FACE_ANGLE = {f: math.atan2(a[1], a[0]) for f, a in FACE_AXES.items()}
 """Angle of each face's outward axis in the piece frame (rad)."""
@@ -160,13 +164,12 @@ class BodyInterface:
             xy = [tuple(p) for p in self._origin[:n].tolist()]
         else:  # the dataclass defaults: no stall, no odometry
             stalled, xy = [False] * n, [None] * n
+        build = _build_robot_sensors
         return [
-            RobotSensorsWithAvoidance(
-                step, ir[r], r in held, angles[r], get(r, empty), tuple(wheels[r]),
-                stalled[r], xy[r],
-            )
+            build(step, ir[r], r in held, angles[r], get(r, empty), tuple(wheels[r]),
+                  stalled[r], xy[r])
             for r in range(n)
-        ]
+        ]  # fmt: skip
 
     def stalled(self) -> np.ndarray:
         """Which robots stalled in the last step, shape ``(R,)`` of bool.
@@ -205,7 +208,7 @@ class BodyInterface:
     ) -> PieceSensors:
         """Sensors of one awake piece."""
         side = self.world.side_locked(piece) if self._outward[piece] is not None else False
-        return PieceSensors(step, top_locked, side, inbox)
+        return _build_piece_sensors(step, top_locked, side, inbox)
 
     # -- commands ----------------------------------------------------------
     def apply_robots(self, commands: Sequence[RobotCommand]) -> None:

@@ -36,6 +36,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from abm.controllers.states import CONTROL_STEP_S
+from abm.engine.tuning import frozen_builder
 from abm.errors import AbmError
 
 RADIO_RANGE_M = 0.40
@@ -159,7 +160,7 @@ class RadioMedium:
         self.faults = faults or RadioFaults()
         self.radius = float(radius)
         self.budget = int(budget)
-        self.make_received = _fast_maker(make_received or Delivery)
+        self.make_received = frozen_builder(make_received or Delivery)
         self._ids: list[int] = []
         self._msgs: list[object] = []
         self._backlog: list[tuple[int, object]] = []
@@ -420,41 +421,6 @@ def _direction(c: float, s: float, dx: float, dy: float) -> tuple[float, float, 
     if norm > 0:
         return (-left / norm, 0.0, -ahead / norm)
     return (0.0, 0.0, 0.0)
-
-
-def _fast_maker(make: Callable) -> Callable:
-    """A cheaper builder for a frozen dataclass of ``(message, direction, distance)``.
-
-    A frozen dataclass's ``__init__`` sets each field through
-    ``object.__setattr__`` (about 0.6 us an object; thousands of deliveries a
-    step at 1000 robots). For such a class with exactly those three fields,
-    no ``__post_init__``, no ``__slots__`` and the generated ``__init__``, the
-    instance's ``__dict__`` is filled directly: an equal object (same fields,
-    type, equality, hash and repr). Anything else is returned unchanged.
-    """
-    if not (isinstance(make, type) and dataclasses.is_dataclass(make)):
-        return make
-    params = make.__dataclass_params__
-    names = [f.name for f in dataclasses.fields(make)]
-    if (
-        names != ["message", "direction", "distance"]
-        or not params.frozen
-        or hasattr(make, "__post_init__")
-        or "__slots__" in make.__dict__
-        or getattr(getattr(make.__init__, "__code__", None), "co_filename", "") != "<string>"
-    ):
-        return make
-    new = object.__new__
-
-    def build(message, direction, distance):
-        obj = new(make)
-        d = obj.__dict__
-        d["message"] = message
-        d["direction"] = direction
-        d["distance"] = distance
-        return obj
-
-    return build
 
 
 def _first(item: tuple) -> int:

@@ -1,9 +1,13 @@
-"""Run-time helpers of the simulation: garbage-collection tuning, packet-size bound."""
+"""Run-time helpers of the simulation: garbage-collection tuning, packet-size bound,
+cheap constructors for the value objects the step loop builds."""
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import gc
+import keyword
+from collections.abc import Callable
 
 GC_GEN0_THRESHOLD = 100_000
 """Allocations between young-generation collections during a run (CPython default 700)."""
@@ -43,3 +47,40 @@ def message_bound(plan) -> int:
     """
     longest = max(len(s.encode()) for s in (*plan.species, "0"))
     return 6 + 12 + 4 + 3 * (1 + longest) + 4 + 64  # slack: an uncoded state name
+
+
+def frozen_builder(cls: type) -> Callable:
+    """A cheaper positional constructor for a plain frozen dataclass.
+
+    A frozen dataclass's generated ``__init__`` sets each field through
+    ``object.__setattr__`` (about a microsecond for a handful of fields); the
+    step loop builds thousands of them (sensors every robot and step, packets
+    as received). For a frozen dataclass with the generated ``__init__``, no
+    ``__post_init__``, no ``__slots__``, no ``InitVar`` and every field in
+    ``__init__``, the builder fills the instance's ``__dict__`` directly and
+    gives an equal object (same fields, type, equality, hash and repr). It
+    takes every field positionally, defaults included; anything else is
+    returned unchanged (its own constructor).
+    """
+    if not (isinstance(cls, type) and dataclasses.is_dataclass(cls)):
+        return cls
+    fields = dataclasses.fields(cls)
+    if (
+        not cls.__dataclass_params__.frozen
+        or hasattr(cls, "__post_init__")
+        or "__slots__" in cls.__dict__
+        or not all(f.init for f in fields)
+        or getattr(getattr(cls.__init__, "__code__", None), "co_filename", "") != "<string>"
+    ):
+        return cls
+    names = [f.name for f in fields]
+    if not all(n.isidentifier() and not keyword.iskeyword(n) for n in names):
+        return cls
+    args = ", ".join(names)
+    body = "".join(f"    d[{n!r}] = {n}\n" for n in names)
+    src = f"def build({args}):\n    obj = new(cls)\n    d = obj.__dict__\n{body}    return obj\n"
+    scope: dict = {"new": object.__new__, "cls": cls}
+    exec(src, scope)  # the same code generation dataclasses itself uses
+    build = scope["build"]
+    build.__doc__ = f"Build a {cls.__name__} from its fields, positionally ({args})."
+    return build
