@@ -23,8 +23,12 @@ world and bare the fastest block's mean (as ``bench physics`` does).
 ``rtf_wall`` is the full simulation's wall-clock real-time factor, for
 reference. The full run does not stop when the puzzle is complete.
 ``ratio`` is full over bare; ``us_per_robot_step`` the full cost per robot
-and step; ``peak_rss_mb`` the process's peak resident memory after the row
-(``ru_maxrss``: Bullet's C++ allocations included). A benchmark, not a test.
+and step, ``abm_us_per_robot_step`` the Python layer's (full minus physics),
+``physics_share`` the physics backend's share of the full step;
+``abm_cost_vs_n1000`` the Python layer's cost per robot-step over the N=1000
+row's (1.0 is linear scaling); ``peak_rss_mb`` the process's peak resident
+memory after the row (``ru_maxrss``: Bullet's C++ allocations included). A
+benchmark, not a test.
 """
 
 from __future__ import annotations
@@ -64,7 +68,9 @@ def steps_for(n_robots: int) -> int:
         return 1000
     if n_robots <= 100:
         return 300
-    return 150
+    if n_robots <= 1000:
+        return 150
+    return 50
 
 
 def _peak_mb() -> float:
@@ -186,6 +192,8 @@ def measure(
         "bare_rtf": round(step_ms / bare_ms, 2),
         "rtf_wall": round(done * step_ms / 1e3 / wall_full, 2),
         "us_per_robot_step": round(1e3 * full_ms / scenario.robots, 2),
+        "abm_us_per_robot_step": round(1e3 * (full_ms - phys_ms) / scenario.robots, 2),
+        "physics_share": round(phys_ms / full_ms, 3),
         "piece_steps_per_step": round(pieces_stepped / (done + warmup), 1),
         "peak_rss_mb": round(_peak_mb(), 1),
     }
@@ -200,7 +208,27 @@ def run(sizes: list[int] | tuple[int, ...] | None = None) -> list[dict]:
         rows.append({"scenario": f"N={n}", **row})
     if STRATEGY_COST_N in (sizes or DEFAULT_SIZES):
         rows += strategy_cost_rows()
+    add_scaling(rows)
     return rows
+
+
+SCALING_REFERENCE = "N=1000"
+"""The row every other row's Python-layer cost per robot-step is compared with."""
+
+
+def add_scaling(rows: list[dict]) -> None:
+    """Give each row ``abm_cost_vs_n1000``: its ``abm_us_per_robot_step`` over N=1000's.
+
+    Linear cost in the population reads 1.0 (the target at N=10,000: at
+    most 1.5). Nothing is added when the run has no N=1000 row.
+    """
+    ref = next((r for r in rows if r["scenario"] == SCALING_REFERENCE), None)
+    if ref is None or ref["abm_us_per_robot_step"] <= 0:
+        return
+    for r in rows:
+        r["abm_cost_vs_n1000"] = round(
+            r["abm_us_per_robot_step"] / ref["abm_us_per_robot_step"], 3
+        )
 
 
 STRATEGY_COST_N = 100
@@ -249,13 +277,14 @@ def main(as_json: bool = False, sizes: list[int] | None = None) -> list[dict]:
     print(
         f"{'scenario':>8} {'robots':>6} {'pieces':>6} {'ms/step':>8} {'physics':>8} "
         f"{'abm':>8} {'bare ms':>8} {'ratio':>6} {'RTF':>7} {'bare RTF':>8} "
-        f"{'us/robot-step':>13} {'peak MB':>8}"
+        f"{'us/robot-step':>13} {'abm us/r-s':>10} {'peak MB':>8}"
     )
     for r in rows:
         print(
             f"{r['scenario']:>8} {r['n']:>6} {r['pieces']:>6} {r['ms_per_step']:>8.3f} "
             f"{r['physics_ms_per_step']:>8.3f} {r['abm_ms_per_step']:>8.3f} "
             f"{r['bare_ms_per_step']:>8.3f} {r['ratio']:>6.2f} {r['rtf']:>6.1f}x "
-            f"{r['bare_rtf']:>7.1f}x {r['us_per_robot_step']:>13.1f} {r['peak_rss_mb']:>8.0f}"
+            f"{r['bare_rtf']:>7.1f}x {r['us_per_robot_step']:>13.1f} "
+            f"{r['abm_us_per_robot_step']:>10.1f} {r['peak_rss_mb']:>8.0f}"
         )
     return rows
