@@ -263,3 +263,41 @@ def test_frozen_builder_refuses_what_it_cannot_copy():
 
     for cls in (Loose, Checked, Hidden):
         assert frozen_builder(cls) is cls
+
+
+@pytest.mark.parametrize("small", [False, True])
+def test_pieces_get_robot_packets_only_with_the_same_draws(small):
+    """robot_only_from=R: packets between two agents >= R are not handed over; the
+    loss and noise draws (and so every other delivery) are those of the unfiltered run."""
+    from physics.radio_geometry import report_directions
+
+    rng = np.random.default_rng(4)
+    pos = rng.uniform(-0.3, 0.3, (10, 2))
+    fwd = rng.uniform(-3, 3, 10)
+    faults = RadioFaults(packet_loss=0.2, direction_noise=0.05)
+
+    def batch(rids, pts):
+        return report_directions(pos[rids], fwd[rids], pts)
+
+    def frame(rid):
+        return float(np.cos(fwd[rid])), float(np.sin(fwd[rid]))
+
+    def run(**kw):
+        radio = RadioMedium(np.random.default_rng(5), faults, **kw)
+        for s in (0, 1, 4, 6, 8):  # robots 0..3, pieces 4..9
+            radio.send(s, Msg(s))
+        radio.set_beacon(9, Msg(9))
+        extra = {"frames": frame} if small else {}
+        box = radio.route(pos, list(range(10)), directions=batch, **extra)
+        return radio, {k: [(m.message.sender, m.direction) for m in v] for k, v in box.items()}
+
+    full_radio, full = run()
+    deaf_radio, deaf = run(robot_only_from=4)
+    expected = {
+        k: [x for x in v if k < 4 or x[0] < 4] for k, v in full.items()
+    }
+    expected = {k: v for k, v in expected.items() if v}
+    assert deaf == expected
+    assert any(k >= 4 and any(x[0] >= 4 for x in v) for k, v in full.items())  # some were cut
+    assert deaf_radio.lost == full_radio.lost
+    assert deaf_radio.rng.random() == full_radio.rng.random()  # same draws consumed

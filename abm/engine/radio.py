@@ -143,6 +143,11 @@ class RadioMedium:
         max_packet_bytes: A bound the caller guarantees on every packet's
             size; when it is within the budget, a step where every sender
             emits one packet skips sizing them.
+        robot_only_from: Agents with an id at or above this (the pieces)
+            read robots' packets only, so packets between two of them are
+            not handed over (the draws of loss and noise are made for them
+            all the same, so the run is unchanged). None: everyone gets
+            everything in range.
     """
 
     def __init__(
@@ -154,8 +159,10 @@ class RadioMedium:
         budget: int = BYTES_PER_STEP,
         make_received: Callable | None = None,
         max_packet_bytes: int | None = None,
+        robot_only_from: int | None = None,
     ) -> None:
         self.rng = rng
+        self.robot_only_from = robot_only_from
         self.max_packet_bytes = max_packet_bytes
         self.faults = faults or RadioFaults()
         self.radius = float(radius)
@@ -321,7 +328,10 @@ class RadioMedium:
             dirs = [tuple(d) for d in arr.tolist()]
         mk = self.make_received
         inboxes: dict[int, list] = {}
+        deaf = self.robot_only_from
         for (rid, j, dx, dy), d in zip(cand, dirs, strict=True):
+            if deaf is not None and rid >= deaf and sent[j][0] >= deaf:
+                continue
             box = inboxes.get(rid)
             if box is None:
                 box = inboxes[rid] = []
@@ -402,6 +412,14 @@ class RadioMedium:
         if noise > 0.0:
             dirs = dirs + self.rng.normal(0.0, noise, dirs.shape)
             dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        deaf = self.robot_only_from
+        if deaf is not None:  # after every draw: a packet a piece ignores is not built
+            wanted = (pair_recv < deaf) | (sender_arr[pair_idx] < deaf)
+            if not wanted.all():
+                pair_idx, pair_recv = pair_idx[wanted], pair_recv[wanted]
+                pts, dirs = pts[wanted], dirs[wanted]
+                if len(pair_idx) == 0:
+                    return {}
         dist = np.hypot(*(pts - positions[pair_recv]).T)
         mk = self.make_received
         msgs = [messages[i] for i in pair_idx.tolist()]

@@ -164,6 +164,7 @@ class Simulation:
             RadioFaults(scenario.faults.packet_loss, scenario.faults.direction_noise),
             make_received=Received,
             max_packet_bytes=message_bound(self.plan),
+            robot_only_from=R,  # piece controllers read robot packets only (report 3.2)
         )
         self.recorder = Recorder(self.plan.species)
         self.clock = ControlClock(CONTROL_STEP_MS)
