@@ -394,3 +394,20 @@ def test_transitions_are_recorded_in_order_and_drained():
         (PS.CARRIED, PS.PIECE_5),
     ]
     assert d.c.drain_transitions() == []
+
+
+def test_rotating_follows_the_robot_that_holds_it_not_a_later_claimer():
+    """Two robots approached the piece; the one that did not claim it locked it first.
+    The piece turns for the robot in ROTATE_PIECE naming it, not for its claimer."""
+    d = Drive("1")
+    to_rotating(d)  # claimed by CARRIER, which is still approaching elsewhere
+    claimer = rec(carrier("APPROACH_PIECE"), (1.0, 0.0, 0.0))
+    holder = rec(robot_msg(OTHER, "ROTATE_PIECE", "1", PID), (math.sin(0.3), 0.0, math.cos(0.3)))
+    cmd = d(claimer, holder, top=True)
+    assert d.c.claimed_by == OTHER
+    assert cmd.emit.angle == pytest.approx(0.3)
+    cmd = d(claimer, rec(holder.message, (0.1, 0.0, 0.995)), top=True)
+    assert d.state is PS.CARRIED and d.c.claimed_by == OTHER
+    # carried: a robot in ROTATE_PIECE naming it no longer takes it over
+    d(rec(robot_msg(7, "ROTATE_PIECE", "1", PID)), top=True)
+    assert d.c.claimed_by == OTHER

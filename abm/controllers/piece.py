@@ -53,6 +53,8 @@ CLAIMING_ROBOT_STATES = frozenset(
     for s in (RobotState.ALIGN_WITH_PIECE, RobotState.APPROACH_PIECE, RobotState.ROTATE_PIECE)
 )
 """A FREE piece is claimed by a robot in one of these states naming its id (3.2.1)."""
+CARRIER_STATE = RobotState.ROTATE_PIECE.value
+"""A robot in this state naming a ROTATING piece holds it on its bar (3.1.4)."""
 
 class PieceController:
     """Finite state machine of one piece (report 3.2).
@@ -242,9 +244,30 @@ class PieceController:
         return PieceCommand(emit=self._free_msg, disarm_side=disarm)
 
     def _from_carrier(self, s: PieceSensors) -> Received | None:
+        """This step's packet from the robot carrying the piece (None if none came).
+
+        The carrier is the robot whose bar locked the piece (3.2.3: "the
+        robot's emitter"; 3.2.4: "the robot carrying it"). It is the claimer
+        unless two robots approached the piece and the other one locked it
+        first (3.2.2 checks only that the top magnet locked): while ROTATING,
+        a packet from a robot in ROTATE_PIECE naming this piece comes from the
+        robot that holds it, and its sender becomes the carrier. Without this
+        the piece would turn towards the wrong robot and be carried with its
+        bonding face backwards, never to bond.
+        """
         found = None
+        rotating = self.state is PS.ROTATING
         for r in s.inbox:
-            if r.message.sender == self.claimed_by:
+            m = r.message
+            if m.sender == self.claimed_by:
+                found = r
+            elif (
+                rotating
+                and m.state == CARRIER_STATE
+                and m.piece_id == self.piece_id
+                and m.sender_kind == ROBOT
+            ):
+                self.claimed_by = m.sender
                 found = r
         if found is not None:
             self._carrier_msg = found.message
