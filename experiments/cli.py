@@ -528,11 +528,10 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
-MAX_SIZE = 256
-"""Largest robot count a benchmark size may ask for."""
-
-
 def _parse_sizes(text: str | None) -> list[int] | None:
+    """Benchmark robot counts, each in [1, the scenario's largest population]."""
+    from abm.scenario import MAX_ROBOTS as MAX_SIZE
+
     if text is None:
         return None
     try:
