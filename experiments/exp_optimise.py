@@ -29,9 +29,11 @@ from pathlib import Path
 import pandas as pd
 
 from experiments import plots
+from experiments import stats as st
 from experiments.abm_job import require_stochastic
 from experiments.exp_common import (
     clean,
+    existing,
     experiment_main,
     load_config,
     run_experiment_sweep,
@@ -48,7 +50,12 @@ SMALL = {"replicates": 1, "base.duration_s": 30.0, "base.sample_interval_s": 5.0
          "base.robots": 4, "base.puzzles": 1}
 
 
-def run(out_dir: str | Path, small: bool = False, workers: int | None = None) -> dict:
+QUESTION = ("Do the bond probabilities and detachment rates that maximise the stochastic "
+            "network's predicted yield also raise the yield of the robot simulation?")
+
+
+def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
+        scheduler: str | None = None) -> dict:
     """Run experiment 5 into ``out_dir`` and return its metrics.
 
     Raises:
@@ -103,7 +110,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
     rows, species = [], []
     for design, overrides in designs.items():
         tables = run_experiment_sweep(with_overrides(config, overrides), out, design,
-                                      workers=workers)
+                                      workers=workers, scheduler=scheduler)
         rows.append(tables.replicates.assign(design=design))
         species.append(tables.species.assign(design=design))
     all_rows = pd.concat(rows, ignore_index=True)
@@ -126,22 +133,29 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
                "failed": int((all_rows["status"] != "ok").sum())}
     probs = ", ".join(f"{k} {v:.2f}" for k, v in best.bond_probability.items())
     rates = ", ".join(f"{k} {v:.2g}" for k, v in best.detachment_rate.items())
+    metrics["optimum_note"] = (
+        f"optimum (rate equations, horizon {horizon:.0f} s, encounter constant "
+        f"{encounter:.3g} /s): bond probabilities {probs}; detachment rates (1/s) {rates}; "
+        f"predicted yield {best.yield_at_horizon:.3f} against {default['yield']:.3f} for the "
+        f"defaults (p = {DEFAULT_BOND_PROB}, detachment {DEFAULT_DETACHMENT:g} /s)")
+    yields = {d: ok[ok["design"] == d]["yield"].to_numpy(float) for d in designs}
     findings = [
-        f"Optimum (rate equations, horizon {horizon:.0f} s, encounter constant "
-        f"{encounter:.3g} /s): bond probabilities {probs}; detachment rates (1/s) {rates}.",
-        f"Predicted yield at the horizon {best.yield_at_horizon:.3f} (optimum) vs "
-        f"{default['yield']:.3f} (default p = {DEFAULT_BOND_PROB}, detachment "
-        f"{DEFAULT_DETACHMENT:g} /s); equilibrium flux {best.equilibrium_flux:.3g} vs "
-        f"{default['equilibrium_flux']:.3g} reactions/s.",
-        "Simulated mean final yield: optimum "
-        + ("n/a" if opt_row is None else f"{opt_row['mean']:.3f} ± {opt_row['sd']:.3f}")
-        + ", default "
-        + ("n/a" if def_row is None else f"{def_row['mean']:.3f} ± {def_row['sd']:.3f}") + ".",
-    ]
+        st.mean_finding(f"simulated mean final yield after {horizon:.0f} s, {d} design",
+                        yields[d], bounded=(0.0, 1.0), smoke=small, quantity="final_yield_mean",
+                        design=d)
+        for d in designs]
+    findings.append(st.difference_finding(
+        f"optimum minus default simulated mean final yield after {horizon:.0f} s",
+        yields["optimum"], yields["default"], smoke=small, quantity="optimum_minus_default"))
     write_findings(out, "Experiment 5: optimised stochastic probabilities in the simulation",
-                   f"{'small' if small else 'full'}: {robots} robots, {puzzles} puzzles, "
-                   f"{horizon:.0f} s, {config['replicates']} replicates per design",
-                   findings, metrics)
+                   f"{robots} robots, {puzzles} puzzles, {horizon:.0f} s, stochastic, "
+                   f"{config['replicates']} replicates per design", findings, metrics,
+                   question=QUESTION, small=small,
+                   figures=existing(out, ["optimised_vs_default.png"]),
+                   data=existing(out, ["optimum.json", "optimum_per_bond.csv",
+                                       "prediction.csv", "yield_curves.csv",
+                                       "final_yield.csv"]),
+                   configs=existing(out, ["default.toml", "optimum.toml"]))
     return metrics
 
 

@@ -18,7 +18,9 @@ from pathlib import Path
 import pandas as pd
 
 from experiments import plots
+from experiments import stats as st
 from experiments.exp_common import (
+    existing,
     experiment_main,
     load_config,
     run_experiment_sweep,
@@ -31,13 +33,19 @@ SMALL = {"replicates": 2, "base.duration_s": 30.0, "base.sample_interval_s": 5.0
          "grid": {"robots": [2, 4], "puzzles": [1]}}
 
 
-def run(out_dir: str | Path, small: bool = False, workers: int | None = None) -> dict:
+QUESTION = ("How do the final yield and the time to completion of planned assembly depend "
+            "on the number of robots and of puzzles' worth of pieces?")
+
+
+def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
+        scheduler: str | None = None) -> dict:
     """Run experiment 2 into ``out_dir`` and return its metrics."""
     out = Path(out_dir)
     config = load_config(NAME)
     if small:
         config = with_overrides(config, SMALL)
-    tables = run_experiment_sweep(config, out, "sweep", workers=workers)
+    tables = run_experiment_sweep(config, out, "sweep", workers=workers,
+                                  scheduler=scheduler)
     rows = tables.replicates
     ok = rows[rows["status"] == "ok"].copy()
     curves = plots.yield_curves(tables.species, ok)
@@ -66,22 +74,31 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
         plots.plot_metric(comp, "robots", out / "completion_time_vs_robots.png", group="puzzles",
                           xlabel="robots", ylabel="time of the last completion (s)",
                           title="Completion time (replicates with at least one puzzle)")
-    best = final.sort_values("mean", ascending=False).iloc[0] if len(final) else None
-    metrics = {f"yield_r{int(r.robots)}_p{int(r.puzzles)}": f"{r['mean']:.3f} ± {r['sd']:.3f}"
-               for _, r in final.iterrows()}
-    metrics["failed"] = int((rows["status"] != "ok").sum())
-    findings = [f"{len(rows)} replicates over {len(final)} populations, "
-                f"{config['base']['duration_s']:.0f} simulated seconds each."]
-    if best is not None:
-        findings.append(f"Highest mean final yield {best['mean']:.2f} (sd {best['sd']:.2f}) with "
-                        f"{int(best['robots'])} robots and {int(best['puzzles'])} puzzles' worth.")
-    for puzzles, group in final.groupby("puzzles"):
-        trend = ", ".join(f"{int(r.robots)} robots: {r['mean']:.2f}" for _, r in group.iterrows())
-        findings.append(f"{puzzles} puzzles' worth — mean final yield by robots: {trend}.")
-    write_findings(out, "Experiment 2: yield against robot and piece populations (planned)",
-                   f"{'small' if small else 'full'}: grid {config['grid']}, "
-                   f"{config['replicates']} replicates", findings, metrics)
+    duration = float(config["base"]["duration_s"])
+    findings = []
+    for (robots, puzzles), g in ok.groupby(["robots", "puzzles"]):
+        findings.append(st.mean_finding(
+            f"mean final yield after {duration:.0f} s, {robots} robots, {puzzles} puzzles' worth",
+            g["yield"], bounded=(0.0, 1.0), smoke=small, quantity="final_yield_mean",
+            robots=int(robots), puzzles=int(puzzles)))
+    for (robots, puzzles), g in done.groupby(["robots", "puzzles"]):
+        findings.append(st.median_finding(
+            f"median time of the last completion, {robots} robots, {puzzles} puzzles' worth "
+            "(replicates with a completion)", g["completion_time_s"], smoke=small,
+            quantity="completion_time_median_s", robots=int(robots), puzzles=int(puzzles)))
+    metrics = {"replicates": len(rows), "populations": len(final),
+               "failed": int((rows["status"] != "ok").sum())}
     pd.DataFrame(rows).to_csv(out / "replicates.csv", index=False)
+    figures = [f"yield_curves_{k}_puzzles.png" for k in sorted(stats["puzzles"].unique())]
+    write_findings(out, "Experiment 2: yield against robot and piece populations (planned)",
+                   f"grid {config['grid']}, {config['replicates']} replicates per point, "
+                   f"{duration:.0f} s", findings, metrics, question=QUESTION, small=small,
+                   figures=existing(out, ["final_yield_vs_robots.png",
+                                          "final_yield_vs_puzzles.png",
+                                          "completion_time_vs_robots.png", *figures]),
+                   data=existing(out, ["final_yield.csv", "completion_time.csv",
+                                       "yield_curves.csv", "replicates.csv"]),
+                   configs=existing(out, ["sweep.toml"]))
     return metrics
 
 

@@ -17,7 +17,9 @@ from pathlib import Path
 import pandas as pd
 
 from experiments import plots
+from experiments import stats as st
 from experiments.exp_common import (
+    existing,
     experiment_main,
     fmt_time,
     load_config,
@@ -31,13 +33,19 @@ SMALL = {"replicates": 2, "base.duration_s": 40.0, "base.sample_interval_s": 2.0
 SMALL_SEED0_S = 40.0
 
 
-def run(out_dir: str | Path, small: bool = False, workers: int | None = None) -> dict:
+QUESTION = ("How often, and how fast, do the report's 4 robots assemble its one puzzle "
+            "(pieces 1, 2, 3, 4, 2) with the planned strategy?")
+
+
+def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
+        scheduler: str | None = None) -> dict:
     """Run experiment 1 into ``out_dir``.
 
     Args:
         out_dir: Results folder (created).
-        small: The seconds-long setting of the test suite.
+        small: The seconds-long setting of the test suite (a smoke test).
         workers: Sweep worker processes (default: all cores).
+        scheduler: A Dask scheduler address (``tcp://HOST:PORT``) for the sweep.
 
     Returns:
         The metrics written to ``findings.json``.
@@ -61,7 +69,8 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
     plots.plot_event_timeline(events0, out / "event_timeline.png",
                               title="Report scenario, seed 0: events of every robot and piece")
 
-    tables = run_experiment_sweep(config, out, "sweep", workers=workers)
+    tables = run_experiment_sweep(config, out, "sweep", workers=workers,
+                                  scheduler=scheduler)
     rows = tables.replicates
     curves = plots.yield_curves(tables.species, rows, scenario.plan.finals)
     stats = plots.curve_stats(curves, t_end=float(base["duration_s"]))
@@ -85,19 +94,28 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
                                                     strict=True)],
         "seed0_real_time_factor": summary0.get("real_time_factor"),
     }
+    duration = float(base["duration_s"])
     findings = [
-        f"The puzzle was completed in {int((ok['completed'] > 0).sum())} of {len(rows)} seeds "
-        f"within {base['duration_s']:.0f} simulated seconds.",
-        "Median completion time "
-        f"{fmt_time(metrics['completion_time_median_s'])} (5-95%: "
-        f"{fmt_time(metrics['completion_time_q05_s'])} to "
-        f"{fmt_time(metrics['completion_time_q95_s'])}).",
-        f"Seed 0 bond order: {', '.join(metrics['seed0_bonds']) or 'no bond'}; "
-        f"completion at {fmt_time(metrics['seed0_completion_time_s'])}.",
+        st.proportion_finding(f"seeds that complete the puzzle within {duration:.0f} s",
+                              int((ok["completed"] > 0).sum()), len(ok), smoke=small,
+                              quantity="completed_fraction"),
+        st.median_finding("median completion time of the seeds that complete", times,
+                          smoke=small, quantity="completion_time_median_s"),
+        st.mean_finding("mean final yield", ok["yield"], bounded=(0.0, 1.0), smoke=small,
+                        quantity="final_yield_mean"),
     ]
+    metrics["seed0_note"] = (f"seed 0 bond order: {', '.join(metrics['seed0_bonds']) or 'no bond'}"
+                             f"; completion at {fmt_time(metrics['seed0_completion_time_s'])}")
     write_findings(out, "Experiment 1: the report's scenario",
-                   f"{'small' if small else 'full'}: {len(rows)} seeds × "
-                   f"{base['duration_s']:.0f} s", findings, metrics)
+                   f"{len(rows)} seeds × {duration:.0f} s, 4 robots, 1 puzzle, planned",
+                   findings, metrics, question=QUESTION, small=small,
+                   figures=existing(out, ["yield_over_time.png", "event_timeline.png",
+                                          "seed0/yield.png"]),
+                   data=existing(out, ["completion.csv", "yield_curve.csv",
+                                       "sweep/replicates.parquet", "seed0/run.gif",
+                                       "seed0/events.csv", "seed0/species.csv",
+                                       "seed0/summary.json"]),
+                   configs=existing(out, ["sweep.toml", "seed0/scenario.toml"]))
     return metrics
 
 

@@ -21,7 +21,9 @@ from pathlib import Path
 import pandas as pd
 
 from experiments import plots
+from experiments import stats as st
 from experiments.exp_common import (
+    existing,
     experiment_main,
     load_config,
     run_experiment_sweep,
@@ -40,17 +42,42 @@ FAULTS = {"faults.packet_loss": "radio packet loss (probability per packet)",
           "faults.direction_noise": "emitter-direction noise (sd of each component)"}
 
 
-def crossover(summary: pd.DataFrame, fault: str) -> float | None:
-    """Smallest fault level where the stochastic mean yield is > 0 and >= the planned one."""
-    wide = summary.pivot(index=fault, columns="strategy", values="mean").sort_index()
-    if not {"planned", "stochastic"} <= set(wide.columns):
-        return None
-    hit = wide.index[(wide["stochastic"] >= wide["planned"]) & (wide["stochastic"] > 0)]
-    return float(hit[0]) if len(hit) else None
+QUESTION = ("Does the planned or the stochastic strategy assemble more, and does the order "
+            "change as radio packet loss or emitter-direction noise grows?")
 
 
-def _analyse(tables, fault: str, out: Path, duration: float) -> tuple[pd.DataFrame, dict]:
-    """Summaries, figures and crossover of one fault sweep."""
+def fault_findings(ok: pd.DataFrame, fault: str, duration: float, small: bool) -> list[dict]:
+    """Per level: each strategy's mean final yield and planned minus stochastic; the crossover.
+
+    Every finding carries its 95% interval (:mod:`experiments.stats`); the
+    crossover is where planned minus stochastic first reaches zero along the
+    fault axis, with its bootstrap interval, or the interval that excludes it.
+    """
+    tag = fault.split(".")[-1].replace("_", " ")
+    levels = sorted(ok[fault].unique())
+    out = []
+    per = {s: [ok[(ok["strategy"] == s) & (ok[fault] == lvl)]["yield"].to_numpy(float)
+               for lvl in levels] for s in ("planned", "stochastic")}
+    for j, lvl in enumerate(levels):
+        for strategy in ("planned", "stochastic"):
+            out.append(st.mean_finding(
+                f"mean final yield after {duration:.0f} s, {strategy}, {tag} {lvl:g}",
+                per[strategy][j], bounded=(0.0, 1.0), smoke=small, quantity="final_yield_mean",
+                strategy=strategy, fault=fault, level=float(lvl)))
+        out.append(st.difference_finding(
+            f"planned minus stochastic mean final yield, {tag} {lvl:g}", per["planned"][j],
+            per["stochastic"][j], smoke=small, quantity="planned_minus_stochastic",
+            fault=fault, level=float(lvl)))
+    if len(levels) >= 2 and all(len(v) for v in per["planned"] + per["stochastic"]):
+        out.append(st.crossover_finding(
+            f"crossover of planned and stochastic final yield along {tag}", levels,
+            per["planned"], per["stochastic"], smoke=small, quantity="crossover", fault=fault))
+    return out
+
+
+def _analyse(tables, fault: str, out: Path, duration: float,
+             small: bool) -> tuple[pd.DataFrame, dict]:
+    """Summaries, figures, findings and crossover of one fault sweep."""
     ok = tables.replicates[tables.replicates["status"] == "ok"].copy()
     tag = fault.split(".")[-1]
     summary = plots.metric_summary(ok, fault, "yield", group="strategy")
@@ -69,10 +96,13 @@ def _analyse(tables, fault: str, out: Path, duration: float) -> tuple[pd.DataFra
     curves = plots.yield_curves(tables.species, ok)
     stats = plots.curve_stats(curves, by=["strategy", fault], t_end=duration)
     stats.to_csv(out / f"yield_curves_{tag}.csv", index=False)
-    return summary, {"crossover": crossover(summary, fault), "stats": stats}
+    findings = fault_findings(ok, fault, duration, small)
+    cross = next((f for f in findings if f.get("quantity") == "crossover"), None)
+    return summary, {"crossover": cross, "stats": stats, "findings": findings}
 
 
-def run(out_dir: str | Path, small: bool = False, workers: int | None = None) -> dict:
+def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
+        scheduler: str | None = None) -> dict:
     """Run experiment 3 into ``out_dir`` and return its metrics.
 
     Raises:
@@ -84,42 +114,46 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None) ->
         config = with_overrides(config, SMALL)
     noise = with_overrides(config, {"grid": SMALL_NOISE if small else NOISE_GRID})
     duration = float(config["base"]["duration_s"])
-    loss_tables = run_experiment_sweep(config, out, "packet_loss", workers=workers)
-    noise_tables = run_experiment_sweep(noise, out, "direction_noise", workers=workers)
-    loss, loss_info = _analyse(loss_tables, "faults.packet_loss", out, duration)
-    noise_sum, noise_info = _analyse(noise_tables, "faults.direction_noise", out, duration)
+    loss_tables = run_experiment_sweep(config, out, "packet_loss", workers=workers,
+                                       scheduler=scheduler)
+    noise_tables = run_experiment_sweep(noise, out, "direction_noise", workers=workers,
+                                        scheduler=scheduler)
+    _loss, loss_info = _analyse(loss_tables, "faults.packet_loss", out, duration, small)
+    _noise, noise_info = _analyse(noise_tables, "faults.direction_noise", out, duration, small)
     stats = loss_info["stats"]
     clean_stats = stats[stats["faults.packet_loss"] == 0.0]
     plots.plot_curves({s: g for s, g in clean_stats.groupby("strategy")},
                       out / "yield_curves_no_faults.png",
                       title="Planned vs stochastic assembly, no faults")
-    cross = pd.DataFrame([{"fault": "packet_loss", "crossover_level": loss_info["crossover"]},
-                          {"fault": "direction_noise",
-                           "crossover_level": noise_info["crossover"]}])
-    cross.to_csv(out / "crossover.csv", index=False)
-    metrics: dict = {}
-    for name, summary, fault in (("loss", loss, "faults.packet_loss"),
-                                 ("noise", noise_sum, "faults.direction_noise")):
-        for _, r in summary.iterrows():
-            metrics[f"{r['strategy']}_{name}{r[fault]:g}"] = f"{r['mean']:.3f} ± {r['sd']:.3f}"
-    metrics["crossover_packet_loss"] = loss_info["crossover"]
-    metrics["crossover_direction_noise"] = noise_info["crossover"]
-    findings = []
-    for fault, summary, info in (("packet_loss", loss, loss_info),
-                                 ("direction_noise", noise_sum, noise_info)):
-        wide = summary.pivot(index=f"faults.{fault}", columns="strategy", values="mean")
-        text = "; ".join(f"{lvl:g}: " + ", ".join(f"{s} {wide.loc[lvl, s]:.2f}"
-                                                  for s in wide.columns) for lvl in wide.index)
-        findings.append(f"Mean final yield against {fault.replace('_', ' ')} — {text}.")
-        findings.append(
-            f"Stochastic reaches planned yield at {fault.replace('_', ' ')} = "
-            f"{info['crossover']:g}." if info["crossover"] is not None else
-            f"Stochastic does not reach the planned yield at any {fault.replace('_', ' ')} "
-            "level tried.")
+    cross_rows = []
+    for fault, info in (("packet_loss", loss_info), ("direction_noise", noise_info)):
+        c = info["crossover"] or {}
+        cross_rows.append({"fault": fault, "verdict": c.get("crossover", "located")
+                           if c.get("status") == st.OK else c.get("status", "not run"),
+                           "estimate": c.get("estimate"), "ci_low": c.get("ci_low"),
+                           "ci_high": c.get("ci_high"), "n": c.get("n"),
+                           "text": c.get("text")})
+    pd.DataFrame(cross_rows).to_csv(out / "crossover.csv", index=False)
+    metrics = {"replicates_per_point": config["replicates"],
+               "failed": int((loss_tables.replicates["status"] != "ok").sum()
+                             + (noise_tables.replicates["status"] != "ok").sum())}
+    findings = loss_info["findings"] + noise_info["findings"]
     write_findings(out, "Experiment 3: planned vs stochastic, and against faults",
-                   f"{'small' if small else 'full'}: {config['base']['robots']} robots, "
-                   f"{config['base']['puzzles']} puzzles, {duration:.0f} s, "
-                   f"{config['replicates']} replicates per point", findings, metrics)
+                   f"{config['base']['robots']} robots, {config['base']['puzzles']} puzzles, "
+                   f"{duration:.0f} s, {config['replicates']} replicates per point",
+                   findings, metrics, question=QUESTION, small=small,
+                   figures=existing(out, ["final_yield_vs_packet_loss.png",
+                                          "final_yield_vs_direction_noise.png",
+                                          "yield_curves_no_faults.png",
+                                          "completion_time_vs_packet_loss.png",
+                                          "completion_time_vs_direction_noise.png"]),
+                   data=existing(out, ["crossover.csv", "final_yield_vs_packet_loss.csv",
+                                       "final_yield_vs_direction_noise.csv",
+                                       "completion_time_vs_packet_loss.csv",
+                                       "completion_time_vs_direction_noise.csv",
+                                       "yield_curves_packet_loss.csv",
+                                       "yield_curves_direction_noise.csv"]),
+                   configs=existing(out, ["packet_loss.toml", "direction_noise.toml"]))
     return metrics
 
 
