@@ -39,10 +39,13 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from abm.outputs.palette import MODEL_COLOURS, SPREAD
 from experiments import model_compare as mc
 from experiments import plots
+from experiments import stats as st
 from experiments.exp_common import (
     SweepTables,
+    existing,
     experiment_main,
     load_config,
     run_experiment_sweep,
@@ -228,14 +231,14 @@ def _plot(sim: SimPopulation, curves: dict, path: Path) -> None:
     t = pop.times / 60
     fig, ax = plt.subplots(figsize=(7, 4.2))
     m, s = sim.completed.mean(axis=0) / poss, sim.completed.std(axis=0, ddof=1) / poss
-    ax.plot(t, m, color="black", lw=2, label=f"simulation mean (n={sim.completed.shape[0]})")
-    ax.fill_between(t, np.clip(m - s, 0, 1), np.clip(m + s, 0, 1), color="gray", alpha=0.3,
+    ax.plot(t, m, color=MODEL_COLOURS["simulation"], lw=2,
+            label=f"simulation mean (n={sim.completed.shape[0]})")
+    ax.fill_between(t, np.clip(m - s, 0, 1), np.clip(m + s, 0, 1), color=SPREAD, alpha=0.3,
                     label="simulation ± 1 sd")
-    colors = {"phase": "tab:blue", "phase_nominal": "tab:green", "lumped": "tab:red"}
     for model, (mean, sd) in curves.items():
-        ax.plot(t, mean / poss, color=colors[model], label=f"{model} (SSA mean)")
+        ax.plot(t, mean / poss, color=MODEL_COLOURS[model], label=f"{model} (SSA mean)")
         ax.fill_between(t, np.clip((mean - sd) / poss, 0, 1), np.clip((mean + sd) / poss, 0, 1),
-                        color=colors[model], alpha=0.12)
+                        color=MODEL_COLOURS[model], alpha=0.12)
     ax.set_title(sim.label, fontsize=10)
     ax.set_xlabel("simulated time (min)")
     ax.set_ylabel("yield (completed / possible)")
@@ -288,55 +291,80 @@ def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, fl
     return merit
 
 
-def _findings(merit: pd.DataFrame, model_path: Path) -> list[str]:
-    lines = []
-    ssa = merit[merit["method"] == "ssa"]
-
-    def ci(row, name: str) -> str:
-        v, lo, hi = (getattr(row, name), getattr(row, f"{name}_lo"), getattr(row, f"{name}_hi"))
-        return f"{v:.2f} [{lo:.2f}, {hi:.2f}]" if math.isfinite(v) else "n/a"
-
-    for row in ssa.itertuples():
-        p = getattr(row, "ks_p_min", math.nan)
-        ks = f"; KS p (min over products) {p:.3g}" if isinstance(p, float) and p == p else ""
-        lines.append(f"{row.population}, {row.model} (SSA, n={row.replicates} simulation "
-                     f"replicates): NRMSE {ci(row, 'nrmse')}, time-to-half ratio "
-                     f"{ci(row, 't_half_ratio')}, sd ratio at half yield "
-                     f"{ci(row, 'sd_ratio_at_half')}{ks}.")
-    lines.append(f"Calibrated model (every parameter with its 95% interval): {model_path.name}.")
-    return lines
+MERIT_NAMES = {"nrmse": "NRMSE of the mean yield curve",
+               "t_half_ratio": "time-to-half-yield ratio (model / simulation)",
+               "sd_ratio_at_half": "sd ratio at half yield (model / simulation)"}
 
 
-def run(out_dir: str | Path, small: bool = False, workers: int | None = None) -> dict:
+def merit_findings(merit: pd.DataFrame, small: bool) -> list[dict]:
+    """One finding per population, model (SSA) and figure of merit, with its 95% interval."""
+    out = []
+    method = (f"percentile bootstrap over the simulation's replicates, {BOOTSTRAP} resamples, "
+              "seeded (the model's SSA error is not resampled)")
+    for row in merit[merit["method"] == "ssa"].itertuples():
+        for name, words in MERIT_NAMES.items():
+            claim = f"{row.population}, {row.model} model (SSA): {words}"
+            v, lo, hi = (getattr(row, name), getattr(row, f"{name}_lo"),
+                         getattr(row, f"{name}_hi"))
+            n = int(row.replicates)
+            extra = {"quantity": name, "population": row.population, "model": row.model}
+            if not math.isfinite(v):
+                why = "no completions" if row.final_yield_sim <= 0 else "undefined"
+                status = f"{why}: smoke run" if small else why
+                out.append(st.finding(f"{claim}: {why} (n={n}); not a result.", None, None, None,
+                                      n, method, status, **extra))
+            elif small or n < st.MIN_REPLICATES:
+                why = "smoke run" if small else "too few replicates for an interval"
+                out.append(st.finding(f"{claim}: {st.fmt(v)} (n={n}); {why}, not a result.",
+                                      v, lo, hi, n, method, why, **extra))
+            else:
+                out.append(st.finding(f"{claim}: {st.fmt(v)} (95% CI {st.fmt(lo)} to "
+                                      f"{st.fmt(hi)}; n={n}).", v, lo, hi, n, method, st.OK,
+                                      **extra))
+    return out
+
+
+QUESTION = ("How well do rate equations calibrated on one population's event logs (no constant "
+            "fitted to a yield curve) predict the yield curves of other populations?")
+
+
+def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
+        scheduler: str | None = None) -> dict:
     """Run experiment 4 into ``out_dir`` and return its metrics."""
     out = Path(out_dir)
     config = load_config(NAME)
     if small:
         config = with_overrides(config, SMALL)
     t_end = float(config["base"]["duration_s"])
-    train = run_experiment_sweep(config, out, "train", workers=workers)
+    train = run_experiment_sweep(config, out, "train", workers=workers, scheduler=scheduler)
     tests = []
     for robots, puzzles, radius in (SMALL_TESTS if small else TEST_POPULATIONS):
         over = {"grid": {"robots": [robots], "puzzles": [puzzles]}}
         if radius is not None:
             over["base.arena_radius"] = radius
         name = f"test_{robots}r_{puzzles}p" + (f"_a{radius:g}" if radius else "")
-        tables = run_experiment_sweep(with_overrides(config, over), out, name, workers=workers)
+        tables = run_experiment_sweep(with_overrides(config, over), out, name, workers=workers,
+                                      scheduler=scheduler)
         tests.append((tables, robots, puzzles, radius))
     merit = evaluate(train, tests, out, t_end,
                      trajectories=SMALL_TRAJECTORIES if small else SSA_TRAJECTORIES,
                      bootstrap=100 if small else BOOTSTRAP)
-    findings = [f"Training population: {config['grid']['robots'][0]} robots, "
-                f"{config['grid']['puzzles'][0]} puzzles, {config['replicates']} replicates "
-                f"of {t_end:.0f} s; {len(tests)} test populations."]
-    findings += _findings(merit, out / "model.toml")
+    findings = merit_findings(merit, small)
     phase = merit[(merit["model"] == "phase") & (merit["method"] == "ssa")]
     metrics = {"duration_s": t_end, "test_populations": len(tests),
+               "training": f"{config['grid']['robots'][0]} robots, "
+                           f"{config['grid']['puzzles'][0]} puzzles, "
+                           f"{config['replicates']} replicates",
                "phase_nrmse_max": float(phase["nrmse"].max()) if len(phase) else None,
                "merit_rows": len(merit)}
+    figures = sorted(p.name for p in out.glob("models_*.png"))
     write_findings(out, "Experiment 4: phase-resolved reaction models against the simulation",
-                   f"{'small' if small else 'full'}: train {config['grid']}, tests "
-                   f"{list(SMALL_TESTS if small else TEST_POPULATIONS)}", findings, metrics)
+                   f"train {config['grid']}, {config['replicates']} replicates of {t_end:.0f} s; "
+                   f"tests {list(SMALL_TESTS if small else TEST_POPULATIONS)}",
+                   findings, metrics, question=QUESTION, small=small, figures=figures,
+                   data=existing(out, ["merit.csv", "curves.csv", "model.toml"]),
+                   configs=existing(out, ["train.toml",
+                                          *sorted(p.name for p in out.glob("test_*.toml"))]))
     return metrics
 
 

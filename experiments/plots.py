@@ -18,9 +18,17 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from abm.outputs.palette import STRATEGY_COLOURS, robot_state_colours
+from abm.outputs.palette import (
+    EVENT_KIND_COLOURS,
+    STRATEGY_COLOURS,
+    event_kind_colour,
+    robot_state_colours,
+)
 
 QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
+DPI = 110
+"""Resolution of the experiments' figures: 7.5 x 4.5 in is 825 x 495 px, so that a report
+of some thirty figures stays under 3 MB."""
 
 
 def yield_curves(species: pd.DataFrame, replicates: pd.DataFrame,
@@ -151,10 +159,12 @@ def plot_metric(summary: pd.DataFrame, x: str, path: Path, *, xlabel: str, ylabe
     return save(fig, path)
 
 
-TIMELINE_KINDS = {"bond": ("tab:red", "*"), "unbond": ("tab:purple", "x"),
-                  "lock": ("tab:green", "^"), "unlock": ("tab:olive", "v"),
-                  "fault": ("black", "X"), "piece_state": ("tab:orange", "|")}
-"""Marker of each event kind on the timeline (robot states are drawn as bars)."""
+TIMELINE_MARKERS = {"bond": "*", "unbond": "x", "lock": "^", "unlock": "v", "fault": "X",
+                    "piece_state": "|"}
+TIMELINE_KINDS = {kind: (EVENT_KIND_COLOURS[kind], marker)
+                  for kind, marker in TIMELINE_MARKERS.items()}
+"""Colour (the palette's) and marker of each event kind on the timeline (robot states are
+drawn as bars)."""
 
 
 def robot_state_spans(events: pd.DataFrame, t_end: float) -> pd.DataFrame:
@@ -222,9 +232,9 @@ def plot_event_timeline(events: pd.DataFrame, path: Path, *, title: str) -> Path
             ax.scatter(ts, ys, c=color, marker=marker, s=40 if marker != "|" else 25, label=kind)
     for _, e in events[events["kind"] == "bond"].iterrows():
         t = float(e["time_s"])
-        ax.axvline(t, color="tab:red", alpha=0.3, lw=0.8)
+        ax.axvline(t, color=event_kind_colour("bond"), alpha=0.3, lw=0.8)
         ax.text(t, 1.01, f"{e.get('reactants', '')}→{e.get('product', '')}", fontsize=7,
-                rotation=90, va="bottom", ha="center", color="tab:red",
+                rotation=90, va="bottom", ha="center", color=event_kind_colour("bond"),
                 transform=ax.get_xaxis_transform())
     order = sorted(rows, key=rows.get)
     ax.set_yticks([rows[a] for a in order], [f"{k} {i}" for k, i in order], fontsize=7)
@@ -238,9 +248,9 @@ def plot_event_timeline(events: pd.DataFrame, path: Path, *, title: str) -> Path
 
 
 def save(fig: plt.Figure, path: Path) -> Path:
-    """Save a figure as PNG (150 dpi) and close it."""
+    """Save a figure as PNG (:data:`DPI`) and close it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=150, bbox_inches="tight")
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")
     plt.close(fig)
     return path

@@ -1,4 +1,4 @@
-"""The one palette: a colour per species, per robot state, per magnet state, per strategy.
+"""The one palette: a colour per species, robot state, magnet state, strategy, model, event.
 
 Every picture, figure, animation and the live GUI view take their colours
 from here, so a species or a robot state looks the same everywhere. It lives
@@ -85,6 +85,21 @@ STRATEGY_COLOURS: Mapping[str, str] = MappingProxyType(
 )
 """Colour of each assembly strategy in the experiments' figures."""
 
+MODEL_COLOURS: Mapping[str, str] = MappingProxyType(
+    {"simulation": "#000000", "phase": "#0072B2", "phase_nominal": "#009E73",
+     "lumped": "#D55E00"}
+)
+"""Colour of the robot simulation and of each reaction model in the experiments' figures."""
+
+EVENT_KIND_COLOURS: Mapping[str, str] = MappingProxyType(
+    {"bond": "#CC3311", "unbond": "#AA4499", "lock": "#117733", "unlock": "#999933",
+     "fault": "#000000", "piece_state": "#EE7733"}
+)
+"""Marker colour of each event kind on the experiments' event timeline."""
+
+SPREAD = "#888888"
+"""Bands of a reference curve's spread (the simulation's ± 1 sd beside a model)."""
+
 ROBOT_EDGE = "#333333"
 """Outline of a robot's disc and its bar."""
 ARENA_FILL = "#FAFAF5"
@@ -96,7 +111,12 @@ UNKNOWN = "#777777"
 
 
 def every_colour() -> tuple[str, ...]:
-    """Every colour this module defines, once each, in a fixed order (for GIF palettes)."""
+    """Every colour of the pictures and the animation, once each, in a fixed order.
+
+    The animation's GIF palette starts with these; the figure-only colours
+    (:data:`MODEL_COLOURS`, :data:`EVENT_KIND_COLOURS`, :data:`SPREAD`) are
+    not among them.
+    """
     named = [*REPORT_SPECIES_COLOURS.values(), *SPECIES_CYCLE, *ROBOT_STATE_COLOURS.values(),
              *STATE_CYCLE, *MAGNET_COLOURS.values(), BOND_COLOUR, *STRATEGY_COLOURS.values(),
              ROBOT_EDGE, ARENA_FILL, ARENA_EDGE, UNKNOWN, "#FFFFFF"]  # fmt: skip
@@ -153,6 +173,11 @@ def robot_state_colours(states: Iterable[str] = ROBOT_STATE_COLOURS) -> dict[str
 def robot_state_colour(state: str) -> str:
     """The fill colour of a robot state (:data:`UNKNOWN` for a state not listed)."""
     return ROBOT_STATE_COLOURS.get(str(state), UNKNOWN)
+
+
+def event_kind_colour(kind: str) -> str:
+    """The timeline colour of an event kind (:data:`UNKNOWN` for another)."""
+    return EVENT_KIND_COLOURS.get(str(kind), UNKNOWN)
 
 
 def strategy_colour(strategy: str) -> str:

@@ -31,7 +31,7 @@ from PIL import Image
 
 from abm.controllers.states import RobotState
 from abm.errors import ScenarioError
-from physics.palette import every_colour
+from abm.outputs.palette import every_colour
 from physics.render import draw_scene, format_time, scene_figure, time_label
 from physics.scene import Scene
 
