@@ -18,10 +18,29 @@ from experiments.abm_job import stochastic_available
 HAS_STOCHASTIC = stochastic_available()
 
 
+KEYS = {"text", "estimate", "ci_low", "ci_high", "n", "method", "status"}
+
+
 def _findings(folder):
-    data = json.loads((folder / "findings.json").read_text())
-    assert data["findings"] and data["metrics"]
+    """A small run's findings: objects with every key, all marked as a smoke run, no NaN."""
+    text = (folder / "findings.json").read_text()
+    data = json.loads(text)
+    assert data["findings"] and data["metrics"] and data["question"]
+    assert data["smoke"] is True and data["settings"].startswith("small (smoke test")
+    for item in data["findings"]:
+        assert KEYS <= set(item), item
+        assert item["status"] != "ok" and "smoke run" in item["status"], item
+        assert "not a result" in item["text"], item
+    assert "nan" not in text.lower()
+    for rel in (*data["figures"], *data["data"], *data["configs"]):
+        assert (folder / rel).is_file(), rel
     return data
+
+
+def _report(folder):
+    from report_checks import check_report
+
+    return check_report(build_report(folder))
 
 
 def test_exp_report_small(tmp_path):
@@ -33,9 +52,8 @@ def test_exp_report_small(tmp_path):
         assert (tmp_path / name).stat().st_size > 0, name
     assert metrics["seeds"] == 2
     _findings(tmp_path)
-    page = build_report(tmp_path).read_text()
-    assert "data:image/png;base64," in page and "data:image/gif;base64," in page
-    assert "http://" not in page and "https://" not in page
+    parsed = _report(tmp_path)
+    assert "yield_over_time.png" in parsed.images and "seed0/run.gif" in parsed.links
 
 
 def test_exp_populations_small(tmp_path):
@@ -62,6 +80,7 @@ def test_exp_models_small(tmp_path):
     assert (tmp_path / "models_3r_1p.png").exists()
     assert (tmp_path / "models_4r_1p_a1.2.png").exists()
     _findings(tmp_path)
+    _report(tmp_path)
 
 
 @pytest.mark.parametrize("module", ["exp_strategies", "exp_optimise"])
@@ -75,3 +94,43 @@ def test_stochastic_experiments_small_or_clear_error(tmp_path, module):
     mod.run(tmp_path, small=True, workers=2)
     _findings(tmp_path)
     assert list(tmp_path.glob("*.png"))
+
+
+@pytest.mark.skipif(not HAS_STOCHASTIC, reason="needs the stochastic strategy")
+def test_exp_scaleup_small(tmp_path):
+    from experiments import exp_scaleup
+
+    metrics = exp_scaleup.run(tmp_path, small=True, workers=2)
+    assert metrics["populations"] == [4, 8]
+    final = pd.read_csv(tmp_path / "final.csv")
+    assert sorted(set(final["robots"])) == [4, 8]
+    assert set(final["strategy"]) == {"planned", "stochastic"}
+    assert {"mean", "sd", "q05", "q50", "q95", "n", "predicted_mean",
+            "wall_s_per_sim_s_mean", "completion_time_median_s"} <= set(final)
+    # constant density: robots per square metre the same at every population
+    assert final["robots_per_m2"].max() == pytest.approx(final["robots_per_m2"].min(), rel=1e-9)
+    assert final.set_index(["robots", "strategy"])["arena_radius_m"].loc[8].iloc[0] > \
+        final.set_index(["robots", "strategy"])["arena_radius_m"].loc[4].iloc[0]
+    prediction = pd.read_csv(tmp_path / "prediction.csv")
+    assert set(prediction["strategy"]) == {"planned", "stochastic"}
+    assert prediction["yield_mean"].between(0, 1).all()
+    curves = pd.read_csv(tmp_path / "yield_curves.csv")
+    assert {"robots", "strategy", "time_s", "mean", "sd", "q05", "q95"} <= set(curves)
+    assert (tmp_path / "yield_vs_population.png").read_bytes().startswith(b"\x89PNG")
+    data = _findings(tmp_path)
+    assert {f["quantity"] for f in data["findings"]} >= {"final_yield_mean", "wall_s_per_sim_s"}
+    _report(tmp_path)
+
+
+def test_scaleup_full_setting_keeps_density_and_replicates():
+    from experiments import exp_scaleup
+    from experiments.exp_common import load_config
+
+    config = load_config("scaleup")
+    assert exp_scaleup.POPULATIONS[0] == 4 and exp_scaleup.POPULATIONS[-1] >= 256
+    densities = [exp_scaleup.density(r) for r in exp_scaleup.POPULATIONS]
+    assert max(densities) == pytest.approx(min(densities), rel=1e-9)
+    for robots in exp_scaleup.POPULATIONS:
+        sweep = exp_scaleup.population_config(config, robots)
+        assert sweep["base"]["puzzles"] == robots // 4
+        assert sweep["replicates"] >= (10 if robots >= 128 else 30)
