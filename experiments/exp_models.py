@@ -56,7 +56,7 @@ from reactions.optimize import first_crossing
 
 NAME = "models"
 TEST_POPULATIONS: tuple[tuple[int, int, float | None], ...] = (
-    (4, 1, None), (16, 4, None), (32, 8, None), (8, 2, 1.6), (12, 3, None), (24, 6, None))
+    (4, 1, None), (16, 4, None), (32, 8, None), (8, 2, 1.6))
 """(robots, puzzles, arena radius or None for the simulation's rule) of the test populations."""
 SMALL = {"replicates": 2, "base.duration_s": 40.0, "base.sample_interval_s": 4.0,
          "grid": {"robots": [4], "puzzles": [1]}}

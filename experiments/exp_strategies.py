@@ -2,13 +2,16 @@
 
 Two sweeps of ``configs/strategies.toml`` (strategy x fault level): one over
 radio packet loss (the config's grid), one over emitter-direction noise (the
-same config with :data:`NOISE_GRID`). Outputs: yield curves of both strategies
-without faults, final yield and completion time against each fault level,
-and where (if anywhere) the stochastic strategy's mean final yield reaches the
-planned one's (``crossover.csv``).
+same config with :data:`NOISE_GRID`, whose level 0 is the packet-loss sweep's
+fault-free runs). Outputs: yield curves of both strategies without faults,
+final yield and completion time against each fault level, and findings with
+95% intervals (:mod:`experiments.stats`): each strategy's mean final yield
+and planned minus stochastic at every level, and per axis where the
+difference reaches zero, with its interval, or the interval that excludes a
+crossover over the levels tried (``crossover.csv``).
 
-If this build of ``abm`` lacks it, the
-sweep stops at once with a one-line ``ConfigError`` saying so.
+If this build of ``abm`` lacks the stochastic strategy, the sweep stops at
+once with a one-line ``ConfigError`` saying so.
 
 Run: ``python -m experiments.exp_strategies OUT [--small] [--workers N]``.
 """
@@ -23,6 +26,7 @@ import pandas as pd
 from experiments import plots
 from experiments import stats as st
 from experiments.exp_common import (
+    SweepTables,
     existing,
     experiment_main,
     load_config,
@@ -32,12 +36,13 @@ from experiments.exp_common import (
 )
 
 NAME = "strategies"
-NOISE_GRID = {"strategy": ["planned", "stochastic"],
-              "faults.direction_noise": [0.0, 0.05, 0.1, 0.2]}
+NOISE_GRID = {"strategy": ["planned", "stochastic"], "faults.direction_noise": [0.1, 0.2]}
+"""The direction-noise sweep's grid; its fault-free level is the packet-loss sweep's level 0
+(the same scenario), shared by both axes rather than run twice."""
 SMALL = {"replicates": 1, "base.duration_s": 20.0, "base.sample_interval_s": 5.0,
          "base.robots": 4, "base.puzzles": 1,
          "grid": {"strategy": ["planned", "stochastic"], "faults.packet_loss": [0.0, 0.5]}}
-SMALL_NOISE = {"strategy": ["planned", "stochastic"], "faults.direction_noise": [0.0, 0.2]}
+SMALL_NOISE = {"strategy": ["planned", "stochastic"], "faults.direction_noise": [0.2]}
 FAULTS = {"faults.packet_loss": "radio packet loss (probability per packet)",
           "faults.direction_noise": "emitter-direction noise (sd of each component)"}
 
@@ -73,6 +78,23 @@ def fault_findings(ok: pd.DataFrame, fault: str, duration: float, small: bool) -
             f"crossover of planned and stochastic final yield along {tag}", levels,
             per["planned"], per["stochastic"], smoke=small, quantity="crossover", fault=fault))
     return out
+
+
+def with_fault_free_level(noise: SweepTables, loss: SweepTables) -> SweepTables:
+    """The direction-noise sweep with the packet-loss sweep's fault-free runs as level 0.
+
+    Runs are renamed ``noise/<run>`` and ``loss/<run>`` so that they stay apart.
+    """
+    free = loss.replicates[loss.replicates["faults.packet_loss"] == 0.0]
+    free = free.drop(columns="faults.packet_loss").assign(**{"faults.direction_noise": 0.0})
+    rows = pd.concat([free.assign(run="loss/" + free["run"].astype(str)),
+                      noise.replicates.assign(run="noise/" + noise.replicates["run"].astype(str))],
+                     ignore_index=True)
+    sp_free = loss.species[loss.species["run"].isin(free["run"])]
+    species = pd.concat([sp_free.assign(run="loss/" + sp_free["run"].astype(str)),
+                         noise.species.assign(run="noise/" + noise.species["run"].astype(str))],
+                        ignore_index=True)
+    return SweepTables(noise.folder, rows, species, None)
 
 
 def _analyse(tables, fault: str, out: Path, duration: float,
@@ -119,7 +141,8 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
     noise_tables = run_experiment_sweep(noise, out, "direction_noise", workers=workers,
                                         scheduler=scheduler)
     _loss, loss_info = _analyse(loss_tables, "faults.packet_loss", out, duration, small)
-    _noise, noise_info = _analyse(noise_tables, "faults.direction_noise", out, duration, small)
+    _noise, noise_info = _analyse(with_fault_free_level(noise_tables, loss_tables),
+                                  "faults.direction_noise", out, duration, small)
     stats = loss_info["stats"]
     clean_stats = stats[stats["faults.packet_loss"] == 0.0]
     plots.plot_curves({s: g for s, g in clean_stats.groupby("strategy")},

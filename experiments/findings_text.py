@@ -5,16 +5,21 @@ markers :data:`BEGIN` and :data:`END`; that text is written by this module
 from the finding objects (:mod:`experiments.stats`), never by hand, so every
 number in the docs carries the interval, n and method of its object.
 
-Run: ``python -m experiments.findings_text RESULTS [--update FILE ...]``:
-without ``--update`` the Markdown is printed; with it, the block between the
-markers of each file is replaced (a file without both markers is an error).
+Run: ``python -m experiments.findings_text RESULTS [--update FILE ...]
+[--figures DIR]``: without ``--update`` the Markdown is printed; with it, the
+block between the markers of each file is replaced (a file without both
+markers is an error). ``--figures DIR`` copies each experiment's first figure
+(experiment 6: yield against population) into ``DIR`` and shows it under the
+experiment's findings.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import re
+import shutil
 import sys
 from pathlib import Path
 
@@ -44,7 +49,8 @@ def _experiments(results: Path) -> list[tuple[Path, dict]]:
     return sorted(found, key=number)
 
 
-def findings_markdown(results_dir: str | Path, link_base: str | None = None) -> str:
+def findings_markdown(results_dir: str | Path, figures: dict[Path, Path] | None = None,
+                      relative_to: Path | None = None) -> str:
     """The findings of every experiment under ``results_dir`` as Markdown bullets.
 
     Findings that are results (``status == "ok"``) are listed with their text
@@ -54,8 +60,10 @@ def findings_markdown(results_dir: str | Path, link_base: str | None = None) -> 
 
     Args:
         results_dir: The folder the experiments wrote into.
-        link_base: If given, each experiment's figures are linked under this
-            path prefix (e.g. ``"results/full"``), for a README beside them.
+        figures: Per experiment folder, a copy of its first figure to show
+            (from :func:`copy_figures`).
+        relative_to: The folder of the Markdown file (figure links are
+            relative to it).
     """
     results = Path(results_dir)
     if not results.is_dir():
@@ -82,14 +90,28 @@ def findings_markdown(results_dir: str | Path, link_base: str | None = None) -> 
         if skipped:
             lines.append(f"- {skipped} further finding(s) are not results (smoke run or too "
                          "few replicates); see findings.json.")
-        if link_base is not None:
-            rel = folder.relative_to(results).as_posix()
-            for fig in data.get("figures", [])[:1]:
-                lines += ["", f"![{title}]({link_base}/{rel}/{fig})"]
+        if figures and folder in figures:
+            target = Path(os.path.relpath(figures[folder], relative_to or Path.cwd()))
+            lines += ["", f"![{title}]({target.as_posix()})"]
         blocks.append("\n".join(lines))
     if not blocks:
         raise FindingsTextError(f"results folder {str(results)!r} holds no findings.json")
     return "\n\n".join(blocks) + "\n"
+
+
+def copy_figures(results_dir: str | Path, dest: str | Path) -> dict[Path, Path]:
+    """Copy each experiment's first figure to ``dest/<folder>_<name>``; return the copies."""
+    results, dest = Path(results_dir), Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    out = {}
+    for folder, data in _experiments(results):
+        names = [f for f in data.get("figures", []) if (folder / f).is_file()]
+        if names:
+            rel = folder.relative_to(results).as_posix().replace("/", "_") or "results"
+            target = dest / f"{rel}_{Path(names[0]).name}"
+            shutil.copyfile(folder / names[0], target)
+            out[folder] = target.resolve()
+    return out
 
 
 def replace_block(text: str, block: str, where: str = "the file") -> str:
@@ -107,17 +129,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("results", type=Path, help="the experiments' results folder")
     parser.add_argument("--update", type=Path, nargs="*", default=[],
                         help="Markdown files whose findings block to replace")
-    parser.add_argument("--link-base", help="path prefix of the results for figure links")
+    parser.add_argument("--figures", type=Path,
+                        help="copy each experiment's first figure here and show it")
     args = parser.parse_args(argv)
     try:
-        block = findings_markdown(args.results, args.link_base)
+        figures = copy_figures(args.results, args.figures) if args.figures else None
         if not args.update:
-            sys.stdout.write(block)
+            sys.stdout.write(findings_markdown(args.results, figures))
         for path in args.update:
             try:
                 text = path.read_text(encoding="utf-8")
             except OSError as err:
                 raise FindingsTextError(f"{str(path)!r} cannot be read ({err.strerror})") from None
+            block = findings_markdown(args.results, figures, path.resolve().parent)
             path.write_text(replace_block(text, block, repr(str(path))), encoding="utf-8")
     except FindingsTextError as err:
         print(f"error: {err}", file=sys.stderr)
