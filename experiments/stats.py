@@ -196,7 +196,7 @@ def proportion_finding(claim: str, successes: int, n: int, *, smoke: bool = Fals
                        **extra) -> dict:
     """A proportion of replicates with its 95% Wilson score interval."""
     method = "Wilson score interval"
-    if n < 1 or (not smoke and n < MIN_REPLICATES) or (smoke and successes == 0):
+    if n < MIN_REPLICATES or (smoke and successes == 0):
         why = "no completions" if successes == 0 else (f"too few replicates for an interval "
                                                        f"(< {MIN_REPLICATES})")
         return _not_a_result(claim, n, why, smoke, method, **extra)
