@@ -52,6 +52,7 @@ from experiments.exp_common import (
     with_overrides,
     write_findings,
 )
+from experiments.parallel import map_in_processes
 from reactions.optimize import first_crossing
 
 NAME = "models"
@@ -249,8 +250,13 @@ def _plot(sim: SimPopulation, curves: dict, path: Path) -> None:
 
 def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, float | None]],
              out_dir: str | Path, t_end: float, trajectories: int = SSA_TRAJECTORIES,
-             bootstrap: int = BOOTSTRAP, seed: int = 0) -> pd.DataFrame:
-    """Calibrate on ``train``, predict every test population, write merit.csv and curves.csv."""
+             bootstrap: int = BOOTSTRAP, seed: int = 0,
+             workers: int | None = None) -> pd.DataFrame:
+    """Calibrate on ``train``, predict every test population, write merit.csv and curves.csv.
+
+    The predictions (independent, seeded per population) run in ``workers``
+    local processes; the results do not depend on their number.
+    """
     from reactions.phase_model import calibrate, nominal_model, save_model
     from reactions.plan import report_plan
 
@@ -261,14 +267,18 @@ def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, fl
     save_model(model, out / "model.toml")
     models = {"phase": model, "phase_nominal": nominal_model(plan)}
     rng = np.random.default_rng(seed)
+    sims = [sim_population(tables, plan, robots, puzzles, radius, t_end)
+            for tables, robots, puzzles, radius in tests]
+    calls = [(model_name, method, models, plan, sim, seed + 1000 + i, trajectories)
+             for i, sim in enumerate(sims) for model_name in MODELS for method in METHODS]
+    predictions = iter(map_in_processes(predict_population, calls, workers))
     merit_rows, curve_rows = [], []
-    for i, (tables, robots, puzzles, radius) in enumerate(tests):
-        sim = sim_population(tables, plan, robots, puzzles, radius, t_end)
+    for sim in sims:
+        robots, puzzles = sim.pop.robots, sim.pop.puzzles
         ssa_curves = {}
         for model_name in MODELS:
             for method in METHODS:
-                mean, sd, comp = predict_population(model_name, method, models, plan, sim,
-                                                    seed + 1000 + i, trajectories)
+                mean, sd, comp = next(predictions)
                 row = merit_with_intervals(sim, mean, sd, comp if method == "ssa" else None,
                                            rng, bootstrap)
                 merit_rows.append({"population": sim.label, "robots": robots,
@@ -348,7 +358,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
         tests.append((tables, robots, puzzles, radius))
     merit = evaluate(train, tests, out, t_end,
                      trajectories=SMALL_TRAJECTORIES if small else SSA_TRAJECTORIES,
-                     bootstrap=100 if small else BOOTSTRAP)
+                     bootstrap=100 if small else BOOTSTRAP, workers=workers)
     findings = merit_findings(merit, small)
     phase = merit[(merit["model"] == "phase") & (merit["method"] == "ssa")]
     metrics = {"duration_s": t_end, "test_populations": len(tests),

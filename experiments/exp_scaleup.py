@@ -48,6 +48,7 @@ from experiments.exp_common import (
     with_overrides,
     write_findings,
 )
+from experiments.parallel import map_in_processes
 
 NAME = "scaleup"
 POPULATIONS = (4, 8, 16, 32, 64, 128, 256)
@@ -244,8 +245,9 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                           + (" (smoke test)" if small else ""))
     sample = float(config["base"]["sample_interval_s"])
     points = round(duration / sample) + 1
-    prediction = pd.concat([predict_population(phase_model, r, s, duration, points)
-                            for r in populations for s in STRATEGIES], ignore_index=True)
+    calls = [(phase_model, r, s, duration, points) for r in populations for s in STRATEGIES]
+    prediction = pd.concat(map_in_processes(predict_population, calls, workers),
+                           ignore_index=True)
     prediction.to_csv(out / "prediction.csv", index=False)
     final = _final_table(ok)
     end = prediction[prediction["time_s"] == prediction["time_s"].max()]

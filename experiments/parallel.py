@@ -1,0 +1,51 @@
+"""Independent calls of one function in local worker processes, results in input order.
+
+For the experiments' model predictions (an LNA solve takes a minute and each
+is independent of the others); the replicates themselves go through
+:func:`experiments.sweep.run_sweep`. The pool is the sweep's: ``spawn``
+workers that ignore SIGINT (the calling process stops them) and exit when the
+calling process is gone. Results do not depend on the number of workers.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+from experiments.sweep import _pool_worker_init, _stop_pool
+
+
+def map_in_processes(fn: Callable[..., Any], calls: Iterable[Sequence[Any]],
+                     workers: int | None = None) -> list[Any]:
+    """``[fn(*args) for args in calls]``, run in up to ``workers`` processes.
+
+    Args:
+        fn: A module-level function (picklable), as are its arguments and results.
+        calls: The positional arguments of each call.
+        workers: Processes (default: all cores); 1, or a single call, runs here.
+    """
+    calls = [tuple(c) for c in calls]
+    n = min(workers or os.cpu_count() or 1, len(calls))
+    if n <= 1:
+        return [fn(*args) for args in calls]
+    executor = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
+                                   initializer=_pool_worker_init, initargs=(os.getpid(),))
+    finished = False
+    try:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            futures = [executor.submit(fn, *args) for args in calls]
+        finally:
+            signal.signal(signal.SIGINT, previous)
+        results = [f.result() for f in futures]
+        finished = True
+        return results
+    finally:
+        if finished:
+            executor.shutdown(wait=True)
+        else:
+            _stop_pool(executor)
