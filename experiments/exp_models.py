@@ -226,6 +226,25 @@ def predict_population(model_name: str, method: str, models: dict, plan, sim: Si
     return mean, sd, pred.completion_times
 
 
+def prediction_job(model_file: str, model_name: str, method: str, pop: mc.Population,
+                   seed: int, trajectories: int):
+    """:func:`predict_population` from picklable inputs, for a worker process.
+
+    The calibrated model is read from ``model_file`` (written with exact
+    floats), the nominal one and the plan are rebuilt, so a prediction is the
+    same in any process.
+    """
+    from types import SimpleNamespace
+
+    from reactions.phase_model import load_model, nominal_model
+    from reactions.plan import report_plan
+
+    plan = report_plan()
+    models = {"phase": load_model(model_file), "phase_nominal": nominal_model(plan)}
+    return predict_population(model_name, method, models, plan, SimpleNamespace(pop=pop), seed,
+                              trajectories)
+
+
 def _plot(sim: SimPopulation, curves: dict, path: Path) -> None:
     pop = sim.pop
     poss = max(pop.possible, 1)
@@ -257,7 +276,7 @@ def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, fl
     The predictions (independent, seeded per population) run in ``workers``
     local processes; the results do not depend on their number.
     """
-    from reactions.phase_model import calibrate, nominal_model, save_model
+    from reactions.phase_model import calibrate, save_model
     from reactions.plan import report_plan
 
     out = Path(out_dir)
@@ -265,13 +284,13 @@ def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, fl
     plan = report_plan()
     model = calibrate([train.folder], plan, bootstrap=bootstrap, seed=seed)
     save_model(model, out / "model.toml")
-    models = {"phase": model, "phase_nominal": nominal_model(plan)}
     rng = np.random.default_rng(seed)
     sims = [sim_population(tables, plan, robots, puzzles, radius, t_end)
             for tables, robots, puzzles, radius in tests]
-    calls = [(model_name, method, models, plan, sim, seed + 1000 + i, trajectories)
+    calls = [(str(out / "model.toml"), model_name, method, sim.pop, seed + 1000 + i,
+              trajectories)
              for i, sim in enumerate(sims) for model_name in MODELS for method in METHODS]
-    predictions = iter(map_in_processes(predict_population, calls, workers))
+    predictions = iter(map_in_processes(prediction_job, calls, workers))
     merit_rows, curve_rows = [], []
     for sim in sims:
         robots, puzzles = sim.pop.robots, sim.pop.puzzles

@@ -108,6 +108,12 @@ def predict_population(model, robots: int, strategy: str, t_end: float,
                          "yield_sd": pred.completed_sd / possible})
 
 
+def prediction_job(model_file: str | None, robots: int, strategy: str, t_end: float,
+                   points: int) -> pd.DataFrame:
+    """:func:`predict_population` from picklable inputs (the model rebuilt), for a worker."""
+    return predict_population(_model(model_file)[0], robots, strategy, t_end, points)
+
+
 def _model(path: str | Path | None):
     from reactions.phase_model import load_model, nominal_model
     from reactions.plan import report_plan
@@ -213,7 +219,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
     from experiments.abm_job import require_stochastic
 
     require_stochastic()
-    phase_model, model_name = _model(model)
+    _phase_model, model_name = _model(model)  # a bad model file stops the run here
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     config = load_config(NAME)
@@ -245,8 +251,9 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                           + (" (smoke test)" if small else ""))
     sample = float(config["base"]["sample_interval_s"])
     points = round(duration / sample) + 1
-    calls = [(phase_model, r, s, duration, points) for r in populations for s in STRATEGIES]
-    prediction = pd.concat(map_in_processes(predict_population, calls, workers),
+    model_file = None if model is None else str(Path(model).resolve())
+    calls = [(model_file, r, s, duration, points) for r in populations for s in STRATEGIES]
+    prediction = pd.concat(map_in_processes(prediction_job, calls, workers),
                            ignore_index=True)
     prediction.to_csv(out / "prediction.csv", index=False)
     final = _final_table(ok)
