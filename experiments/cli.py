@@ -506,7 +506,8 @@ def _check_results_folder(results: Path) -> None:
                     _check_findings(data, path)
 
 
-FINDINGS_TYPES = {"title": str, "settings": (str, dict, list), "findings": list, "metrics": dict}
+FINDINGS_TYPES = {"title": str, "question": str, "settings": (str, dict, list), "findings": list,
+                  "metrics": dict, "figures": list, "data": list, "configs": list, "smoke": bool}
 """Types of the findings.json keys the report shows (others are ignored)."""
 
 

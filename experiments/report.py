@@ -74,6 +74,14 @@ def _finding_html(item: dict) -> str:
             f"<br><span class='method'>{method}</span></li>")
 
 
+def _files(folder: Path, data: dict, key: str) -> list[Path]:
+    """The files a findings.json names under ``key`` that the folder holds (others ignored)."""
+    names = data.get(key)
+    if not isinstance(names, list):
+        return []
+    return [folder / n for n in names if isinstance(n, str) and (folder / n).is_file()]
+
+
 def _experiment_html(folder: Path, root: Path, data: dict, anchor: str) -> str:
     title = str(data.get("title") or _rel(folder, root))
     out = [f"<section id='{anchor}'><h2>{html.escape(title)}</h2>"]
@@ -85,7 +93,7 @@ def _experiment_html(folder: Path, root: Path, data: dict, anchor: str) -> str:
     if data.get("smoke"):
         out.append("<p class='smoke'>Small settings: a smoke test of the code path. "
                    "Nothing below is a result.</p>")
-    findings = data.get("findings") or []
+    findings = data.get("findings") if isinstance(data.get("findings"), list) else []
     results = [f for f in findings if isinstance(f, dict) and f.get("status") == "ok"]
     others = [f for f in findings if f not in results]
     out.append("<h3>Answer</h3>")
@@ -96,7 +104,7 @@ def _experiment_html(folder: Path, root: Path, data: dict, anchor: str) -> str:
     if others:
         out.append("<h4>Not results</h4><ul class='findings'>"
                    + "".join(map(_finding_html, others)) + "</ul>")
-    figures = [folder / f for f in data.get("figures", []) if (folder / f).is_file()]
+    figures = [p for p in _files(folder, data, "figures") if p.suffix.lower() == ".png"]
     if figures:
         out.append("<h3>Figures</h3>")
         for path in figures:
@@ -104,7 +112,7 @@ def _experiment_html(folder: Path, root: Path, data: dict, anchor: str) -> str:
             out.append(f"<figure><img alt='{html.escape(path.stem)}' src='{rel}'>"
                        f"<figcaption>{rel}</figcaption></figure>")
     for heading, key in (("Data", "data"), ("Configs", "configs")):
-        files = [folder / f for f in data.get(key, []) if (folder / f).is_file()]
+        files = _files(folder, data, key)
         if files:
             out.append(f"<h3>{heading}</h3><ul class='files'>"
                        + "".join(f"<li>{_link(p, root)}</li>" for p in files) + "</ul>")
