@@ -36,7 +36,7 @@ from experiments.exp_common import (
 )
 
 NAME = "strategies"
-NOISE_GRID = {"strategy": ["planned", "stochastic"], "faults.direction_noise": [0.1, 0.2]}
+NOISE_GRID = {"strategy": ["planned", "stochastic"], "faults.direction_noise": [0.2]}
 """The direction-noise sweep's grid; its fault-free level is the packet-loss sweep's level 0
 (the same scenario), shared by both axes rather than run twice."""
 SMALL = {"replicates": 1, "base.duration_s": 20.0, "base.sample_interval_s": 5.0,
