@@ -506,7 +506,8 @@ def _check_results_folder(results: Path) -> None:
                     _check_findings(data, path)
 
 
-FINDINGS_TYPES = {"title": str, "settings": (str, dict, list), "findings": list, "metrics": dict}
+FINDINGS_TYPES = {"title": str, "question": str, "settings": (str, dict, list), "findings": list,
+                  "metrics": dict, "figures": list, "data": list, "configs": list, "smoke": bool}
 """Types of the findings.json keys the report shows (others are ignored)."""
 
 
@@ -528,11 +529,10 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
-MAX_SIZE = 256
-"""Largest robot count a benchmark size may ask for."""
-
-
 def _parse_sizes(text: str | None) -> list[int] | None:
+    """Benchmark robot counts, each in [1, the scenario's largest population]."""
+    from abm.scenario import MAX_ROBOTS as MAX_SIZE
+
     if text is None:
         return None
     try:

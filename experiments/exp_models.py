@@ -39,21 +39,25 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from abm.outputs.palette import MODEL_COLOURS, SPREAD
 from experiments import model_compare as mc
 from experiments import plots
+from experiments import stats as st
 from experiments.exp_common import (
     SweepTables,
+    existing,
     experiment_main,
     load_config,
     run_experiment_sweep,
     with_overrides,
     write_findings,
 )
+from experiments.parallel import map_in_processes
 from reactions.optimize import first_crossing
 
 NAME = "models"
 TEST_POPULATIONS: tuple[tuple[int, int, float | None], ...] = (
-    (4, 1, None), (16, 4, None), (32, 8, None), (8, 2, 1.6), (12, 3, None), (24, 6, None))
+    (4, 1, None), (16, 4, None), (32, 8, None), (8, 2, 1.6))
 """(robots, puzzles, arena radius or None for the simulation's rule) of the test populations."""
 SMALL = {"replicates": 2, "base.duration_s": 40.0, "base.sample_interval_s": 4.0,
          "grid": {"robots": [4], "puzzles": [1]}}
@@ -222,20 +226,39 @@ def predict_population(model_name: str, method: str, models: dict, plan, sim: Si
     return mean, sd, pred.completion_times
 
 
+def prediction_job(model_file: str, model_name: str, method: str, pop: mc.Population,
+                   seed: int, trajectories: int):
+    """:func:`predict_population` from picklable inputs, for a worker process.
+
+    The calibrated model is read from ``model_file`` (written with exact
+    floats), the nominal one and the plan are rebuilt, so a prediction is the
+    same in any process.
+    """
+    from types import SimpleNamespace
+
+    from reactions.phase_model import load_model, nominal_model
+    from reactions.plan import report_plan
+
+    plan = report_plan()
+    models = {"phase": load_model(model_file), "phase_nominal": nominal_model(plan)}
+    return predict_population(model_name, method, models, plan, SimpleNamespace(pop=pop), seed,
+                              trajectories)
+
+
 def _plot(sim: SimPopulation, curves: dict, path: Path) -> None:
     pop = sim.pop
     poss = max(pop.possible, 1)
     t = pop.times / 60
     fig, ax = plt.subplots(figsize=(7, 4.2))
     m, s = sim.completed.mean(axis=0) / poss, sim.completed.std(axis=0, ddof=1) / poss
-    ax.plot(t, m, color="black", lw=2, label=f"simulation mean (n={sim.completed.shape[0]})")
-    ax.fill_between(t, np.clip(m - s, 0, 1), np.clip(m + s, 0, 1), color="gray", alpha=0.3,
+    ax.plot(t, m, color=MODEL_COLOURS["simulation"], lw=2,
+            label=f"simulation mean (n={sim.completed.shape[0]})")
+    ax.fill_between(t, np.clip(m - s, 0, 1), np.clip(m + s, 0, 1), color=SPREAD, alpha=0.3,
                     label="simulation ± 1 sd")
-    colors = {"phase": "tab:blue", "phase_nominal": "tab:green", "lumped": "tab:red"}
     for model, (mean, sd) in curves.items():
-        ax.plot(t, mean / poss, color=colors[model], label=f"{model} (SSA mean)")
+        ax.plot(t, mean / poss, color=MODEL_COLOURS[model], label=f"{model} (SSA mean)")
         ax.fill_between(t, np.clip((mean - sd) / poss, 0, 1), np.clip((mean + sd) / poss, 0, 1),
-                        color=colors[model], alpha=0.12)
+                        color=MODEL_COLOURS[model], alpha=0.12)
     ax.set_title(sim.label, fontsize=10)
     ax.set_xlabel("simulated time (min)")
     ax.set_ylabel("yield (completed / possible)")
@@ -246,13 +269,16 @@ def _plot(sim: SimPopulation, curves: dict, path: Path) -> None:
 
 def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, float | None]],
              out_dir: str | Path, t_end: float, trajectories: int = SSA_TRAJECTORIES,
-             bootstrap: int = BOOTSTRAP, seed: int = 0, model_names: Sequence[str] = MODELS,
+             bootstrap: int = BOOTSTRAP, seed: int = 0,
+             workers: int | None = None, model_names: Sequence[str] = MODELS,
              methods: Sequence[str] = METHODS) -> pd.DataFrame:
     """Calibrate on ``train``, predict every test population, write merit.csv and curves.csv.
 
+    The predictions (independent, seeded per population) run in ``workers``
+    local processes; the results do not depend on their number.
     ``model_names`` and ``methods`` choose among :data:`MODELS` and :data:`METHODS`.
     """
-    from reactions.phase_model import calibrate, nominal_model, save_model
+    from reactions.phase_model import calibrate, save_model
     from reactions.plan import report_plan
 
     out = Path(out_dir)
@@ -260,16 +286,20 @@ def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, fl
     plan = report_plan()
     model = calibrate([train.folder], plan, bootstrap=bootstrap, seed=seed)
     save_model(model, out / "model.toml")
-    models = {"phase": model, "phase_nominal": nominal_model(plan)}
     rng = np.random.default_rng(seed)
+    sims = [sim_population(tables, plan, robots, puzzles, radius, t_end)
+            for tables, robots, puzzles, radius in tests]
+    calls = [(str(out / "model.toml"), model_name, method, sim.pop, seed + 1000 + i,
+              trajectories)
+             for i, sim in enumerate(sims) for model_name in model_names for method in methods]
+    predictions = iter(map_in_processes(prediction_job, calls, workers))
     merit_rows, curve_rows = [], []
-    for i, (tables, robots, puzzles, radius) in enumerate(tests):
-        sim = sim_population(tables, plan, robots, puzzles, radius, t_end)
+    for sim in sims:
+        robots, puzzles = sim.pop.robots, sim.pop.puzzles
         ssa_curves = {}
         for model_name in model_names:
             for method in methods:
-                mean, sd, comp = predict_population(model_name, method, models, plan, sim,
-                                                    seed + 1000 + i, trajectories)
+                mean, sd, comp = next(predictions)
                 row = merit_with_intervals(sim, mean, sd, comp if method == "ssa" else None,
                                            rng, bootstrap)
                 merit_rows.append({"population": sim.label, "robots": robots,
@@ -292,55 +322,80 @@ def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, fl
     return merit
 
 
-def _findings(merit: pd.DataFrame, model_path: Path) -> list[str]:
-    lines = []
-    ssa = merit[merit["method"] == "ssa"]
-
-    def ci(row, name: str) -> str:
-        v, lo, hi = (getattr(row, name), getattr(row, f"{name}_lo"), getattr(row, f"{name}_hi"))
-        return f"{v:.2f} [{lo:.2f}, {hi:.2f}]" if math.isfinite(v) else "n/a"
-
-    for row in ssa.itertuples():
-        p = getattr(row, "ks_p_min", math.nan)
-        ks = f"; KS p (min over products) {p:.3g}" if isinstance(p, float) and p == p else ""
-        lines.append(f"{row.population}, {row.model} (SSA, n={row.replicates} simulation "
-                     f"replicates): NRMSE {ci(row, 'nrmse')}, time-to-half ratio "
-                     f"{ci(row, 't_half_ratio')}, sd ratio at half yield "
-                     f"{ci(row, 'sd_ratio_at_half')}{ks}.")
-    lines.append(f"Calibrated model (every parameter with its 95% interval): {model_path.name}.")
-    return lines
+MERIT_NAMES = {"nrmse": "NRMSE of the mean yield curve",
+               "t_half_ratio": "time-to-half-yield ratio (model / simulation)",
+               "sd_ratio_at_half": "sd ratio at half yield (model / simulation)"}
 
 
-def run(out_dir: str | Path, small: bool = False, workers: int | None = None) -> dict:
+def merit_findings(merit: pd.DataFrame, small: bool) -> list[dict]:
+    """One finding per population, model (SSA) and figure of merit, with its 95% interval."""
+    out = []
+    method = (f"percentile bootstrap over the simulation's replicates, {BOOTSTRAP} resamples, "
+              "seeded (the model's SSA error is not resampled)")
+    for row in merit[merit["method"] == "ssa"].itertuples():
+        for name, words in MERIT_NAMES.items():
+            claim = f"{row.population}, {row.model} model (SSA): {words}"
+            v, lo, hi = (getattr(row, name), getattr(row, f"{name}_lo"),
+                         getattr(row, f"{name}_hi"))
+            n = int(row.replicates)
+            extra = {"quantity": name, "population": row.population, "model": row.model}
+            if not math.isfinite(v):
+                why = "no completions" if row.final_yield_sim <= 0 else "undefined"
+                status = f"{why}: smoke run" if small else why
+                out.append(st.finding(f"{claim}: {why} (n={n}); not a result.", None, None, None,
+                                      n, method, status, **extra))
+            elif small or n < st.MIN_REPLICATES:
+                why = "smoke run" if small else "too few replicates for an interval"
+                out.append(st.finding(f"{claim}: {st.fmt(v)} (n={n}); {why}, not a result.",
+                                      v, lo, hi, n, method, why, **extra))
+            else:
+                out.append(st.finding(f"{claim}: {st.fmt(v)} (95% CI {st.fmt(lo)} to "
+                                      f"{st.fmt(hi)}; n={n}).", v, lo, hi, n, method, st.OK,
+                                      **extra))
+    return out
+
+
+QUESTION = ("How well do rate equations calibrated on one population's event logs (no constant "
+            "fitted to a yield curve) predict the yield curves of other populations?")
+
+
+def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
+        scheduler: str | None = None) -> dict:
     """Run experiment 4 into ``out_dir`` and return its metrics."""
     out = Path(out_dir)
     config = load_config(NAME)
     if small:
         config = with_overrides(config, SMALL)
     t_end = float(config["base"]["duration_s"])
-    train = run_experiment_sweep(config, out, "train", workers=workers)
+    train = run_experiment_sweep(config, out, "train", workers=workers, scheduler=scheduler)
     tests = []
     for robots, puzzles, radius in (SMALL_TESTS if small else TEST_POPULATIONS):
         over = {"grid": {"robots": [robots], "puzzles": [puzzles]}}
         if radius is not None:
             over["base.arena_radius"] = radius
         name = f"test_{robots}r_{puzzles}p" + (f"_a{radius:g}" if radius else "")
-        tables = run_experiment_sweep(with_overrides(config, over), out, name, workers=workers)
+        tables = run_experiment_sweep(with_overrides(config, over), out, name, workers=workers,
+                                      scheduler=scheduler)
         tests.append((tables, robots, puzzles, radius))
     merit = evaluate(train, tests, out, t_end,
                      trajectories=SMALL_TRAJECTORIES if small else SSA_TRAJECTORIES,
-                     bootstrap=100 if small else BOOTSTRAP)
-    findings = [f"Training population: {config['grid']['robots'][0]} robots, "
-                f"{config['grid']['puzzles'][0]} puzzles, {config['replicates']} replicates "
-                f"of {t_end:.0f} s; {len(tests)} test populations."]
-    findings += _findings(merit, out / "model.toml")
+                     bootstrap=100 if small else BOOTSTRAP, workers=workers)
+    findings = merit_findings(merit, small)
     phase = merit[(merit["model"] == "phase") & (merit["method"] == "ssa")]
     metrics = {"duration_s": t_end, "test_populations": len(tests),
+               "training": f"{config['grid']['robots'][0]} robots, "
+                           f"{config['grid']['puzzles'][0]} puzzles, "
+                           f"{config['replicates']} replicates",
                "phase_nrmse_max": float(phase["nrmse"].max()) if len(phase) else None,
                "merit_rows": len(merit)}
+    figures = sorted(p.name for p in out.glob("models_*.png"))
     write_findings(out, "Experiment 4: phase-resolved reaction models against the simulation",
-                   f"{'small' if small else 'full'}: train {config['grid']}, tests "
-                   f"{list(SMALL_TESTS if small else TEST_POPULATIONS)}", findings, metrics)
+                   f"train {config['grid']}, {config['replicates']} replicates of {t_end:.0f} s; "
+                   f"tests {list(SMALL_TESTS if small else TEST_POPULATIONS)}",
+                   findings, metrics, question=QUESTION, small=small, figures=figures,
+                   data=existing(out, ["merit.csv", "curves.csv", "model.toml"]),
+                   configs=existing(out, ["train.toml",
+                                          *sorted(p.name for p in out.glob("test_*.toml"))]))
     return metrics
 
 

@@ -92,7 +92,8 @@ def main(argv: list[str] | None = None) -> int:
         train = sweep_tables(args.train)
         tables = [(sweep_tables(f), r, k, a) for f, r, k, a in tests]
         merit = exp_models.evaluate(train, tables, args.out, args.t_end, args.trajectories,
-                                    args.bootstrap, args.seed, models, methods)
+                                    args.bootstrap, args.seed, workers=1,
+                                    model_names=models, methods=methods)
     except ValueError as err:
         print(f"error: {str(err).splitlines()[0]}", file=sys.stderr)
         return 2

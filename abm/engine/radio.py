@@ -36,6 +36,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from abm.controllers.states import CONTROL_STEP_S
+from abm.engine.tuning import frozen_builder
 from abm.errors import AbmError
 
 RADIO_RANGE_M = 0.40
@@ -142,6 +143,11 @@ class RadioMedium:
         max_packet_bytes: A bound the caller guarantees on every packet's
             size; when it is within the budget, a step where every sender
             emits one packet skips sizing them.
+        robot_only_from: Agents with an id at or above this (the pieces)
+            read robots' packets only, so packets between two of them are
+            not handed over (the draws of loss and noise are made for them
+            all the same, so the run is unchanged). None: everyone gets
+            everything in range.
     """
 
     def __init__(
@@ -153,13 +159,15 @@ class RadioMedium:
         budget: int = BYTES_PER_STEP,
         make_received: Callable | None = None,
         max_packet_bytes: int | None = None,
+        robot_only_from: int | None = None,
     ) -> None:
         self.rng = rng
+        self.robot_only_from = robot_only_from
         self.max_packet_bytes = max_packet_bytes
         self.faults = faults or RadioFaults()
         self.radius = float(radius)
         self.budget = int(budget)
-        self.make_received = _fast_maker(make_received or Delivery)
+        self.make_received = frozen_builder(make_received or Delivery)
         self._ids: list[int] = []
         self._msgs: list[object] = []
         self._backlog: list[tuple[int, object]] = []
@@ -320,7 +328,10 @@ class RadioMedium:
             dirs = [tuple(d) for d in arr.tolist()]
         mk = self.make_received
         inboxes: dict[int, list] = {}
+        deaf = self.robot_only_from
         for (rid, j, dx, dy), d in zip(cand, dirs, strict=True):
+            if deaf is not None and rid >= deaf and sent[j][0] >= deaf:
+                continue
             box = inboxes.get(rid)
             if box is None:
                 box = inboxes[rid] = []
@@ -401,6 +412,14 @@ class RadioMedium:
         if noise > 0.0:
             dirs = dirs + self.rng.normal(0.0, noise, dirs.shape)
             dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+        deaf = self.robot_only_from
+        if deaf is not None:  # after every draw: a packet a piece ignores is not built
+            wanted = (pair_recv < deaf) | (sender_arr[pair_idx] < deaf)
+            if not wanted.all():
+                pair_idx, pair_recv = pair_idx[wanted], pair_recv[wanted]
+                pts, dirs = pts[wanted], dirs[wanted]
+                if len(pair_idx) == 0:
+                    return {}
         dist = np.hypot(*(pts - positions[pair_recv]).T)
         mk = self.make_received
         msgs = [messages[i] for i in pair_idx.tolist()]
@@ -420,41 +439,6 @@ def _direction(c: float, s: float, dx: float, dy: float) -> tuple[float, float, 
     if norm > 0:
         return (-left / norm, 0.0, -ahead / norm)
     return (0.0, 0.0, 0.0)
-
-
-def _fast_maker(make: Callable) -> Callable:
-    """A cheaper builder for a frozen dataclass of ``(message, direction, distance)``.
-
-    A frozen dataclass's ``__init__`` sets each field through
-    ``object.__setattr__`` (about 0.6 us an object; thousands of deliveries a
-    step at 1000 robots). For such a class with exactly those three fields,
-    no ``__post_init__``, no ``__slots__`` and the generated ``__init__``, the
-    instance's ``__dict__`` is filled directly: an equal object (same fields,
-    type, equality, hash and repr). Anything else is returned unchanged.
-    """
-    if not (isinstance(make, type) and dataclasses.is_dataclass(make)):
-        return make
-    params = make.__dataclass_params__
-    names = [f.name for f in dataclasses.fields(make)]
-    if (
-        names != ["message", "direction", "distance"]
-        or not params.frozen
-        or hasattr(make, "__post_init__")
-        or "__slots__" in make.__dict__
-        or getattr(getattr(make.__init__, "__code__", None), "co_filename", "") != "<string>"
-    ):
-        return make
-    new = object.__new__
-
-    def build(message, direction, distance):
-        obj = new(make)
-        d = obj.__dict__
-        d["message"] = message
-        d["direction"] = direction
-        d["distance"] = distance
-        return obj
-
-    return build
 
 
 def _first(item: tuple) -> int:
