@@ -682,7 +682,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         if args.command is None:
             raise UsageError("swarm-assembly: a command is required: " + ", ".join(COMMANDS))
-        return COMMANDS[args.command](args)
+        status = COMMANDS[args.command](args)
+        signals.raise_pending()  # a signal whose exception a library swallowed
+        return status
     except ResumableError as err:
         print(f"error: {_one_line(err)}", file=sys.stderr)
         return EXIT_RESUMABLE

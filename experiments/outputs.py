@@ -26,6 +26,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from experiments import signals
 from experiments.errors import ExperimentError
 
 PSEUDO_FILESYSTEMS = ("/proc", "/sys", "/dev")
@@ -158,6 +159,7 @@ def atomic_output_dir(out: Path | str, option: str = "--out",
     try:
         tmp.mkdir(mode=0o777 & ~_umask())
         yield tmp
+        signals.raise_pending()  # a signal whose exception a library swallowed
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         for folder in reversed(created):  # the parents this call made, deepest first

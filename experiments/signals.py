@@ -19,14 +19,46 @@ class Terminated(KeyboardInterrupt):
     """Raised in the main thread when the process receives SIGTERM."""
 
 
+_received: list[int] = []
+"""Signals received since :func:`install`, in order (a library may swallow the
+exception a handler raises; the record survives it)."""
+
+
 def _raise_terminated(signum: int, frame: FrameType | None) -> None:
+    _received.append(signum)
     raise Terminated()
+
+
+def _raise_interrupt(signum: int, frame: FrameType | None) -> None:
+    _received.append(signum)
+    raise KeyboardInterrupt()
 
 
 def install() -> None:
     """Make SIGTERM raise :class:`Terminated` and SIGINT raise KeyboardInterrupt."""
+    _received.clear()
     signal.signal(signal.SIGTERM, _raise_terminated)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGINT, _raise_interrupt)
+
+
+def pending() -> KeyboardInterrupt | None:
+    """The interruption of the first signal received since :func:`install`, if any.
+
+    A handler's exception can be lost: raised while a library runs a bare
+    ``except:`` (some do at import time), it is swallowed and the command
+    carries on. Commit points call :func:`raise_pending` so such a signal
+    still stops the command before it writes its results.
+    """
+    if not _received:
+        return None
+    return Terminated() if _received[0] == signal.SIGTERM else KeyboardInterrupt()
+
+
+def raise_pending() -> None:
+    """Raise the interruption of a signal received earlier, if any (see :func:`pending`)."""
+    err = pending()
+    if err is not None:
+        raise err
 
 
 def exit_status(err: KeyboardInterrupt) -> int:

@@ -177,3 +177,29 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+def test_a_swallowed_signal_still_stops_the_commit(tmp_path):
+    """A library that swallows the handler's exception (a bare except) does not
+    let the command write its results: the commit raises the pending signal."""
+    from experiments import signals
+
+    old = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)
+    try:
+        signals.install()
+        out = tmp_path / "out"
+        with pytest.raises(signals.Terminated):
+            with atomic_output_dir(out) as tmp:
+                (tmp / "result.csv").write_text("x\n")
+                try:  # what a careless library does
+                    os.kill(os.getpid(), signal.SIGTERM)
+                    time.sleep(0.5)
+                except BaseException:
+                    pass
+        assert not out.exists() and not list(tmp_path.glob(".out.partial-*"))
+        assert isinstance(signals.pending(), signals.Terminated)
+        signals.install()
+        assert signals.pending() is None
+    finally:
+        signal.signal(signal.SIGTERM, old[0])
+        signal.signal(signal.SIGINT, old[1])
