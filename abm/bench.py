@@ -60,6 +60,11 @@ def pieces_for(n_robots: int) -> dict[str, int]:
     return counts
 
 
+def population(n_robots: int, seed: int = 0) -> Scenario:
+    """The benchmark's scenario of ``n_robots`` robots with 1.25 N pieces (default density)."""
+    return Scenario(robots=n_robots, pieces=pieces_for(n_robots), seed=seed)
+
+
 def steps_for(n_robots: int) -> int:
     """Control steps timed for a population (a second or two of wall time each)."""
     if n_robots <= 4:
@@ -204,7 +209,7 @@ def run(sizes: list[int] | tuple[int, ...] | None = None) -> list[dict]:
     report = measure(Scenario(), steps_for(4))
     rows = [{"scenario": "report", **report}]
     for n in sizes or DEFAULT_SIZES:
-        row = measure(Scenario(robots=n, pieces=pieces_for(n), seed=0), steps_for(n))
+        row = measure(population(n), steps_for(n))
         rows.append({"scenario": f"N={n}", **row})
     if STRATEGY_COST_N in (sizes or DEFAULT_SIZES):
         rows += strategy_cost_rows()
@@ -248,7 +253,7 @@ def strategy_cost_rows() -> list[dict]:
     from abm.scenario import Faults
 
     n = STRATEGY_COST_N
-    base = Scenario(robots=n, pieces=pieces_for(n), seed=0)
+    base = population(n)
     stoch = base.replace(strategy="stochastic", faults=Faults(**STRATEGY_COST_FAULTS))
     planned = measure(base, steps_for(n), warmup=STRATEGY_COST_WARMUP)
     other = measure(stoch, steps_for(n), warmup=STRATEGY_COST_WARMUP)

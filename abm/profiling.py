@@ -34,14 +34,12 @@ def _timed(sim, until_ms: int) -> None:
 
 def run(robots: int, steps: int, warmup: int, seed: int = 0) -> float:
     """Run the workload; returns the CPU milliseconds a timed step."""
-    from abm.bench import pieces_for
+    from abm.bench import population
     from abm.engine.scheduler import CONTROL_STEP_MS
     from abm.engine.simulation import Simulation
     from abm.scenario import Scenario
 
-    sc = Scenario(seed=seed) if robots == 4 else Scenario(
-        robots=robots, pieces=pieces_for(robots), seed=seed
-    )
+    sc = Scenario(seed=seed) if robots == 4 else population(robots, seed)
     sim = Simulation(sc, stop_when_complete=False)
     try:
         sim.clock.every_step(sim.step)
