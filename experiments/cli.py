@@ -24,7 +24,6 @@ lost machine ends with one line and exit status 1 (rerun to resume).
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -54,59 +53,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # type: ignore[override]
         raise UsageError(f"{self.prog}: {message}")
-
-
-def _int_at_least(low: int, name: str) -> Callable[[str], int]:
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"{name} must be an integer >= {low}, got {text!r}"
-            ) from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer >= {low}, got {value}")
-        return value
-
-    return parse
-
-
-def _positive_float(name: str) -> Callable[[str], float]:
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number > 0, got {text!r}") from None
-        if not math.isfinite(value) or value <= 0:
-            raise argparse.ArgumentTypeError(f"{name} must be a finite number > 0, got {text}")
-        return value
-
-    return parse
-
-
-def _probability(name: str) -> Callable[[str], float]:
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"{name} must be a probability in [0, 1], got {text!r}"
-            ) from None
-        if not 0.0 <= value <= 1.0:
-            raise argparse.ArgumentTypeError(f"{name} must be a probability in [0, 1], got {text}")
-        return value
-
-    return parse
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--seed must be an integer >= 0, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"--seed must be an integer >= 0, got {value}")
-    return value
 
 
 def _path(option: str) -> Callable[[str], Path]:
@@ -300,6 +246,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _add_model_parser(sub) -> None:
+    from abm.scenario import MAX_PIECES, MAX_ROBOTS
+    from reactions import limits
+
+    seed = bounded_int("--seed", 0, 2**63 - 1)
     model = sub.add_parser("model", help="phase-resolved reaction models of the robots")
     msub = model.add_subparsers(dest="model_command", parser_class=_Parser)
     cal = msub.add_parser("calibrate", help="measure every phase from event logs")
@@ -308,9 +258,10 @@ def _add_model_parser(sub) -> None:
     cal.add_argument("--out", type=_path("--out"), required=True,
                      help="model file to write (TOML) (required)")
     cal.add_argument("--plan", type=_path("--plan"), help="plan TOML file (default: the report's)")
-    cal.add_argument("--bootstrap", type=_int_at_least(1, "--bootstrap"), default=1000,
+    cal.add_argument("--bootstrap", type=bounded_int("--bootstrap", 1, limits.MAX_TRAJECTORIES),
+                     default=1000,
                      help="bootstrap resamples of the runs (default: %(default)s)")
-    cal.add_argument("--seed", type=_seed, default=0,
+    cal.add_argument("--seed", type=seed, default=0,
                      help="bootstrap seed (default: %(default)s)")
     nom = msub.add_parser("nominal", help="geometry-only model (nominal controller phases)")
     nom.add_argument("--out", type=_path("--out"), required=True,
@@ -320,23 +271,28 @@ def _add_model_parser(sub) -> None:
                      help="planned or stochastic (default: %(default)s)")
     pre = msub.add_parser("predict", help="predict a population from a model file")
     pre.add_argument("model", type=_path("model file"), help="model file (TOML) (required)")
-    pre.add_argument("--robots", type=_int_at_least(1, "--robots"), required=True,
+    pre.add_argument("--robots", type=bounded_int("--robots", 1, MAX_ROBOTS), required=True,
                      help="number of robots (required)")
-    pre.add_argument("--puzzles", type=_int_at_least(0, "--puzzles"),
+    pre.add_argument("--puzzles", type=bounded_int("--puzzles", 0, MAX_PIECES),
                      help="puzzles' worth of pieces (default: none; or give --pieces)")
     pre.add_argument("--pieces",
                      help="base piece counts, e.g. 1=2,2=4,3=2,4=2 (default: none)")
-    pre.add_argument("--arena-radius", type=_positive_float("--arena-radius"),
+    pre.add_argument("--arena-radius",
+                     type=bounded_float("--arena-radius", 0.0, 1000.0, low_open=True, unit="m"),
                      help="arena circumradius, m (default: the model's arena rule)")
     pre.add_argument("--strategy", help="planned or stochastic (default: the model's)")
-    pre.add_argument("--t-end", type=_positive_float("--t-end"), required=True,
+    pre.add_argument("--t-end", required=True,
+                     type=bounded_float("--t-end", 0.0, limits.MAX_T_END_S, low_open=True,
+                                        unit="s"),
                      help="end time, s (required)")
-    pre.add_argument("--points", type=_int_at_least(1, "--points"), required=True,
+    pre.add_argument("--points", required=True,
+                     type=bounded_int("--points", limits.MIN_POINTS, limits.MAX_POINTS),
                      help="output times from 0 to T (required)")
     pre.add_argument("--method", default="ssa", help="ode, ssa or lna (default: %(default)s)")
-    pre.add_argument("--trajectories", type=_int_at_least(1, "--trajectories"), default=1000,
+    pre.add_argument("--trajectories", default=1000,
+                     type=bounded_int("--trajectories", 1, limits.MAX_TRAJECTORIES),
                      help="ssa trajectories (default: %(default)s)")
-    pre.add_argument("--seed", type=_seed, default=0, help="ssa seed (default: %(default)s)")
+    pre.add_argument("--seed", type=seed, default=0, help="ssa seed (default: %(default)s)")
     pre.add_argument("--out", type=_path("--out"), required=True,
                      help="output folder (required)")
 

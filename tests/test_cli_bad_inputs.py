@@ -91,6 +91,23 @@ def _flag_cases() -> list[Case]:
                                                    "--t-end", "1", "--points", "3", "--seed",
                                                    value, "--out", "{d}/out"],
                           {"net.toml": NETWORK}, ("--seed", value)))
+    predict = {"--robots": "4", "--t-end": "10", "--points": "3"}
+    model_flags = {
+        # flag: values that are valid
+        "--robots": set(), "--puzzles": {"0"}, "--arena-radius": set(), "--t-end": set(),
+        "--points": set(), "--trajectories": set(), "--seed": {"0"},
+    }
+    for flag, valid in model_flags.items():
+        rest = [a for k, v in predict.items() if k != flag for a in (k, v)]
+        for value in BAD_NUMBERS:
+            if value not in valid:
+                cases.append(Case(f"model predict {flag}={value}",
+                                  ["model", "predict", "{d}/model.toml", *rest, flag, value,
+                                   "--out", "{d}/out"], {}, (flag, value)))
+    for value in BAD_NUMBERS:
+        cases.append(Case(f"model calibrate --bootstrap={value}",
+                          ["model", "calibrate", "{d}", "--bootstrap", value,
+                           "--out", "{d}/m.toml"], {}, ("--bootstrap", value)))
     for value in ("0", "-1", "x", "100000", "1,nan"):
         cases.append(Case(f"bench --sizes={value}", ["bench", "physics", "--sizes", value],
                           {}, ("--sizes", value)))
