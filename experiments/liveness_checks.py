@@ -23,8 +23,6 @@ Prints one JSON object per line (and appends them to ``--out``).
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import statistics
 import sys
 
@@ -35,7 +33,9 @@ from scipy import stats
 from abm.controllers.deviations import DEVIATIONS
 from abm.engine.simulation import Simulation
 from abm.results import run_scenario
-from abm.scenario import Faults, Scenario
+from abm.scenario import Scenario
+from experiments.acceptance import ALL_FAULTS, emit
+from experiments.stats import mean_finding, wilson
 from reactions.plan import report_plan
 
 PIN_WINDOW_S = 60.0
@@ -44,36 +44,7 @@ PIN_MIN_MOVE_M = 0.02
 """... while moving less than this (m) from where the span began."""
 REPORT_LIMIT_S = 1200.0
 """The report's scenario must complete within 20 simulated minutes."""
-ALL_FAULTS = Faults(
-    packet_loss=0.1,
-    direction_noise=0.05,
-    ir_noise=True,
-    magnet_failure_rate=1e-3,
-    breakdown_rate=5e-5,
-)
-"""Every fault on, at levels that leave most robots working for the hour."""
-
-
-def _emit(row: dict, out: str | None) -> None:
-    line = json.dumps(row, sort_keys=True)
-    print(line, flush=True)
-    if out:
-        with open(out, "a", encoding="utf-8") as fh:
-            fh.write(line + "\n")
-
-
 # --- statistics -----------------------------------------------------------------
-def wilson_interval(successes: int, n: int, level: float = 0.95) -> tuple[float, float]:
-    """Wilson score interval of a binomial proportion."""
-    if n == 0:
-        return (0.0, 1.0)
-    z = stats.norm.ppf(0.5 + level / 2)
-    p = successes / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (max(0.0, centre - half), min(1.0, centre + half))
-
-
 def median_interval(values, level: float = 0.95) -> tuple[float, float] | None:
     """Distribution-free interval of the median from order statistics (None if n < 6)."""
     x = np.sort(np.asarray(values, dtype=float))
@@ -87,18 +58,6 @@ def median_interval(values, level: float = 0.95) -> tuple[float, float] | None:
     return (float(x[k - 1]), float(x[n - k]))
 
 
-def mean_interval(values, level: float = 0.95) -> tuple[float, float]:
-    """Student-t interval of a mean."""
-    x = np.asarray(values, dtype=float)
-    n = len(x)
-    m = float(x.mean())
-    if n < 2 or x.std(ddof=1) == 0:
-        return (m, m)
-    half = stats.t.ppf(0.5 + level / 2, n - 1) * x.std(ddof=1) / math.sqrt(n)
-    return (m - half, m + half)
-
-
-# --- pinned robots ----------------------------------------------------------------
 def pinned_spans(
     poses: pd.DataFrame,
     window_s: float = PIN_WINDOW_S,
@@ -173,7 +132,7 @@ def report_runs(seeds, **keys) -> dict:
         per_seed[seed] = t
         print(f"seed {seed}: {t}", file=sys.stderr, flush=True)
     n = len(per_seed)
-    lo, hi = wilson_interval(done, n)
+    lo, hi = wilson(done, n)
     med = statistics.median(times) if times else None
     mci = median_interval(times)
     return {
@@ -235,13 +194,17 @@ def putdown_runs(puzzles: int, seeds, put_down: float, duration: float = 1800.0)
         )
         ys.append(run_scenario(sc, None)["yield"])
         print(f"seed {seed}: yield {ys[-1]}", file=sys.stderr, flush=True)
-    lo, hi = mean_interval(ys)
+    mean = mean_finding(f"mean yield, 4 robots, {puzzles} puzzles' worth, put-down {put_down:g} s",
+                        ys, bounded=(0.0, 1.0))
+    lo, hi = mean["ci_low"], mean["ci_high"]
     return {
         "puzzles": puzzles,
         "put_down_timeout_s": put_down,
         "n": len(ys),
         "mean_yield": round(float(np.mean(ys)), 4),
-        "mean_yield_ci95": [round(lo, 3), round(hi, 3)],
+        "mean_yield_ci95": [None if lo is None else round(lo, 3),
+                            None if hi is None else round(hi, 3)],
+        "ci_method": mean["method"],
         "yields": ys,
     }
 
@@ -271,14 +234,14 @@ def main(argv=None) -> int:
         else:
             variants = [("defaults", {})]
         for label, keys in variants:
-            _emit({"check": "report", "variant": label, **report_runs(seeds, **keys)}, a.out)
+            emit({"check": "report", "variant": label, **report_runs(seeds, **keys)}, a.out)
     elif a.check == "pinned":
         for strategy in a.strategy or ["planned", "stochastic"]:
-            _emit({"check": "pinned", **pinned_run(strategy, a.duration, a.first)}, a.out)
+            emit({"check": "pinned", **pinned_run(strategy, a.duration, a.first)}, a.out)
     else:
         for value in a.put_down or [120.0]:
             row = putdown_runs(a.puzzles, seeds, value)
-            _emit({"check": "putdown", **row}, a.out)
+            emit({"check": "putdown", **row}, a.out)
     return 0
 
 

@@ -23,7 +23,6 @@ Prints one JSON object per line (and appends them to ``--out``).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 from collections import defaultdict
@@ -33,25 +32,10 @@ import numpy as np
 from abm.engine.simulation import Simulation
 from abm.results import run_scenario
 from abm.scenario import Faults, Scenario
+from experiments.acceptance import ALL_FAULTS, emit
 
-SOAK_FAULTS = Faults(
-    packet_loss=0.1,
-    direction_noise=0.05,
-    ir_noise=True,
-    magnet_failure_rate=1e-3,
-    breakdown_rate=5e-5,
-)
-"""Every fault on, at levels that leave most robots working for the hour."""
 STUCK_STEPS = 2000
 """Acceptance bound: no working robot stays longer than this (steps) in one state."""
-
-
-def _emit(row: dict, out: str | None) -> None:
-    line = json.dumps(row, sort_keys=True)
-    print(line, flush=True)
-    if out:
-        with open(out, "a", encoding="utf-8") as fh:
-            fh.write(line + "\n")
 
 
 def yield20(seeds: int, out: str | None, first: int = 0) -> None:
@@ -72,8 +56,8 @@ def yield20(seeds: int, out: str | None, first: int = 0) -> None:
                "first_completion_s": None if first.empty else float(first.iloc[0]),
                "encounters": s["encounters"], "wall_s": round(s["wall_time_s"], 1)}  # fmt: skip
         done.append(s["completed"])
-        _emit(row, out)
-    _emit({"check": "yield20", "completed_per_seed": done,
+        emit(row, out)
+    emit({"check": "yield20", "completed_per_seed": done,
            "seeds_with_one": sum(c >= 1 for c in done)}, out)  # fmt: skip
 
 
@@ -127,12 +111,12 @@ def detach(seeds: int, rate: float, duration: float, out: str | None) -> None:
             total_u[k] += v
         for k, v in r["exposure_s"].items():
             total_e[k] += v
-        _emit({"check": "detach", "seed": seed, **r}, out)
+        emit({"check": "detach", "seed": seed, **r}, out)
     breakable = [b.product for b in sc.plan.bonds if b.product not in sc.plan.finals]
     u = sum(total_u[s] for s in breakable)
     e = sum(total_e[s] for s in breakable)
     per = {s: round(total_u[s] / total_e[s], 5) for s in breakable if total_e[s]}
-    _emit({"check": "detach", "configured": rate, "measured": round(u / e, 5),
+    emit({"check": "detach", "configured": rate, "measured": round(u / e, 5),
            "ratio": round(u / e / rate, 4), "unbonds": u, "exposure_s": round(e, 1),
            "per_species": per}, out)  # fmt: skip
 
@@ -146,7 +130,7 @@ def packet_loss(seeds: int, out: str | None) -> None:
             ys.append(s["yield"])
             if s["completion_time_s"] is not None:
                 times.append(s["completion_time_s"])
-        _emit({"check": "packet_loss", "packet_loss": loss, "completed_seeds": sum(ys),
+        emit({"check": "packet_loss", "packet_loss": loss, "completed_seeds": sum(ys),
                "seeds": seeds, "mean_yield": sum(ys) / seeds,
                "mean_completion_s": round(sum(times) / len(times), 1) if times else None},
               out)  # fmt: skip
@@ -226,7 +210,7 @@ def soak(
     for strategy in strategies:
         sc = Scenario(robots=robots, pieces={"1": 6, "2": 12, "3": 6, "4": 6}, strategy=strategy,
                       duration_s=duration, seed=0, sample_interval_s=10.0,
-                      faults=SOAK_FAULTS if faults else Faults(),
+                      faults=ALL_FAULTS if faults else Faults(),
                       stall_escape=stall_escape)  # fmt: skip
         sim = Simulation(sc, strict_invariants=True)
         watch = StateWatch(sim)
@@ -235,7 +219,7 @@ def soak(
             s = sim.run()
         finally:
             sim.close()
-        _emit({"check": "soak", "strategy": strategy, "faults_on": faults,
+        emit({"check": "soak", "strategy": strategy, "faults_on": faults,
                "stall_escape": stall_escape, "stall_escapes": s.get("stall_escapes", 0),
                "sim_time_s": s["sim_time_s"],
                "completed": s["completed"], "possible": s["possible"],

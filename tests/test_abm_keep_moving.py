@@ -29,11 +29,8 @@ from abm.errors import ScenarioError
 from abm.outputs.recorder import POSE_COLUMNS
 from abm.scenario import Scenario
 from experiments.cli import main
-from experiments.liveness_checks import (
-    median_interval,
-    pinned_spans,
-    wilson_interval,
-)
+from experiments.liveness_checks import median_interval, pinned_spans
+from experiments.stats import wilson
 from physics.puzzle import Puzzle
 from reactions.plan import report_plan
 
@@ -237,7 +234,7 @@ def test_pinned_spans_finds_only_working_robots_that_stay_put():
 
 
 def test_intervals():
-    lo, hi = wilson_interval(100, 100)
+    lo, hi = wilson(100, 100)
     assert hi == 1.0 and 0.96 < lo < 0.97
     lo, hi = median_interval(list(range(100)))
     assert lo <= 49.5 <= hi and hi - lo < 25

@@ -11,7 +11,8 @@ import pytest
 
 from abm.engine.simulation import Simulation
 from abm.scenario import Faults, Scenario
-from experiments.stochastic_fault_checks import SOAK_FAULTS, STUCK_STEPS, StateWatch
+from experiments.acceptance import ALL_FAULTS
+from experiments.stochastic_fault_checks import STUCK_STEPS, StateWatch
 
 
 def _soak(strategy: str, robots: int, pieces: dict, duration_s: float, faults: Faults, **kw):
@@ -43,7 +44,7 @@ def test_short_soak_every_fault_on(strategy):
 @pytest.mark.parametrize("strategy", ["planned", "stochastic"])
 def test_full_soak_one_hour_30_robots(strategy):
     _sim, summary, watch = _soak(strategy, 30, {"1": 6, "2": 12, "3": 6, "4": 6}, 3600.0,
-                                SOAK_FAULTS)  # fmt: skip
+                                ALL_FAULTS)  # fmt: skip
     assert summary["sim_time_s"] == pytest.approx(3600.0, abs=0.1)
     assert watch.stuck == []  # no stay over 2000 steps in a state with a timeout
     # watch.jammed (wandering robots that hardly move) is reported, not asserted:
