@@ -77,6 +77,12 @@ MAGNET_COLOURS: Mapping[str, str] = MappingProxyType(
 )
 """A magnet drawn released (off), armed (will lock when in position) or locked."""
 
+TOP_MAGNET_FREE = "#DDDDDD"
+"""A piece's top magnet while no bar holds the piece (held: ``MAGNET_COLOURS["locked"]``)."""
+
+NO_STATE = "#BBBBBB"
+"""Fill of a robot drawn without a state (a scene that records none)."""
+
 BOND_COLOUR = "#000000"
 """The line across a side bond (two locked side magnets)."""
 
@@ -119,7 +125,8 @@ def every_colour() -> tuple[str, ...]:
     """
     named = [*REPORT_SPECIES_COLOURS.values(), *SPECIES_CYCLE, *ROBOT_STATE_COLOURS.values(),
              *STATE_CYCLE, *MAGNET_COLOURS.values(), BOND_COLOUR, *STRATEGY_COLOURS.values(),
-             ROBOT_EDGE, ARENA_FILL, ARENA_EDGE, UNKNOWN, "#FFFFFF"]  # fmt: skip
+             ROBOT_EDGE, ARENA_FILL, ARENA_EDGE, UNKNOWN, "#FFFFFF", TOP_MAGNET_FREE,
+             NO_STATE]  # fmt: skip
     return tuple(dict.fromkeys(c.upper() for c in named))
 
 

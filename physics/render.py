@@ -41,7 +41,9 @@ from physics.palette import (
     ARENA_FILL,
     BOND_COLOUR,
     MAGNET_COLOURS,
+    NO_STATE,
     ROBOT_EDGE,
+    TOP_MAGNET_FREE,
     robot_state_colours,
     species_colours,
 )
@@ -140,7 +142,8 @@ def draw_scene(ax: Axes, scene: Scene, *, species: Sequence[str] = (),
                            edgecolors="k", linewidths=_width(k, 0.0015, 0.4, 1.2),
                            zorder=2))  # fmt: skip
         held = set(int(q) for q in np.asarray(scene.bar_piece) if q >= 0)
-        top = [MAGNET_COLOURS["locked"] if q in held else "#DDDDDD" for q in range(len(poses))]
+        top = [MAGNET_COLOURS["locked"] if q in held else TOP_MAGNET_FREE
+               for q in range(len(poses))]
         d = 2 * TOP_MAGNET_RADIUS
         dots = np.full(len(poses), d)
         add(EllipseCollection(dots, dots, 0.0, units="xy", offsets=poses[:, :2],
@@ -160,7 +163,7 @@ def draw_scene(ax: Axes, scene: Scene, *, species: Sequence[str] = (),
     robots = np.asarray(scene.robot_poses, dtype=float).reshape(-1, 3)
     if len(robots):
         states = scene.robot_states or ("",) * len(robots)
-        fill = [state_colours.get(s, "#BBBBBB") for s in states]
+        fill = [state_colours.get(s, NO_STATE) for s in states]
         d = np.full(len(robots), 2 * BODY_RADIUS)
         add(EllipseCollection(d, d, 0.0, units="xy", offsets=robots[:, :2],
                               offset_transform=ax.transData, facecolors=fill,
