@@ -57,7 +57,7 @@ from reactions.optimize import first_crossing
 
 NAME = "models"
 TEST_POPULATIONS: tuple[tuple[int, int, float | None], ...] = (
-    (4, 1, None), (16, 4, None), (32, 8, None), (8, 2, 1.6))
+    (4, 1, None), (16, 4, None), (32, 8, None), (64, 16, None), (8, 2, 1.6))
 """(robots, puzzles, arena radius or None for the simulation's rule) of the test populations."""
 SMALL = {"replicates": 2, "base.duration_s": 40.0, "base.sample_interval_s": 4.0,
          "grid": {"robots": [4], "puzzles": [1]}}
@@ -322,6 +322,46 @@ def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, fl
     return merit
 
 
+def locality(train: SweepTables, other: SweepTables, out_dir: str | Path, labels: tuple[str, str],
+             bootstrap: int = BOOTSTRAP, seed: int = 0, small: bool = False) -> dict:
+    """Calibrate on a second population too and compare every phase statistic.
+
+    Writes ``locality.csv`` (:func:`reactions.phase_calibrate.compare_estimates`)
+    and returns the finding: how many statistics agree within their 95%
+    intervals, and which do not. The phases are local mechanics when they
+    agree.
+    """
+    from reactions.phase_calibrate import compare_estimates
+    from reactions.phase_model import calibrate
+    from reactions.plan import report_plan
+
+    plan = report_plan()
+    a = calibrate([train.folder], plan, bootstrap=bootstrap, seed=seed)
+    b = calibrate([other.folder], plan, bootstrap=bootstrap, seed=seed)
+    table = compare_estimates(a.estimates, b.estimates)
+    table.insert(0, "population_b", labels[1])
+    table.insert(0, "population_a", labels[0])
+    table.to_csv(Path(out_dir) / "locality.csv", index=False)
+    agree, m = int(table["agree"].sum()), len(table)
+    differ = table[~table["agree"]]
+    listed = "; ".join(f"{r.phase} {r.statistic} {st.fmt(r.estimate_a)} [{st.fmt(r.ci_low_a)}, "
+                       f"{st.fmt(r.ci_high_a)}] vs {st.fmt(r.estimate_b)} [{st.fmt(r.ci_low_b)}, "
+                       f"{st.fmt(r.ci_high_b)}]" for r in differ.itertuples())
+    runs = (len(train.replicates), len(other.replicates))
+    claim = (f"phase statistics calibrated on {labels[0]} ({runs[0]} runs) and on {labels[1]} "
+             f"({runs[1]} runs) whose 95% intervals overlap: {agree} of {m}")
+    text = claim + (f"; differ: {listed}" if listed else "; none differs")
+    method = (f"run-bootstrap 95% intervals of each statistic, {bootstrap} resamples, seeded; "
+              "agree = intervals overlap or equal up to round-off")
+    estimate = agree / m if m else None
+    if small or not m:
+        why = "smoke run" if small else "no phase statistics"
+        return st.finding(f"{text}; {why}, not a result.", estimate, None, None, min(runs),
+                          method, why, quantity="locality")
+    return st.finding(text + ".", estimate, None, None, min(runs), method, st.OK,
+                      quantity="locality")
+
+
 MERIT_NAMES = {"nrmse": "NRMSE of the mean yield curve",
                "t_half_ratio": "time-to-half-yield ratio (model / simulation)",
                "sd_ratio_at_half": "sd ratio at half yield (model / simulation)"}
@@ -381,6 +421,14 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                      trajectories=SMALL_TRAJECTORIES if small else SSA_TRAJECTORIES,
                      bootstrap=100 if small else BOOTSTRAP, workers=workers)
     findings = merit_findings(merit, small)
+    train_robots = int(config["grid"]["robots"][0])
+    twice = [t for t in tests if t[1] == 2 * train_robots and t[3] is None]
+    other = twice[0] if twice else max(tests, key=lambda t: t[1])
+    labels = (f"{train_robots} robots / {config['grid']['puzzles'][0]} puzzles",
+              f"{other[1]} robots / {other[2]} puzzles"
+              + (f", arena {other[3]:g} m" if other[3] else ""))
+    findings.append(locality(train, other[0], out, labels,
+                             bootstrap=100 if small else BOOTSTRAP, small=small))
     phase = merit[(merit["model"] == "phase") & (merit["method"] == "ssa")]
     metrics = {"duration_s": t_end, "test_populations": len(tests),
                "training": f"{config['grid']['robots'][0]} robots, "
@@ -393,7 +441,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                    f"train {config['grid']}, {config['replicates']} replicates of {t_end:.0f} s; "
                    f"tests {list(SMALL_TESTS if small else TEST_POPULATIONS)}",
                    findings, metrics, question=QUESTION, small=small, figures=figures,
-                   data=existing(out, ["merit.csv", "curves.csv", "model.toml"]),
+                   data=existing(out, ["merit.csv", "curves.csv", "locality.csv", "model.toml"]),
                    configs=existing(out, ["train.toml",
                                           *sorted(p.name for p in out.glob("test_*.toml"))]))
     return metrics

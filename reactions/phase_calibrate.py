@@ -431,3 +431,42 @@ def piece_search_check(visits: pd.DataFrame, cover: float, geometric_rate: float
     return SearchCheck(len(visits), int(quick.sum()), expected,
                        (expected - 1.96 * sd, expected + 1.96 * sd), found, exposure, rate,
                        (rate - half, rate + half), geometric_rate)
+
+
+# ------------------------------------------------------------ locality of the phases
+ROUND_OFF = 1e-6
+"""Two estimates closer than this (relative) are the same value (a fixed duration's
+cv is 0 up to round-off, and its interval has no width)."""
+
+COMPARE_COLUMNS = ("phase", "statistic", "estimate_a", "ci_low_a", "ci_high_a", "n_a",
+                   "estimate_b", "ci_low_b", "ci_high_b", "n_b", "agree")
+
+
+def compare_estimates(a: Mapping[str, PhaseEstimate],
+                      b: Mapping[str, PhaseEstimate]) -> pd.DataFrame:
+    """Every statistic of every phase calibrated on two populations, side by side.
+
+    A statistic *agrees* when its two 95% intervals overlap, or when both
+    estimates are equal up to :data:`ROUND_OFF` (fixed durations). Statistics
+    without data in either population (NaN) are left out.
+
+    Returns:
+        Columns :data:`COMPARE_COLUMNS`; ``n_a``/``n_b`` are the visits
+        (successes plus failures) behind each estimate.
+    """
+    rows = []
+    for name in PHASE_NAMES:
+        if name not in a or name not in b:
+            continue
+        ea, eb = a[name], b[name]
+        for k in STATS:
+            va, vb = ea.value.get(k, math.nan), eb.value.get(k, math.nan)
+            if not (math.isfinite(va) and math.isfinite(vb)):
+                continue
+            (la, ha), (lb, hb) = ea.ci95[k], eb.ci95[k]
+            same = abs(va - vb) <= ROUND_OFF * max(1.0, abs(va), abs(vb))
+            overlap = (all(map(math.isfinite, (la, ha, lb, hb)))
+                       and la <= hb + ROUND_OFF and lb <= ha + ROUND_OFF)
+            rows.append((name, k, va, la, ha, ea.n_success + ea.n_fail,
+                         vb, lb, hb, eb.n_success + eb.n_fail, bool(same or overlap)))
+    return pd.DataFrame(rows, columns=list(COMPARE_COLUMNS))

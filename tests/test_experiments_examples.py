@@ -79,6 +79,9 @@ def test_exp_models_small(tmp_path):
     assert (tmp_path / "model.toml").exists()
     assert (tmp_path / "models_3r_1p.png").exists()
     assert (tmp_path / "models_4r_1p_a1.2.png").exists()
+    local = pd.read_csv(tmp_path / "locality.csv")
+    assert {"phase", "statistic", "estimate_a", "estimate_b", "agree"} <= set(local)
+    assert len(local) > 0
     _findings(tmp_path)
     _report(tmp_path)
 

@@ -373,3 +373,25 @@ def test_piece_searches_and_the_search_check():
     assert check.immediate == 1 and check.immediate_expected == pytest.approx(0.875 + 0.75 + 0.875)
     assert check.swept_found == 1
     assert check.swept_rate == pytest.approx(1 / (20.0 + 0.288 + 19.808))
+
+
+def test_compare_estimates_agree_by_overlap_or_round_off():
+    from reactions.phase_calibrate import STATS, PhaseEstimate, compare_estimates
+
+    def est(mean, lo, hi, cv=0.5, cv_ci=(0.4, 0.6)):
+        value = {k: float("nan") for k in STATS}
+        ci = {k: (float("nan"), float("nan")) for k in STATS}
+        value.update(mean_s=mean, cv=cv, p_success=1.0)
+        ci.update(mean_s=(lo, hi), cv=cv_ci, p_success=(1.0, 1.0))
+        return PhaseEstimate(10, 0, value, ci)
+
+    a = {"ALIGN_WITH_PIECE": est(1.0, 0.9, 1.1), "WAIT": est(2.0, 1.9, 2.1, 0.0, (0.0, 0.0))}
+    b = {"ALIGN_WITH_PIECE": est(1.5, 1.4, 1.6), "WAIT": est(2.05, 2.0, 2.2, 1e-9, (0.0, 0.0))}
+    table = compare_estimates(a, b).set_index(["phase", "statistic"])
+    assert not table.loc[("ALIGN_WITH_PIECE", "mean_s"), "agree"]  # disjoint intervals
+    assert table.loc[("ALIGN_WITH_PIECE", "cv"), "agree"]
+    assert table.loc[("WAIT", "mean_s"), "agree"]  # overlapping
+    assert table.loc[("WAIT", "cv"), "agree"]  # a fixed duration: 0 up to round-off
+    assert table.loc[("WAIT", "p_success"), "agree"]
+    assert ("WAIT", "fail_mean_s") not in table.index  # no data: left out
+    assert int(table.loc[("WAIT", "mean_s"), "n_a"]) == 10
