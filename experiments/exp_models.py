@@ -1,4 +1,4 @@
-"""Experiment 4: phase-resolved reaction models against the robot simulation (planned).
+"""Experiment 4: phase-resolved reaction models against the robot simulation.
 
 1. Sweep the training population (``configs/models.toml``, with event logs)
    and calibrate the phase-resolved model on it
@@ -21,6 +21,12 @@
    completed puzzle; not completed by the end counts as later than the end).
    ``model.toml`` is the calibrated model, ``curves.csv`` every curve,
    ``models_<R>r_<K>p[_a<radius>].png`` one figure per population.
+4. ``locality.csv``: the model calibrated again on the test population of
+   twice the training robots, every phase statistic beside the training
+   estimate (do the phases depend on the population?).
+5. The stochastic strategy likewise (:data:`STOCHASTIC`: 900 s runs; test
+   populations :data:`STOCHASTIC_TESTS`; the calibrated and the nominal
+   phase model), into ``stochastic/``.
 
 Run: ``python -m experiments.exp_models OUT [--small] [--workers N]``;
 :func:`evaluate` does steps 2-3 on sweeps already run.
@@ -62,7 +68,18 @@ TEST_POPULATIONS: tuple[tuple[int, int, float | None], ...] = (
 SMALL = {"replicates": 2, "base.duration_s": 40.0, "base.sample_interval_s": 4.0,
          "grid": {"robots": [4], "puzzles": [1]}}
 SMALL_TESTS: tuple[tuple[int, int, float | None], ...] = ((3, 1, None), (4, 1, 1.2))
+STOCHASTIC = {"base.strategy": "stochastic", "base.duration_s": 900.0,
+              "base.sample_interval_s": 10.0}
+"""The stochastic strategy's sweeps: the training population's settings, but its
+assembly takes tens of simulated minutes."""
+STOCHASTIC_TESTS: tuple[tuple[int, int, float | None], ...] = (
+    (4, 1, None), (16, 4, None), (8, 2, 1.6))
+"""Test populations of the stochastic strategy (fewer: its runs are four times longer)."""
+SMALL_STOCHASTIC = {"base.strategy": "stochastic"}
+SMALL_STOCHASTIC_TESTS: tuple[tuple[int, int, float | None], ...] = ((3, 1, None),)
 MODELS = ("phase", "phase_nominal", "lumped")
+STOCHASTIC_MODELS = ("phase", "phase_nominal")
+"""The lumped robot network is the planned strategy's only."""
 METHODS = ("ode", "ssa", "lna")
 SSA_TRAJECTORIES = 1000
 SMALL_TRAJECTORIES = 100
@@ -227,7 +244,7 @@ def predict_population(model_name: str, method: str, models: dict, plan, sim: Si
 
 
 def prediction_job(model_file: str, model_name: str, method: str, pop: mc.Population,
-                   seed: int, trajectories: int):
+                   seed: int, trajectories: int, strategy: str = "planned"):
     """:func:`predict_population` from picklable inputs, for a worker process.
 
     The calibrated model is read from ``model_file`` (written with exact
@@ -240,7 +257,7 @@ def prediction_job(model_file: str, model_name: str, method: str, pop: mc.Popula
     from reactions.plan import report_plan
 
     plan = report_plan()
-    models = {"phase": load_model(model_file), "phase_nominal": nominal_model(plan)}
+    models = {"phase": load_model(model_file), "phase_nominal": nominal_model(plan, strategy)}
     return predict_population(model_name, method, models, plan, SimpleNamespace(pop=pop), seed,
                               trajectories)
 
@@ -271,12 +288,13 @@ def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, fl
              out_dir: str | Path, t_end: float, trajectories: int = SSA_TRAJECTORIES,
              bootstrap: int = BOOTSTRAP, seed: int = 0,
              workers: int | None = None, model_names: Sequence[str] = MODELS,
-             methods: Sequence[str] = METHODS) -> pd.DataFrame:
+             methods: Sequence[str] = METHODS, strategy: str = "planned") -> pd.DataFrame:
     """Calibrate on ``train``, predict every test population, write merit.csv and curves.csv.
 
     The predictions (independent, seeded per population) run in ``workers``
     local processes; the results do not depend on their number.
-    ``model_names`` and ``methods`` choose among :data:`MODELS` and :data:`METHODS`.
+    ``model_names`` and ``methods`` choose among :data:`MODELS` and :data:`METHODS`;
+    ``strategy`` is the training runs' (the nominal model is built for it).
     """
     from reactions.phase_model import calibrate, save_model
     from reactions.plan import report_plan
@@ -290,7 +308,7 @@ def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, fl
     sims = [sim_population(tables, plan, robots, puzzles, radius, t_end)
             for tables, robots, puzzles, radius in tests]
     calls = [(str(out / "model.toml"), model_name, method, sim.pop, seed + 1000 + i,
-              trajectories)
+              trajectories, strategy)
              for i, sim in enumerate(sims) for model_name in model_names for method in methods]
     predictions = iter(map_in_processes(prediction_job, calls, workers))
     merit_rows, curve_rows = [], []
@@ -367,18 +385,19 @@ MERIT_NAMES = {"nrmse": "NRMSE of the mean yield curve",
                "sd_ratio_at_half": "sd ratio at half yield (model / simulation)"}
 
 
-def merit_findings(merit: pd.DataFrame, small: bool) -> list[dict]:
+def merit_findings(merit: pd.DataFrame, small: bool, strategy: str = "planned") -> list[dict]:
     """One finding per population, model (SSA) and figure of merit, with its 95% interval."""
     out = []
     method = (f"percentile bootstrap over the simulation's replicates, {BOOTSTRAP} resamples, "
               "seeded (the model's SSA error is not resampled)")
     for row in merit[merit["method"] == "ssa"].itertuples():
         for name, words in MERIT_NAMES.items():
-            claim = f"{row.population}, {row.model} model (SSA): {words}"
+            claim = f"{strategy}, {row.population}, {row.model} model (SSA): {words}"
             v, lo, hi = (getattr(row, name), getattr(row, f"{name}_lo"),
                          getattr(row, f"{name}_hi"))
             n = int(row.replicates)
-            extra = {"quantity": name, "population": row.population, "model": row.model}
+            extra = {"quantity": name, "population": row.population, "model": row.model,
+                     "strategy": strategy}
             if not math.isfinite(v):
                 why = "no completions" if row.final_yield_sim <= 0 else "undefined"
                 status = f"{why}: smoke run" if small else why
@@ -407,19 +426,12 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
     if small:
         config = with_overrides(config, SMALL)
     t_end = float(config["base"]["duration_s"])
-    train = run_experiment_sweep(config, out, "train", workers=workers, scheduler=scheduler)
-    tests = []
-    for robots, puzzles, radius in (SMALL_TESTS if small else TEST_POPULATIONS):
-        over = {"grid": {"robots": [robots], "puzzles": [puzzles]}}
-        if radius is not None:
-            over["base.arena_radius"] = radius
-        name = f"test_{robots}r_{puzzles}p" + (f"_a{radius:g}" if radius else "")
-        tables = run_experiment_sweep(with_overrides(config, over), out, name, workers=workers,
-                                      scheduler=scheduler)
-        tests.append((tables, robots, puzzles, radius))
-    merit = evaluate(train, tests, out, t_end,
-                     trajectories=SMALL_TRAJECTORIES if small else SSA_TRAJECTORIES,
-                     bootstrap=100 if small else BOOTSTRAP, workers=workers)
+    train, tests = _sweeps(config, out, "", SMALL_TESTS if small else TEST_POPULATIONS,
+                           workers, scheduler)
+    trajectories = SMALL_TRAJECTORIES if small else SSA_TRAJECTORIES
+    bootstrap = 100 if small else BOOTSTRAP
+    merit = evaluate(train, tests, out, t_end, trajectories=trajectories, bootstrap=bootstrap,
+                     workers=workers)
     findings = merit_findings(merit, small)
     train_robots = int(config["grid"]["robots"][0])
     twice = [t for t in tests if t[1] == 2 * train_robots and t[3] is None]
@@ -427,24 +439,63 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
     labels = (f"{train_robots} robots / {config['grid']['puzzles'][0]} puzzles",
               f"{other[1]} robots / {other[2]} puzzles"
               + (f", arena {other[3]:g} m" if other[3] else ""))
-    findings.append(locality(train, other[0], out, labels,
-                             bootstrap=100 if small else BOOTSTRAP, small=small))
+    findings.append(locality(train, other[0], out, labels, bootstrap=bootstrap, small=small))
+    s_config = with_overrides(config, SMALL_STOCHASTIC if small else STOCHASTIC)
+    s_end = float(s_config["base"]["duration_s"])
+    s_train, s_tests = _sweeps(s_config, out, "stochastic_",
+                               SMALL_STOCHASTIC_TESTS if small else STOCHASTIC_TESTS, workers,
+                               scheduler)
+    s_merit = evaluate(s_train, s_tests, out / "stochastic", s_end, trajectories=trajectories,
+                       bootstrap=bootstrap, workers=workers, model_names=STOCHASTIC_MODELS,
+                       strategy="stochastic")
+    findings += merit_findings(s_merit, small, "stochastic")
     phase = merit[(merit["model"] == "phase") & (merit["method"] == "ssa")]
+    s_phase = s_merit[(s_merit["model"] == "phase") & (s_merit["method"] == "ssa")]
     metrics = {"duration_s": t_end, "test_populations": len(tests),
                "training": f"{config['grid']['robots'][0]} robots, "
                            f"{config['grid']['puzzles'][0]} puzzles, "
                            f"{config['replicates']} replicates",
                "phase_nrmse_max": float(phase["nrmse"].max()) if len(phase) else None,
+               "stochastic_duration_s": s_end,
+               "stochastic_test_populations": len(s_tests),
+               "stochastic_phase_nrmse_max": (float(s_phase["nrmse"].max()) if len(s_phase)
+                                              else None),
                "merit_rows": len(merit)}
-    figures = sorted(p.name for p in out.glob("models_*.png"))
+    s_pops = list(SMALL_STOCHASTIC_TESTS if small else STOCHASTIC_TESTS)
+    figures = [*sorted(p.name for p in out.glob("models_*.png")),
+               *sorted(f"stochastic/{p.name}" for p in (out / "stochastic").glob("models_*.png"))]
     write_findings(out, "Experiment 4: phase-resolved reaction models against the simulation",
                    f"train {config['grid']}, {config['replicates']} replicates of {t_end:.0f} s; "
-                   f"tests {list(SMALL_TESTS if small else TEST_POPULATIONS)}",
+                   f"tests {list(SMALL_TESTS if small else TEST_POPULATIONS)}; stochastic: "
+                   f"{s_end:.0f} s, tests {s_pops}",
                    findings, metrics, question=QUESTION, small=small, figures=figures,
-                   data=existing(out, ["merit.csv", "curves.csv", "locality.csv", "model.toml"]),
+                   data=existing(out, ["merit.csv", "curves.csv", "locality.csv", "model.toml",
+                                       "stochastic/merit.csv", "stochastic/curves.csv",
+                                       "stochastic/model.toml"]),
                    configs=existing(out, ["train.toml",
-                                          *sorted(p.name for p in out.glob("test_*.toml"))]))
+                                          *sorted(p.name for p in out.glob("test_*.toml")),
+                                          "stochastic_train.toml",
+                                          *sorted(p.name for p in
+                                                  out.glob("stochastic_test_*.toml"))]))
     return metrics
+
+
+def _sweeps(config: dict, out: Path, prefix: str,
+            populations: Sequence[tuple[int, int, float | None]], workers: int | None,
+            scheduler: str | None) -> tuple[SweepTables, list]:
+    """The training sweep (``config``) and one sweep per test population."""
+    train = run_experiment_sweep(config, out, f"{prefix}train", workers=workers,
+                                 scheduler=scheduler)
+    tests = []
+    for robots, puzzles, radius in populations:
+        over = {"grid": {"robots": [robots], "puzzles": [puzzles]}}
+        if radius is not None:
+            over["base.arena_radius"] = radius
+        name = f"{prefix}test_{robots}r_{puzzles}p" + (f"_a{radius:g}" if radius else "")
+        tables = run_experiment_sweep(with_overrides(config, over), out, name, workers=workers,
+                                      scheduler=scheduler)
+        tests.append((tables, robots, puzzles, radius))
+    return train, tests
 
 
 def main(argv: list[str] | None = None) -> int:

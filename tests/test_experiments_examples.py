@@ -82,6 +82,9 @@ def test_exp_models_small(tmp_path):
     local = pd.read_csv(tmp_path / "locality.csv")
     assert {"phase", "statistic", "estimate_a", "estimate_b", "agree"} <= set(local)
     assert len(local) > 0
+    s_merit = pd.read_csv(tmp_path / "stochastic" / "merit.csv")
+    assert set(s_merit["model"]) == {"phase", "phase_nominal"}
+    assert (tmp_path / "stochastic" / "model.toml").exists()
     _findings(tmp_path)
     _report(tmp_path)
 
