@@ -53,6 +53,9 @@ DRIFT_TILT = 1e-2
 """Tilt (rad) beyond which a body is put back upright."""
 RESYNC_STEPS = 64
 """Every this many steps every robot's pose is fetched from Bullet."""
+SETTLED_M = 1e-9
+"""A free piece that moved less than this in a step (m) rests: it is no longer fetched
+from Bullet until something touches it."""
 UNDISTURBED = 1e-9
 """A fetched robot pose this close to the predicted one (m, rad) means its velocity held."""
 SMALL_REFRESH = 16
@@ -170,9 +173,13 @@ class StepMixin:
         With no gravity and no damping, a body that no contact and no link touched
         moved exactly as its velocity says: a robot by its commanded twist (Bullet's
         exponential-map integration, replicated here), a free piece not at all (it
-        is at rest; see below). So only bodies in Bullet's contact list, carriers and
-        carried pieces are fetched, and every robot every :data:`RESYNC_STEPS` steps.
-        A free piece that moved is stopped again (quasi-static floor friction).
+        is at rest; see below). So only bodies in Bullet's contact list (with every
+        piece side-linked to one of them: the links move the whole assembly),
+        carriers and carried pieces are fetched, and every robot every
+        :data:`RESYNC_STEPS` steps. A free piece that moved is stopped again
+        (quasi-static floor friction), and so is a part the moment no bar holds it
+        any more (:meth:`_links_changed`): else it would keep its carrier's velocity,
+        unseen by the cache.
         """
         c = self.client_id
         self._rprev = self._rpose
@@ -212,11 +219,17 @@ class StepMixin:
             return
         pib = self._piece_of_body
         pushed = {pib[b] for b in touched if b in pib}
+        if pushed and self.bonds.side:
+            # side links move a pushed piece's whole assembly: fetch it all, and stop it all
+            group = self.bonds.group
+            pushed = set().union(*(group(q) for q in pushed))
         carried = self._carried
-        if not pushed and not self._carried_list:
+        settling = self._settling
+        if not pushed and not self._carried_list and not settling:
             return
         touched = set(pushed)
         touched.update(self._carried_list)
+        touched.update(settling)
         idx = sorted(touched)
         ids = [self.piece_body_ids[i] for i in idx]
         self._ppose[idx] = self._fetch(ids, PIECE_Z, "piece", idx)
@@ -224,6 +237,7 @@ class StepMixin:
             # only free pieces can have been pushed; carried ones move with their carrier
             free = [k for k, q in enumerate(idx) if not carried[q]]
             if not free:
+                self._settling = set()
                 return
             fq = [idx[k] for k in free]
             moved = [
@@ -238,6 +252,15 @@ class StepMixin:
             self._pose_version += 1
         for k in moved:  # floor friction: a pushed piece stops
             p.resetBaseVelocity(ids[k], (0, 0, 0), (0, 0, 0), physicsClientId=c)
+        # a piece that moved is fetched again next step, until it rests: its side links
+        # can still be pulling it into place (their error correction), unseen by contacts
+        if moved:
+            step_m = np.abs(self._ppose[[idx[k] for k in moved], :2]
+                            - self._pprev[[idx[k] for k in moved], :2]).max(axis=1)
+            self._settling = {idx[k] for k, d in zip(moved, step_m.tolist(), strict=True)
+                              if d > SETTLED_M}
+        else:
+            self._settling = set()
 
     def resync(self) -> None:
         """Re-read every body's pose from Bullet, with the guards.
@@ -396,6 +419,14 @@ class StepMixin:
         self._holding = holding
         carried = np.zeros(self.n_pieces, dtype=bool)
         carried[list(self.bonds.carried_pieces())] = True
+        if len(self._carried) == len(carried):
+            # floor friction: a part that no bar holds any more stops where it was put down
+            # (and is watched until it rests: see _refresh_poses)
+            c = self.client_id
+            for q in np.nonzero(self._carried & ~carried)[0].tolist():
+                p.resetBaseVelocity(self.piece_body_ids[q], (0, 0, 0), (0, 0, 0),
+                                    physicsClientId=c)
+                self._settling.add(q)
         self._carried = carried
         self._carried_list = np.nonzero(carried)[0].tolist()
         self._bar_cand = None

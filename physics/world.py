@@ -192,6 +192,8 @@ class World(StepMixin):
         self.bonds = BondBook(c, self.robot_body_ids, self.piece_body_ids)
         self._carried = np.zeros(0, dtype=bool)
         self._carried_list: list[int] = []
+        self._settling: set[int] = set()
+        """Free pieces that moved in the last step: fetched again until they rest."""
         self._bar_cand: np.ndarray | None = None
         self._faces_version = 0
         self._armed_cache: tuple[tuple[int, int], list[tuple[int, str]]] | None = None
@@ -498,6 +500,25 @@ class World(StepMixin):
     def piece_poses(self) -> np.ndarray:
         """Piece poses (x, y, yaw), shape (P, 3), as of the last step (a copy)."""
         return self._ppose.copy()
+
+    def pose_cache_error(self) -> tuple[float, int]:
+        """Largest distance (m) between a piece's cached pose and Bullet's, and that piece.
+
+        The step loop fetches from Bullet only the bodies that can have moved
+        (:meth:`_refresh_poses`); this reads every piece, for checks (the
+        simulation's ``strict_invariants``), not for the step loop. ``(0.0, -1)``
+        without pieces.
+        """
+        c = self.client_id
+        gp = p.getBasePositionAndOrientation
+        worst, which = 0.0, -1
+        for q, (body, (x, y, _h)) in enumerate(zip(self.piece_body_ids, self._ppose.tolist(),
+                                                    strict=True)):
+            bx, by, _bz = gp(body, physicsClientId=c)[0]
+            d = math.hypot(bx - x, by - y)
+            if d > worst:
+                worst, which = d, q
+        return worst, which
 
     def robot_velocities(self) -> np.ndarray:
         """Robot (vx, vy, omega) over the last step, from the cached poses, shape (R, 3)."""

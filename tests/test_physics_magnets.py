@@ -229,3 +229,47 @@ def test_bar_candidates_small_equals_kdtree_search():
         assert got == ref
         hits += len(ref)
     assert hits > 100
+
+
+def _bullet_xy(world, q):
+    import pybullet as pb
+
+    pos, _ = pb.getBasePositionAndOrientation(world.piece_body_ids[q],
+                                              physicsClientId=world.client_id)
+    return np.array(pos[:2])
+
+
+def test_a_piece_put_down_while_driving_stays_where_it_was_put_down():
+    with World(HexArena(1.0)) as world:
+        world.add_robot(-0.3, 0.0, 0.0)
+        world.add_piece("1", 0.0, 0.0, 0.0)
+        assert _drive_at_piece(world) == [("bar", 0, 0)]
+        for _ in range(10):  # carry it along at speed
+            world.step()
+        world.set_bar_magnet(0, False)  # release while still driving
+        world.set_wheel_speeds(np.array([-2.0]), np.array([-2.0]))  # and back away
+        world.step()
+        put_down = world.piece_poses()[0, :2].copy()
+        for _ in range(100):
+            world.step()
+        assert np.allclose(_bullet_xy(world, 0), put_down, atol=1e-6)
+        assert np.allclose(world.piece_poses()[0, :2], put_down, atol=1e-6)
+
+
+def test_a_pushed_assembly_moves_as_one_in_the_pose_cache():
+    with World(HexArena(1.0)) as world:
+        world.add_robot(-0.4, 0.0, 0.0)
+        world.add_piece("3", 0.0, 0.0, 0.0)
+        world.add_piece("4", 0.05, 0.0, 0.0)
+        world.snap_side(0, "E", 1, "W")
+        world.step()
+        world.set_wheel_speeds(np.array([10.0]), np.array([10.0]))  # push piece 0 from the west
+        for _ in range(120):
+            world.step()
+        world.set_wheel_speeds(np.zeros(1), np.zeros(1))
+        for _ in range(50):
+            world.step()
+        moved = world.piece_poses()[:, 0]
+        assert moved.min() > 0.0  # the assembly was pushed east
+        for q in range(2):  # the cache is Bullet's state, for the piece never touched too
+            assert np.allclose(world.piece_poses()[q, :2], _bullet_xy(world, q), atol=1e-6)

@@ -34,7 +34,7 @@ from abm.engine.piece_agents import PieceAgents
 from abm.engine.radio import RadioFaults, RadioMedium
 from abm.engine.scheduler import CONTROL_STEP_MS, ControlClock
 from abm.engine.tuning import gc_tuned, message_bound
-from abm.errors import ScenarioError
+from abm.errors import InvariantError, ScenarioError
 from abm.outputs.animation import Animator
 from abm.outputs.palette import robot_state_colour
 from abm.outputs.recorder import Recorder
@@ -48,6 +48,8 @@ except metadata.PackageNotFoundError:  # pragma: no cover - not installed
 
 RELEASE_GRACE_MS = 10_000
 """Longest wait after the last completion for the robots to release it (ms)."""
+POSE_CACHE_TOLERANCE_M = 1e-4
+"""``strict_invariants``: largest distance between a piece's cached and Bullet's pose (m)."""
 
 
 def _controller_factories(scenario: Scenario):
@@ -82,8 +84,9 @@ class Simulation:
         event_driven: Let FREE / NULL_STATE pieces sleep (default). ``False``
             steps every piece every step (the reference the sleeping agents
             must match byte for byte).
-        strict_invariants: Also re-derive every group from ``World.groups``
-            and compare the bar holdings with the world after every step (the
+        strict_invariants: Also re-derive every group from ``World.groups``,
+            compare the bar holdings with the world and every piece's cached
+            pose with Bullet's after every step (the
             default checks them on every lock/unlock event, the only moments
             they can change, and at every sample).
         stop_when_complete: End the run once every possible final is complete
@@ -237,6 +240,11 @@ class Simulation:
             book.regroup(k, self.world.groups(), [])
             world = self.world
             book.check_holdings(k, [world.bar_piece(r) for r in range(self.n_robots)])
+            error, piece = world.pose_cache_error()
+            if error > POSE_CACHE_TOLERANCE_M:
+                raise InvariantError(f"step {k}: piece {piece}'s cached pose is {error:.3g} m "
+                                     "from Bullet's (a body moved that the step loop did not "
+                                     "fetch)")
         # 4. radio
         positions = body.positions()
         self.pieces.wake_named(named, positions, radio.radius)
