@@ -80,6 +80,9 @@ SMALL_STOCHASTIC_TESTS: tuple[tuple[int, int, float | None], ...] = ((3, 1, None
 MODELS = ("phase", "phase_nominal", "lumped")
 STOCHASTIC_MODELS = ("phase", "phase_nominal")
 """The lumped robot network is the planned strategy's only."""
+STOCHASTIC_METHODS = ("ode", "ssa")
+"""No LNA for the stochastic strategy: its 900 s take 900 block exponentials of the
+phase network (about 8 CPU minutes a solve here); the SSA gives the sd."""
 METHODS = ("ode", "ssa", "lna")
 SSA_TRAJECTORIES = 1000
 SMALL_TRAJECTORIES = 100
@@ -447,7 +450,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                                scheduler)
     s_merit = evaluate(s_train, s_tests, out / "stochastic", s_end, trajectories=trajectories,
                        bootstrap=bootstrap, workers=workers, model_names=STOCHASTIC_MODELS,
-                       strategy="stochastic")
+                       methods=STOCHASTIC_METHODS, strategy="stochastic")
     findings += merit_findings(s_merit, small, "stochastic")
     phase = merit[(merit["model"] == "phase") & (merit["method"] == "ssa")]
     s_phase = s_merit[(s_merit["model"] == "phase") & (s_merit["method"] == "ssa")]

@@ -18,6 +18,10 @@ from typing import Any
 
 from experiments.sweep import _pool_worker_init, _stop_pool
 
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+"""Set to 1 for the workers (unless set already): one process a core, so a worker's
+matrix work (the LNA's ``expm``) in several BLAS threads would only oversubscribe."""
+
 
 def map_in_processes(fn: Callable[..., Any], calls: Iterable[Sequence[Any]],
                      workers: int | None = None) -> list[Any]:
@@ -37,9 +41,13 @@ def map_in_processes(fn: Callable[..., Any], calls: Iterable[Sequence[Any]],
     finished = False
     try:
         previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        unset = [v for v in THREAD_VARIABLES if v not in os.environ]
+        os.environ.update({v: "1" for v in unset})  # inherited by the workers spawned here
         try:
             futures = [executor.submit(fn, *args) for args in calls]
         finally:
+            for v in unset:
+                os.environ.pop(v, None)
             signal.signal(signal.SIGINT, previous)
         results = [f.result() for f in futures]
         finished = True

@@ -84,6 +84,7 @@ def test_exp_models_small(tmp_path):
     assert len(local) > 0
     s_merit = pd.read_csv(tmp_path / "stochastic" / "merit.csv")
     assert set(s_merit["model"]) == {"phase", "phase_nominal"}
+    assert set(s_merit["method"]) == {"ode", "ssa"}
     assert (tmp_path / "stochastic" / "model.toml").exists()
     _findings(tmp_path)
     _report(tmp_path)
