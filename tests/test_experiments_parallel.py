@@ -13,3 +13,17 @@ def test_results_in_input_order_whatever_the_workers():
     assert map_in_processes(operator.add, calls, workers=1) == serial
     assert map_in_processes(operator.add, calls, workers=2) == serial
     assert map_in_processes(operator.add, [], workers=2) == []
+
+
+def test_workers_run_one_blas_thread_each_and_the_caller_keeps_its_environment(monkeypatch):
+    import os
+
+    from experiments.parallel import THREAD_VARIABLES
+
+    for v in THREAD_VARIABLES:
+        monkeypatch.delenv(v, raising=False)
+    got = map_in_processes(os.environ.get, [(v,) for v in THREAD_VARIABLES], workers=2)
+    assert got == ["1"] * len(THREAD_VARIABLES)
+    assert not any(v in os.environ for v in THREAD_VARIABLES)
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")  # a setting of the user's is kept
+    assert map_in_processes(os.environ.get, [("OMP_NUM_THREADS",)] * 2, workers=2) == ["3", "3"]
