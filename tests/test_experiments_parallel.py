@@ -22,8 +22,8 @@ def test_workers_run_one_blas_thread_each_and_the_caller_keeps_its_environment(m
 
     for v in THREAD_VARIABLES:
         monkeypatch.delenv(v, raising=False)
-    got = map_in_processes(os.environ.get, [(v,) for v in THREAD_VARIABLES], workers=2)
+    got = map_in_processes(os.getenv, [(v,) for v in THREAD_VARIABLES], workers=2)
     assert got == ["1"] * len(THREAD_VARIABLES)
     assert not any(v in os.environ for v in THREAD_VARIABLES)
     monkeypatch.setenv("OMP_NUM_THREADS", "3")  # a setting of the user's is kept
-    assert map_in_processes(os.environ.get, [("OMP_NUM_THREADS",)] * 2, workers=2) == ["3", "3"]
+    assert map_in_processes(os.getenv, [("OMP_NUM_THREADS",)] * 2, workers=2) == ["3", "3"]
