@@ -237,7 +237,10 @@ def predict_population(model_name: str, method: str, models: dict, plan, sim: Si
         return _lumped_prediction(plan, sim, method, seed, trajectories)
     pop = sim.pop
     t_end = float(pop.times[-1])
-    points = round(t_end / float(np.diff(pop.times).min())) + 1 if pop.times.size > 1 else 2
+    # the simulation's sampling interval: its times also hold the end times of runs
+    # that stopped early, so the smallest gap can be a few milliseconds
+    step = float(np.median(np.diff(pop.times))) if pop.times.size > 1 else t_end
+    points = max(2, round(t_end / step) + 1)
     pred = predict(models[model_name], pop.robots, pop.puzzles, arena_radius=pop.circumradius,
                    t_end=t_end, points=points, method=method, trajectories=trajectories,
                    seed=seed)
