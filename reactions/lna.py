@@ -16,6 +16,7 @@ Conservation laws ``L`` satisfy ``L C = 0`` to round-off either way.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +27,9 @@ from reactions.network import ReactionNetwork
 from reactions.ode import RateEquations, check_method, solve_guarded
 
 TWO_STAGE = ("BDF", "Radau")
+VAN_LOAN_NORM = 0.5
+"""Largest ``||J||_1 tau`` of one Van Loan block exponential in :func:`solve_lna_stepped`
+(longer steps are taken in doublings)."""
 
 
 @dataclass
@@ -194,13 +198,24 @@ def solve_lna_stepped(net: ReactionNetwork, times: np.ndarray, max_step: float =
         x = at[float(mid)]
         jac = st @ eq.rate_jacobian(x)
         diff = (st * eq.rates(x)) @ st.T
-        block[:n, :n] = -jac * h
-        block[:n, n:] = diff * h
+        # Van Loan's block holds exp(-J tau), which grows as exp(|J| tau): over a long
+        # step of a stiff network F @ E12 cancels to noise. So take it over a short
+        # tau = h / 2^k (|J| tau <= VAN_LOAN_NORM) and double: F(2t) = F(t)^2,
+        # Q(2t) = Q(t) + F(t) Q(t) F(t)^T, exact for the frozen coefficients.
+        norm = float(np.abs(jac).sum(axis=0).max()) if n else 0.0
+        k = max(0, math.ceil(math.log2(norm * h / VAN_LOAN_NORM))) if norm * h > 0 else 0
+        tau = h / 2**k
+        block[:n, :n] = -jac * tau
+        block[:n, n:] = diff * tau
         block[n:, :n] = 0.0
-        block[n:, n:] = jac.T * h
+        block[n:, n:] = jac.T * tau
         e = expm(block)
         f = e[n:, n:].T
-        cov = f @ cov @ f.T + f @ e[:n, n:]
+        q = f @ e[:n, n:]
+        for _ in range(k):
+            q = q + f @ q @ f.T
+            f = f @ f
+        cov = f @ cov @ f.T + q
         cov = 0.5 * (cov + cov.T)
         if float(b) in pos:
             out_cov[pos[float(b)]] = cov

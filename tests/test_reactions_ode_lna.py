@@ -106,3 +106,20 @@ def test_bad_method():
         solve_ode(net, TIMES, method="Euler")
     with pytest.raises(SolverError, match="unknown ODE method"):
         solve_lna(net, TIMES, method="Euler")
+
+
+def test_stepped_lna_stays_accurate_on_a_stiff_chain_over_long_steps():
+    """A fast chain A -> B -> C (rates 40 /s) then C -> D (0.5 /s), stepped up to 2 s at a
+    time. Van Loan's block holds exp(-J h) (e^80 over 2 s here), whose round-off swamped
+    the covariance; taken in doublings it stays within the error of freezing the
+    diffusion over a step (second order in the step)."""
+    from reactions.lna import solve_lna_stepped
+
+    net = ReactionNetwork(["A", "B", "C", "D"],
+                          [("A -> B", 40.0), ("B -> C", 40.0), ("C -> D", 0.5)], {"A": 60})
+    times = np.linspace(0.0, 10.0, 6)
+    full = solve_lna(net, times, rtol=1e-10, atol=1e-10)
+    for step, tol in ((2.0, 0.25), (0.05, 0.01)):
+        stepped = solve_lna_stepped(net, times, max_step=step, rtol=1e-10, atol=1e-10)
+        np.testing.assert_allclose(stepped.mean, full.mean, rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(stepped.cov, full.cov, rtol=tol, atol=tol)
