@@ -542,7 +542,8 @@ def _partner_scan(bld: _Builder, pair_entries: list[tuple[Bond, list]], q: float
     k_scan = scan_constant(q)
     for bond, enter in pair_entries:
         a, b = bond.reactants
-        for me, other in {(a, b), (b, a)}:
+        # ordered (a set of string pairs iterates in the hash seed's order)
+        for me, other in dict.fromkeys([(a, b), (b, a)]):
             for stage in bld.chains.get(scanning(me), []):
                 for products, prob in enter:
                     bld.react([stage, carrying(other)], products, k_scan * prob,

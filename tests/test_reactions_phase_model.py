@@ -395,3 +395,23 @@ def test_compare_estimates_agree_by_overlap_or_round_off():
     assert table.loc[("WAIT", "p_success"), "agree"]
     assert ("WAIT", "fail_mean_s") not in table.index  # no data: left out
     assert int(table.loc[("WAIT", "mean_s"), "n_a"]) == 10
+
+
+def test_the_phase_network_does_not_depend_on_the_hash_seed():
+    """Same model, same network, reaction for reaction, whatever PYTHONHASHSEED is
+    (an SSA seed then gives the same trajectories in every process)."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import hashlib\n"
+            "from reactions.phase_model import nominal_model, population_network\n"
+            "from reactions.plan import report_plan\n"
+            "m = nominal_model(report_plan())\n"
+            "net, _ = population_network(m, 8, m.plan.puzzles_worth(2))\n"
+            "rows = [(r.reactants, r.products, r.rate) for r in net.network.reactions]\n"
+            "print(hashlib.sha1(repr(rows).encode()).hexdigest())\n")
+    digests = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                              check=True, env={**os.environ, "PYTHONHASHSEED": str(h)}
+                              ).stdout.strip() for h in (1, 2, 3)}
+    assert len(digests) == 1
