@@ -254,13 +254,9 @@ class StepMixin:
             p.resetBaseVelocity(ids[k], (0, 0, 0), (0, 0, 0), physicsClientId=c)
         # a piece that moved is fetched again next step, until it rests: its side links
         # can still be pulling it into place (their error correction), unseen by contacts
-        if moved:
-            step_m = np.abs(self._ppose[[idx[k] for k in moved], :2]
-                            - self._pprev[[idx[k] for k in moved], :2]).max(axis=1)
-            self._settling = {idx[k] for k, d in zip(moved, step_m.tolist(), strict=True)
-                              if d > SETTLED_M}
-        else:
-            self._settling = set()
+        mq = [idx[k] for k in moved]
+        step_m = np.abs(self._ppose[mq, :2] - self._pprev[mq, :2]).max(axis=1, initial=0.0)
+        self._settling = {q for q, d in zip(mq, step_m.tolist(), strict=True) if d > SETTLED_M}
 
     def resync(self) -> None:
         """Re-read every body's pose from Bullet, with the guards.
