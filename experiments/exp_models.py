@@ -81,8 +81,8 @@ MODELS = ("phase", "phase_nominal", "lumped")
 STOCHASTIC_MODELS = ("phase", "phase_nominal")
 """The lumped robot network is the planned strategy's only."""
 STOCHASTIC_METHODS = ("ode", "ssa")
-"""No LNA for the stochastic strategy: its 900 s take 900 block exponentials of the
-phase network (about 8 CPU minutes a solve here); the SSA gives the sd."""
+"""No LNA for the stochastic strategy: the SSA gives the sd (the LNA's cost over its
+900 s has not been measured since the stepped LNA's fix)."""
 METHODS = ("ode", "ssa", "lna")
 SSA_TRAJECTORIES = 1000
 SMALL_TRAJECTORIES = 100
@@ -350,18 +350,20 @@ def locality(train: SweepTables, other: SweepTables, out_dir: str | Path, labels
              bootstrap: int = BOOTSTRAP, seed: int = 0, small: bool = False) -> dict:
     """Calibrate on a second population too and compare every phase statistic.
 
+    The training estimates are those :func:`evaluate` wrote to ``out_dir/model.toml``
+    (same bootstrap and seed); ``train`` gives their run count.
+
     Writes ``locality.csv`` (:func:`reactions.phase_calibrate.compare_estimates`)
     and returns the finding: how many statistics agree within their 95%
     intervals, and which do not. The phases are local mechanics when they
     agree.
     """
     from reactions.phase_calibrate import compare_estimates
-    from reactions.phase_model import calibrate
+    from reactions.phase_model import calibrate, load_model
     from reactions.plan import report_plan
 
-    plan = report_plan()
-    a = calibrate([train.folder], plan, bootstrap=bootstrap, seed=seed)
-    b = calibrate([other.folder], plan, bootstrap=bootstrap, seed=seed)
+    a = load_model(Path(out_dir) / "model.toml")  # the training calibration of evaluate()
+    b = calibrate([other.folder], report_plan(), bootstrap=bootstrap, seed=seed)
     table = compare_estimates(a.estimates, b.estimates)
     table.insert(0, "population_b", labels[1])
     table.insert(0, "population_a", labels[0])
