@@ -263,6 +263,9 @@ def _add_model_parser(sub) -> None:
                      help="bootstrap resamples of the runs (default: %(default)s)")
     cal.add_argument("--seed", type=seed, default=0,
                      help="bootstrap seed (default: %(default)s)")
+    cal.add_argument("--geometric-pairing", action="store_true",
+                     help="keep the well-mixed geometric partner-search constant instead of "
+                          "the one measured from the runs (default: off)")
     nom = msub.add_parser("nominal", help="geometry-only model (nominal controller phases)")
     nom.add_argument("--out", type=_path("--out"), required=True,
                      help="model file to write (TOML) (required)")
@@ -585,7 +588,8 @@ def _cmd_model(args: argparse.Namespace) -> int:
         _model_file_target(args.out)
         plan = load_plan(args.plan) if args.plan else None
         if args.model_command == "calibrate":
-            model = pm.calibrate(args.runs, plan, bootstrap=args.bootstrap, seed=args.seed)
+            model = pm.calibrate(args.runs, plan, bootstrap=args.bootstrap, seed=args.seed,
+                                 measure_pairing=not args.geometric_pairing)
         else:
             if args.strategy not in ("planned", "stochastic"):
                 raise UsageError(

@@ -3,8 +3,9 @@
 1. Sweep the training population (``configs/models.toml``, with event logs)
    and calibrate the phase-resolved model on it
    (:func:`reactions.phase_model.calibrate`: every phase duration and
-   success probability from ``events``; encounter constants from geometry;
-   nothing fitted to a yield curve).
+   success probability from ``events``; encounter constants from geometry,
+   the partner search's scaled by the meetings measured in the same events,
+   :mod:`reactions.partner_search`; nothing fitted to a yield curve).
 2. Sweep each test population of :data:`TEST_POPULATIONS` (other sizes, one
    at least 4x the training one, one in another arena) and predict it with
    three models, no constant changed: ``phase`` (calibrated),
@@ -22,8 +23,11 @@
    ``model.toml`` is the calibrated model, ``curves.csv`` every curve,
    ``models_<R>r_<K>p[_a<radius>].png`` one figure per population.
 4. ``locality.csv``: the model calibrated again on the test population of
-   twice the training robots, every phase statistic beside the training
-   estimate (do the phases depend on the population?).
+   twice the training robots, every phase statistic (and the pairing
+   factor) beside the training estimate (do the phases depend on the
+   population?). ``partner_hazard.csv``: the training runs' meeting hazard
+   of compatible searching robots by how long they have searched together
+   (a well-mixed search has one hazard).
 5. The stochastic strategy likewise (:data:`STOCHASTIC`: 900 s runs; test
    populations :data:`STOCHASTIC_TESTS`; the calibrated and the nominal
    phase model), into ``stochastic/``.
@@ -346,6 +350,23 @@ def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, fl
     return merit
 
 
+PARTNER_PHASE = "PARTNER_SEARCH"
+"""The locality table's name of the measured partner search (statistic ``pairing_factor``)."""
+
+
+def partner_row(a: dict, b: dict) -> list | None:
+    """The pairing factors of two calibrations as a :func:`compare_estimates` row (None
+    where either lacks one)."""
+    fa, fb = a.get("factor", math.nan), b.get("factor", math.nan)
+    if not (isinstance(fa, float | int) and isinstance(fb, float | int)
+            and math.isfinite(fa) and math.isfinite(fb)):
+        return None
+    (la, ha), (lb, hb) = a["factor_ci95"], b["factor_ci95"]
+    agree = bool(la <= hb and lb <= ha)
+    return [PARTNER_PHASE, "pairing_factor", fa, la, ha, int(a.get("meetings", 0)),
+            fb, lb, hb, int(b.get("meetings", 0)), agree]
+
+
 def locality(train: SweepTables, other: SweepTables, out_dir: str | Path, labels: tuple[str, str],
              bootstrap: int = BOOTSTRAP, seed: int = 0, small: bool = False) -> dict:
     """Calibrate on a second population too and compare every phase statistic.
@@ -365,6 +386,10 @@ def locality(train: SweepTables, other: SweepTables, out_dir: str | Path, labels
     a = load_model(Path(out_dir) / "model.toml")  # the training calibration of evaluate()
     b = calibrate([other.folder], report_plan(), bootstrap=bootstrap, seed=seed)
     table = compare_estimates(a.estimates, b.estimates)
+    partner = partner_row(a.partner_check, b.partner_check)
+    if partner is not None:
+        table = pd.concat([table, pd.DataFrame([partner], columns=table.columns)],
+                          ignore_index=True)
     table.insert(0, "population_b", labels[1])
     table.insert(0, "population_a", labels[0])
     table.to_csv(Path(out_dir) / "locality.csv", index=False)
@@ -386,6 +411,62 @@ def locality(train: SweepTables, other: SweepTables, out_dir: str | Path, labels
                           method, why, quantity="locality")
     return st.finding(text + ".", estimate, None, None, min(runs), method, st.OK,
                       quantity="locality")
+
+
+def partner_search(train: SweepTables, out_dir: str | Path, bootstrap: int = BOOTSTRAP,
+                   seed: int = 0, small: bool = False) -> list[dict]:
+    """The search for a partner in the training runs: is it well mixed?
+
+    Writes ``partner_hazard.csv`` (:func:`reactions.partner_search.meeting_hazard`:
+    meetings of compatible co-searching robots per pair-second, per co-search
+    age, with the geometric constant beside) and returns two findings: the
+    calibrated model's ``pairing_factor`` (read from ``out_dir/model.toml``)
+    and the hazard after 30 s of co-search over the geometric constant.
+    """
+    from reactions.partner_search import meeting_hazard
+    from reactions.phase_calibrate import read_runs
+    from reactions.phase_model import arena_radius_for, load_model, run_co_searches
+    from reactions.phase_network import Geometry
+    from reactions.plan import report_plan
+    from reactions.rates import hexagon_area
+
+    plan = report_plan()
+    runs = read_runs([str(train.folder)], arena_radius_for, plan)
+    table = meeting_hazard(run_co_searches(runs, plan), bootstrap=bootstrap, seed=seed)
+    radii = sorted({round(r.arena_radius, 6) for r in runs})
+    geometric = Geometry().geometric_pairing_rate(hexagon_area(radii[0]))
+    table.insert(0, "arena_radius", radii[0] if len(radii) == 1 else math.nan)
+    table["geometric_per_s"] = geometric
+    table.to_csv(Path(out_dir) / "partner_hazard.csv", index=False)
+    why = st.SMOKE if small else st.OK
+    tail = "; smoke run, not a result." if small else "."
+    found = load_model(Path(out_dir) / "model.toml").partner_check
+    out = []
+    f = found.get("factor", math.nan)
+    lo, hi = found.get("factor_ci95", [math.nan, math.nan])
+    method = (f"meetings per pair-second of compatible robots searching together for more than "
+              f"{found.get('after_s', 5.0):g} s, over the geometric constant; run-bootstrap 95% "
+              f"interval, {bootstrap} resamples")
+    out.append(st.finding(
+        f"measured partner search over the well-mixed geometric constant (the calibrated "
+        f"model's pairing_factor): {st.fmt(f)} (95% CI {st.fmt(lo)} to {st.fmt(hi)}; "
+        f"{found.get('meetings', 0)} meetings in {st.fmt(found.get('exposure_pair_s'))} "
+        f"pair-s; n={len(runs)} runs){tail}", f, lo, hi, len(runs), method, why,
+        quantity="pairing_factor"))
+    late = table[(table["age_low_s"] >= 30) & np.isfinite(table["age_high_s"])]
+    late = late[late["exposure_pair_s"] > 0]
+    if len(late):
+        row = late.iloc[0]
+        ratio = row.hazard_per_s / geometric
+        out.append(st.finding(
+            f"meeting hazard of pairs co-searching {row.age_low_s:g}-{row.age_high_s:g} s, "
+            f"over the geometric constant {st.fmt(geometric)}/s: {st.fmt(ratio)} (95% CI "
+            f"{st.fmt(row.ci_low / geometric)} to {st.fmt(row.ci_high / geometric)}; "
+            f"{row.meetings:.0f} meetings; n={len(runs)} runs){tail}", ratio,
+            row.ci_low / geometric, row.ci_high / geometric, len(runs),
+            "meetings per pair-second in the age bin; run-bootstrap 95% interval", why,
+            quantity="late_hazard_ratio"))
+    return out
 
 
 MERIT_NAMES = {"nrmse": "NRMSE of the mean yield curve",
@@ -448,6 +529,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
               f"{other[1]} robots / {other[2]} puzzles"
               + (f", arena {other[3]:g} m" if other[3] else ""))
     findings.append(locality(train, other[0], out, labels, bootstrap=bootstrap, small=small))
+    findings += partner_search(train, out, bootstrap=bootstrap, small=small)
     s_config = with_overrides(config, SMALL_STOCHASTIC if small else STOCHASTIC)
     s_end = float(s_config["base"]["duration_s"])
     s_train, s_tests = _sweeps(s_config, out, "stochastic_",
@@ -477,7 +559,8 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                    f"tests {list(SMALL_TESTS if small else TEST_POPULATIONS)}; stochastic: "
                    f"{s_end:.0f} s, tests {s_pops}",
                    findings, metrics, question=QUESTION, small=small, figures=figures,
-                   data=existing(out, ["merit.csv", "curves.csv", "locality.csv", "model.toml",
+                   data=existing(out, ["merit.csv", "curves.csv", "locality.csv",
+                                       "partner_hazard.csv", "model.toml",
                                        "stochastic/merit.csv", "stochastic/curves.csv",
                                        "stochastic/model.toml"]),
                    configs=existing(out, ["train.toml",

@@ -247,6 +247,8 @@ class RunRecord:
         pieces: Base piece counts.
         arena_radius: Arena circumradius (m).
         strategy: ``"planned"`` or ``"stochastic"``.
+        t_end: Simulated seconds the run lasted (NaN where not recorded:
+            :meth:`end_s` then takes the last event).
     """
 
     source: str
@@ -255,6 +257,13 @@ class RunRecord:
     pieces: dict[str, int]
     arena_radius: float
     strategy: str
+    t_end: float = math.nan
+
+    def end_s(self) -> float:
+        """When the run ended: :attr:`t_end`, else its last event's time (0 without events)."""
+        if math.isfinite(self.t_end):
+            return float(self.t_end)
+        return float(self.events["time_s"].max()) if len(self.events) else 0.0
 
 
 def read_runs(paths: Iterable[str], arena_rule, plan) -> list[RunRecord]:
@@ -285,7 +294,8 @@ def read_runs(paths: Iterable[str], arena_rule, plan) -> list[RunRecord]:
             runs.append(RunRecord(str(path), events, int(summary["robots"]),
                                   {str(k): int(v) for k, v in summary["pieces"].items()},
                                   float(summary["arena_radius"]),
-                                  str(summary.get("strategy", "planned"))))
+                                  str(summary.get("strategy", "planned")),
+                                  float(summary.get("sim_time_s", math.nan))))
         else:
             raise ReactionsError(
                 f"{str(path)!r} is neither a run folder (events.csv, summary.json) nor a "
@@ -313,7 +323,8 @@ def _sweep_runs(path, arena_rule, plan) -> list[RunRecord]:
             radius = arena_rule(robots, sum(pieces.values()))
         out.append(RunRecord(f"{path}/{row_path.parent.name}", pd.read_parquet(ev_path),
                              robots, pieces, float(radius),
-                             str(setting.get("strategy", "planned"))))
+                             str(setting.get("strategy", "planned")),
+                             float(row.get("sim_time_s") or math.nan)))
     if not out:
         raise ReactionsError(f"sweep folder {str(path)!r} has no finished runs with events "
                              "(write it with events = true)")

@@ -17,6 +17,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import tomllib
@@ -100,6 +101,9 @@ class PhaseModel:
         stochastic: ``bond_probability`` and ``detachment_rate`` for the stochastic strategy.
         search_check: Per training arena, the measured search for a piece against
             the geometric one (:func:`search_check`); a record, not a parameter.
+        partner_check: The measured search for a partner against the geometric
+            one (:func:`partner_check`); its ``factor`` is the geometry's
+            ``pairing_factor`` where the model was calibrated with it.
     """
 
     plan: AssemblyPlan
@@ -110,11 +114,12 @@ class PhaseModel:
     stochastic: dict = field(default_factory=lambda: {"bond_probability": 0.5,
                                                        "detachment_rate": 3.125e-4})
     search_check: list[dict] = field(default_factory=list)
+    partner_check: dict = field(default_factory=dict)
 
 
 def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
               bootstrap: int = DEFAULT_BOOTSTRAP, seed: int = 0,
-              geometry: Geometry | None = None) -> PhaseModel:
+              geometry: Geometry | None = None, measure_pairing: bool = True) -> PhaseModel:
     """Measure every phase from the event logs of run or sweep folders.
 
     Args:
@@ -124,6 +129,10 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
         bootstrap: Bootstrap resamples of the runs for the 95% intervals.
         seed: Seed of the bootstrap.
         geometry: Encounter geometry (default: the report's radio range and speed).
+        measure_pairing: Planned runs: set the geometry's ``pairing_factor`` to
+            the measured partner search over the geometric one
+            (:func:`partner_check`; runs without magnet events have none);
+            off: the well-mixed geometric constant.
 
     Raises:
         ReactionsError: for missing folders or events, or runs of several strategies.
@@ -137,14 +146,61 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
         raise ReactionsError(f"runs of several strategies {strategies}; calibrate on one")
     samples = [run_samples(robot_visits(r.events)) for r in runs]
     estimates = estimate_phases(samples, bootstrap, seed)
-    params = PhaseParameters({n: e.phase() for n, e in estimates.items()},
-                             geometry or Geometry())
+    geo = geometry or Geometry()
+    magnets = all({"piece", "other_piece", "magnet"} <= set(r.events.columns) for r in runs)
+    partner = (partner_check(runs, plan, geo, bootstrap, seed)
+               if strategies == ["planned"] and magnets else {})
+    factor = partner.get("factor", math.nan)
+    use = (measure_pairing and math.isfinite(factor) and factor > 0
+           and partner.get("meetings", 0) >= MIN_PARTNER_MEETINGS)
+    if partner:
+        partner["used"] = bool(use)
+    if use:
+        geo = dataclasses.replace(geo, pairing_factor=float(factor))
+    params = PhaseParameters({n: e.phase() for n, e in estimates.items()}, geo)
     pops = sorted({(r.robots, sum(r.pieces.values()), round(r.arena_radius, 6)) for r in runs})
     info = {"kind": "events", "sources": [str(p) for p in paths], "runs": len(runs),
             "populations": [{"robots": a, "pieces": b, "arena_radius": c} for a, b, c in pops],
             "bootstrap": bootstrap, "seed": seed}
     return PhaseModel(plan, strategies[0], params, estimates, info,
-                      search_check=search_check(runs, params.geometry))
+                      search_check=search_check(runs, params.geometry), partner_check=partner)
+
+
+PARTNER_CHECK_KEYS = ("factor", "factor_ci95", "meetings", "exposure_pair_s", "expected",
+                      "after_s", "runs", "used")
+MIN_PARTNER_MEETINGS = 20
+"""Fewer meetings than this in the training runs: the measured pairing factor is
+recorded but not used (its interval spans more than about -40%/+50%)."""
+
+
+def partner_check(runs, plan: AssemblyPlan, geometry: Geometry, bootstrap: int = 1000,
+                  seed: int = 0) -> dict:
+    """The search for a partner measured against the geometric constant.
+
+    Meetings of compatible co-searching robots per pair-second, after the
+    first :data:`reactions.partner_search.AGE_BINS_S` bin, over what the
+    well-mixed geometric constant of each run's arena gives
+    (:func:`reactions.partner_search.pairing_factor`).
+    """
+    from reactions.partner_search import AGE_BINS_S, pairing_factor
+
+    pairs = run_co_searches(runs, plan)
+    rates = [geometry.geometric_pairing_rate(hexagon_area(r.arena_radius)) for r in runs]
+    f = pairing_factor(pairs, rates, AGE_BINS_S[1], bootstrap, seed)
+    return {"factor": f.factor, "factor_ci95": list(f.ci95), "meetings": f.meetings,
+            "exposure_pair_s": f.exposure_pair_s, "expected": f.expected,
+            "after_s": AGE_BINS_S[1], "runs": f.runs}
+
+
+def run_co_searches(runs, plan: AssemblyPlan) -> list[np.ndarray]:
+    """Per run, its co-searching pairs (:func:`reactions.partner_search.co_searches`)."""
+    from reactions.partner_search import co_searches, search_episodes
+
+    out = []
+    for r in runs:
+        types = [t for t in plan.base_species for _ in range(int(r.pieces.get(t, 0)))]
+        out.append(co_searches(search_episodes(r.events, types, plan, r.end_s()), plan))
+    return out
 
 
 SEARCH_CHECK_KEYS = ("arena_radius", "searches", "immediate", "immediate_expected",
@@ -232,6 +288,10 @@ def _plain(value):
     return value if isinstance(value, int) and not isinstance(value, bool) else float(value)
 
 
+def _plain_keep_bool(value):
+    return value if isinstance(value, bool) else _plain(value)
+
+
 def model_to_toml(model: PhaseModel) -> str:
     """The model file's text (see ``docs/phase_network.md``)."""
     info = model.calibrated_on
@@ -254,6 +314,7 @@ def model_to_toml(model: PhaseModel) -> str:
               f"search_scan = {_fmt(geo.search_scan)}",
               f"robot_margin = {_fmt(geo.robot_margin)}",
               f"piece_margin = {_fmt(geo.piece_margin)}",
+              f"pairing_factor = {_fmt(float(geo.pairing_factor))}",
               "", "[arena_rule]", *(f"{k} = {_fmt(v)}" for k, v in ARENA_RULE.items()),
               "", "[stochastic]"]
     for key, value in model.stochastic.items():
@@ -266,6 +327,10 @@ def model_to_toml(model: PhaseModel) -> str:
     for check in model.search_check:
         lines += ["", "[[search_check]]"]
         lines += [f"{k} = {_fmt(_plain(check[k]))}" for k in SEARCH_CHECK_KEYS]
+    if model.partner_check:
+        lines += ["", "[partner_check]"]
+        lines += [f"{k} = {_fmt(_plain_keep_bool(model.partner_check[k]))}"
+                  for k in PARTNER_CHECK_KEYS if k in model.partner_check]
     for name in ALL_PHASES:
         ph = model.params.phase(name)
         lines += ["", f"[phases.{name}]"]
@@ -320,7 +385,8 @@ def load_model(path: str | Path) -> PhaseModel:
     scan = g.get("search_scan", False)  # files without the key predate the scan
     if not isinstance(scan, bool):
         raise ReactionsError(f"model file: geometry.search_scan = {scan!r}; valid: true, false")
-    margins = {k: _num(g, k, "geometry") for k in ("robot_margin", "piece_margin") if k in g}
+    margins = {k: _num(g, k, "geometry")
+               for k in ("robot_margin", "piece_margin", "pairing_factor") if k in g}
     geo = Geometry(_num(g, "radio_range", "geometry"), _num(g, "speed", "geometry"),
                    _num(g, "contact_range", "geometry"), scan, **margins)
     phases, estimates = {}, {}
@@ -339,7 +405,8 @@ def load_model(path: str | Path) -> PhaseModel:
     stoch = dict(data.get("stochastic", {}))
     checks = [dict(c) for c in data.get("search_check", [])]
     return PhaseModel(plan, strategy, PhaseParameters(phases, geo), estimates,
-                      dict(data.get("calibrated_on", {})), stoch, checks)
+                      dict(data.get("calibrated_on", {})), stoch, checks,
+                      dict(data.get("partner_check", {})))
 
 
 # ------------------------------------------------------------------------ predicting

@@ -176,6 +176,9 @@ class Geometry:
             is a swept-strip search from scratch.
         robot_margin: Closest approach (m) of a robot's centre to a wall.
         piece_margin: Closest approach (m) of a piece's centre to a wall.
+        pairing_factor: The partner-search constant over its geometric value
+            (1: well mixed; a calibrated model measures it from the runs'
+            search episodes, :mod:`reactions.partner_search`).
     """
 
     radio_range: float = 0.40
@@ -184,6 +187,12 @@ class Geometry:
     search_scan: bool = True
     robot_margin: float = ROBOT_WALL_MARGIN
     piece_margin: float = PIECE_WALL_MARGIN
+    pairing_factor: float = 1.0
+
+    def __post_init__(self) -> None:
+        f = self.pairing_factor
+        if isinstance(f, bool) or not isinstance(f, int | float) or not math.isfinite(f) or f <= 0:
+            raise NetworkError(f"pairing_factor={f!r}; valid: a finite number > 0")
 
     def pickup_rate(self, area: float) -> float:
         """Robot-piece encounter constant ``2 R v / A`` (per s per pair)."""
@@ -202,9 +211,13 @@ class Geometry:
         return hexagon_cover_fraction(self.radio_range, hexagon_circumradius(area),
                                       self.robot_margin, self.robot_margin)
 
-    def pairing_rate(self, area: float) -> float:
-        """Robot-robot encounter constant at radio range ``2 R (4 v / pi) / A``."""
+    def geometric_pairing_rate(self, area: float) -> float:
+        """Robot-robot encounter constant at radio range ``2 R (4 v / pi) / A`` (well mixed)."""
         return robot_robot_rate(self.radio_range, self.speed, area)
+
+    def pairing_rate(self, area: float) -> float:
+        """Partner-search constant: the geometric one times :attr:`pairing_factor`."""
+        return self.pairing_factor * self.geometric_pairing_rate(area)
 
     def contact_rate(self, area: float) -> float:
         """Robot-robot encounter constant at contact range (stochastic bonding)."""

@@ -1,0 +1,276 @@
+"""How fast compatible searching robots find each other, measured from event logs.
+
+The phase network's partner search is well mixed: two robots in
+SEARCH_FOR_ROBOT whose loads a plan bond joins begin a pairing at a constant
+rate, the geometric constant ``2 R (4 v / pi) / A``
+(:meth:`reactions.phase_network.Geometry.pairing_rate`). Well mixed means
+the chance of meeting in the next second does not depend on how long the two
+have searched already. This module measures that chance from the runs.
+
+From a run's events (``robot_state`` rows and the magnet ``lock`` /
+``unlock`` rows with ``robot``, ``piece``, ``other_piece``, ``magnet``) it
+builds every robot's search episodes (a visit to SEARCH_FOR_ROBOT with the
+load it carries, read from the bar and side magnets), and every pair of
+episodes of two robots whose loads a bond joins and that overlap in time.
+Such a pair is *co-searching* from the later start to the earlier end; it
+ends in a meeting when both robots leave SEARCH_FOR_ROBOT for
+ALIGN_WITH_ROBOT within :data:`MEET_WINDOW_S` of each other. The meeting
+hazard in a bin of co-search age is meetings over pair-seconds of exposure
+in that bin; its 95% interval comes from resampling whole runs.
+
+A pair still co-searching when the run ends is censored: it adds exposure,
+not a meeting. Loads are named by their composition (the first plan species
+with those base pieces).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from reactions.errors import ReactionsError
+from reactions.plan import AssemblyPlan
+
+SEARCH_ROBOT = "SEARCH_FOR_ROBOT"
+ALIGN_ROBOT = "ALIGN_WITH_ROBOT"
+MEET_WINDOW_S = 0.1
+"""Two robots that leave SEARCH_FOR_ROBOT for ALIGN_WITH_ROBOT this close in time
+met each other (the pairing handshake takes one or two 32 ms steps)."""
+AGE_BINS_S = (0.0, 5.0, 15.0, 30.0, 60.0, 120.0, math.inf)
+"""Co-search age bins (s). The first holds the scans and retries that begin a pairing
+at once (partners already in range); a well-mixed search has one hazard in all others."""
+COLUMNS = ("age_low_s", "age_high_s", "meetings", "exposure_pair_s", "hazard_per_s",
+           "ci_low", "ci_high", "runs")
+
+
+@dataclass(frozen=True)
+class SearchEpisode:
+    """One robot's visit to SEARCH_FOR_ROBOT.
+
+    Attributes:
+        robot: Robot id.
+        start_s: When it entered.
+        end_s: When it left (the run's end if it never did).
+        load: Plan species it carried (``""`` if unknown).
+        exit_state: The state it left for (``""``: still searching at the end).
+    """
+
+    robot: int
+    start_s: float
+    end_s: float
+    load: str
+    exit_state: str
+
+
+def _species_by_composition(plan: AssemblyPlan) -> dict[tuple, str]:
+    out: dict[tuple, str] = {}
+    for s in plan.species:
+        key = tuple(sorted((b, int(n)) for b, n in plan.composition[s].items() if n))
+        out.setdefault(key, s)
+    return out
+
+
+def search_episodes(events: pd.DataFrame, piece_types: Sequence[str], plan: AssemblyPlan,
+                    t_end: float) -> list[SearchEpisode]:
+    """Every robot's SEARCH_FOR_ROBOT visits with the load it carried.
+
+    Args:
+        events: One run's events.
+        piece_types: The base type of every piece id (placement order).
+        plan: The plan (names loads).
+        t_end: The run's end (s): an open visit ends here.
+    """
+    need = {"time_s", "kind", "robot", "piece", "other_piece", "magnet", "from_state",
+            "to_state"}
+    missing = need - set(events.columns)
+    if missing:
+        raise ReactionsError(f"events table lacks columns {sorted(missing)}")
+    names = _species_by_composition(plan)
+    links: dict[int, set[int]] = {}
+    bar: dict[int, int] = {}
+    open_since: dict[int, tuple[float, str]] = {}
+    out: list[SearchEpisode] = []
+
+    def load_of(robot: int) -> str:
+        piece = bar.get(robot)
+        if piece is None:
+            return ""
+        seen, todo = {piece}, [piece]
+        while todo:
+            for q in links.get(todo.pop(), ()):
+                if q not in seen:
+                    seen.add(q)
+                    todo.append(q)
+        counts: dict[str, int] = {}
+        for q in seen:
+            if not 0 <= q < len(piece_types):
+                return ""
+            counts[piece_types[q]] = counts.get(piece_types[q], 0) + 1
+        return names.get(tuple(sorted(counts.items())), "")
+
+    ev = events.sort_values("time_s", kind="stable")
+    for t, kind, robot, piece, other, magnet, a, b in zip(
+            ev["time_s"].to_numpy(float), ev["kind"], ev["robot"], ev["piece"],
+            ev["other_piece"], ev["magnet"], ev["from_state"], ev["to_state"], strict=True):
+        if kind in ("lock", "unlock") and magnet == "bar" and not pd.isna(robot):
+            if kind == "lock" and not pd.isna(piece):
+                bar[int(robot)] = int(piece)
+            else:
+                bar.pop(int(robot), None)
+        elif kind in ("lock", "unlock") and magnet == "side" and not (
+                pd.isna(piece) or pd.isna(other)):
+            p, q = int(piece), int(other)
+            if kind == "lock":
+                links.setdefault(p, set()).add(q)
+                links.setdefault(q, set()).add(p)
+            else:
+                links.get(p, set()).discard(q)
+                links.get(q, set()).discard(p)
+        elif kind == "robot_state" and not pd.isna(robot):
+            r = int(robot)
+            if a == SEARCH_ROBOT and r in open_since:
+                start, load = open_since.pop(r)
+                out.append(SearchEpisode(r, start, float(t), load, str(b)))
+            if b == SEARCH_ROBOT:
+                open_since[r] = (float(t), load_of(r))
+    for r, (start, load) in open_since.items():
+        out.append(SearchEpisode(r, start, float(t_end), load, ""))
+    return out
+
+
+def co_searches(episodes: Iterable[SearchEpisode], plan: AssemblyPlan) -> np.ndarray:
+    """``(duration_s, met)`` of every co-searching pair of one run (array of shape (n, 2))."""
+    eps = [e for e in episodes if e.load]
+    rows = []
+    for i, x in enumerate(eps):
+        for y in eps[i + 1:]:
+            if x.robot == y.robot or plan.bond_for(x.load, y.load) is None:
+                continue
+            start, end = max(x.start_s, y.start_s), min(x.end_s, y.end_s)
+            if end <= start:
+                continue
+            met = (x.exit_state == ALIGN_ROBOT and y.exit_state == ALIGN_ROBOT
+                   and abs(x.end_s - y.end_s) <= MEET_WINDOW_S)
+            rows.append((end - start, float(met)))
+    return np.asarray(rows, float).reshape(-1, 2)
+
+
+def _binned(pairs: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Meetings and exposure (pair-s) per age bin of a set of co-searching pairs."""
+    low, high = edges[:-1], edges[1:]
+    d = pairs[:, :1]
+    exposure = np.clip(np.minimum(d, high) - low, 0.0, None).sum(axis=0)
+    idx = np.clip(np.searchsorted(edges, pairs[:, 0], side="right") - 1, 0, low.size - 1)
+    meetings = np.bincount(idx, weights=pairs[:, 1], minlength=low.size)
+    return meetings, exposure
+
+
+def meeting_hazard(runs: Sequence[np.ndarray], bins: Sequence[float] = AGE_BINS_S,
+                   bootstrap: int = 1000, seed: int = 0) -> pd.DataFrame:
+    """Meeting hazard per co-search age bin with run-bootstrap 95% intervals.
+
+    Args:
+        runs: One :func:`co_searches` array per run.
+        bins: Age bin edges (s), increasing from 0.
+        bootstrap: Resamples of the runs.
+        seed: Seed of the resampling.
+
+    Returns:
+        One row per bin (:data:`COLUMNS`), then a row ``age_low_s = 5`` to
+        ``inf`` over every bin after the first (the searches that did not end at once).
+    """
+    if not runs:
+        raise ReactionsError("no runs to measure the partner search on")
+    edges = np.asarray(bins, float)
+    if edges.size < 2 or edges[0] != 0 or np.any(np.diff(edges) <= 0):
+        raise ReactionsError(f"bins must increase from 0, got {list(bins)!r}")
+    if isinstance(bootstrap, bool) or not isinstance(bootstrap, int) or bootstrap < 1:
+        raise ReactionsError(f"bootstrap must be an integer >= 1, got {bootstrap!r}")
+    per_run = [_binned(p, edges) for p in runs]
+    m = np.array([x[0] for x in per_run])
+    e = np.array([x[1] for x in per_run])
+    # the searches that did not end at once: every bin after the first, pooled
+    m = np.column_stack([m, m[:, 1:].sum(axis=1)])
+    e = np.column_stack([e, e[:, 1:].sum(axis=1)])
+    rng = np.random.default_rng(seed)
+    draws = rng.integers(0, len(runs), size=(bootstrap, len(runs)))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        point = m.sum(axis=0) / e.sum(axis=0)
+        boot = m[draws].sum(axis=1) / e[draws].sum(axis=1)
+    lows = [*edges[:-1], edges[1]]
+    highs = [*edges[1:], math.inf]
+    rows = []
+    for j in range(point.size):
+        col = boot[:, j][np.isfinite(boot[:, j])]
+        ci = (np.quantile(col, [0.025, 0.975]) if col.size and math.isfinite(point[j])
+              else (math.nan, math.nan))
+        rows.append((float(lows[j]), float(highs[j]), float(m[:, j].sum()),
+                     float(e[:, j].sum()), float(point[j]), float(ci[0]), float(ci[1]),
+                     len(runs)))
+    return pd.DataFrame(rows, columns=list(COLUMNS))
+
+
+@dataclass(frozen=True)
+class PairingFactor:
+    """The measured partner-search constant over the geometric one.
+
+    Attributes:
+        factor: Meetings of co-searching pairs older than the first age bin,
+            over the meetings a well-mixed search at the geometric constant
+            would give in the same pair-seconds (NaN without exposure).
+        ci95: Run-bootstrap 95% interval.
+        meetings: Those meetings.
+        exposure_pair_s: Those pair-seconds.
+        expected: Meetings at the geometric constant.
+        runs: Runs measured.
+    """
+
+    factor: float
+    ci95: tuple[float, float]
+    meetings: int
+    exposure_pair_s: float
+    expected: float
+    runs: int
+
+
+def pairing_factor(runs: Sequence[np.ndarray], geometric_rates: Sequence[float],
+                   after_s: float = AGE_BINS_S[1], bootstrap: int = 1000,
+                   seed: int = 0) -> PairingFactor:
+    """Measured over geometric partner-search constant, pooled over runs (and arenas).
+
+    Only co-search time after ``after_s`` counts: a pairing that begins at once
+    (a partner already within radio range, or the retry of a failed pairing)
+    is the network's scan and retry, not its swept search.
+
+    Args:
+        runs: One :func:`co_searches` array per run.
+        geometric_rates: The geometric constant (per s per pair) of each run's arena.
+        after_s: Co-search age (s) from which exposure and meetings count.
+        bootstrap: Resamples of the runs.
+        seed: Seed of the resampling.
+    """
+    if len(runs) != len(geometric_rates):
+        raise ReactionsError("give one geometric rate per run")
+    if not runs:
+        raise ReactionsError("no runs to measure the partner search on")
+    m = np.zeros(len(runs))
+    e = np.zeros(len(runs))
+    for i, pairs in enumerate(runs):
+        late = pairs[pairs[:, 0] > after_s] if pairs.size else pairs.reshape(0, 2)
+        m[i] = late[:, 1].sum()
+        e[i] = np.clip(pairs[:, 0] - after_s, 0.0, None).sum() if pairs.size else 0.0
+    x = e * np.asarray(geometric_rates, float)
+    if x.sum() <= 0:
+        return PairingFactor(math.nan, (math.nan, math.nan), 0, 0.0, 0.0, len(runs))
+    rng = np.random.default_rng(seed)
+    draws = rng.integers(0, len(runs), size=(bootstrap, len(runs)))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        boot = m[draws].sum(axis=1) / x[draws].sum(axis=1)
+    boot = boot[np.isfinite(boot)]
+    lo, hi = np.quantile(boot, [0.025, 0.975]) if boot.size else (math.nan, math.nan)
+    return PairingFactor(float(m.sum() / x.sum()), (float(lo), float(hi)), int(m.sum()),
+                         float(e.sum()), float(x.sum()), len(runs))

@@ -1,0 +1,137 @@
+"""The search for a partner measured from event logs (reactions.partner_search)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from reactions.errors import NetworkError, ReactionsError
+from reactions.partner_search import (
+    co_searches,
+    meeting_hazard,
+    pairing_factor,
+    search_episodes,
+)
+from reactions.phase_model import load_model, model_to_toml, save_model
+from reactions.phase_network import Geometry, PhaseParameters, phase_network
+from reactions.plan import report_plan
+from reactions.rates import hexagon_area
+
+PLAN = report_plan()
+TYPES = ["1", "1", "2", "2", "3"]  # piece ids 0..4
+
+
+def _events(rows) -> pd.DataFrame:
+    cols = ["time_s", "kind", "robot", "piece", "other_piece", "magnet", "from_state",
+            "to_state"]
+    full = []
+    for r in rows:
+        d = dict.fromkeys(cols, pd.NA)
+        d.update(r)
+        full.append(d)
+    return pd.DataFrame(full, columns=cols).astype({"robot": "Int64", "piece": "Int64",
+                                                    "other_piece": "Int64"})
+
+
+def _state(t, robot, a, b):
+    return {"time_s": t, "kind": "robot_state", "robot": robot, "from_state": a, "to_state": b}
+
+
+def _bar(t, robot, piece, kind="lock"):
+    return {"time_s": t, "kind": kind, "robot": robot, "piece": piece, "magnet": "bar"}
+
+
+def _scene():
+    """Robots 0 (a 1) and 1 (a 2) meet after 28 s together; robot 2 (a 1) searches on."""
+    return _events([
+        _bar(5.0, 0, 0), _bar(5.0, 1, 2), _bar(5.0, 2, 1),
+        _state(10.0, 0, "ROTATE_PIECE", "SEARCH_FOR_ROBOT"),
+        _state(11.0, 2, "ROTATE_PIECE", "SEARCH_FOR_ROBOT"),
+        _state(12.0, 1, "ROTATE_PIECE", "SEARCH_FOR_ROBOT"),
+        _state(40.0, 0, "SEARCH_FOR_ROBOT", "ALIGN_WITH_ROBOT"),
+        _state(40.032, 1, "SEARCH_FOR_ROBOT", "ALIGN_WITH_ROBOT"),
+    ])
+
+
+def test_episodes_carry_their_load_and_open_ones_end_with_the_run():
+    eps = search_episodes(_scene(), TYPES, PLAN, t_end=100.0)
+    by_robot = {e.robot: e for e in eps}
+    assert by_robot[0].load == "1" and by_robot[1].load == "2"
+    assert by_robot[0].exit_state == "ALIGN_WITH_ROBOT"
+    assert by_robot[2].end_s == 100.0 and by_robot[2].exit_state == ""
+
+
+def test_a_side_magnet_names_the_assembly():
+    ev = _events([_bar(1.0, 0, 0),
+                  {"time_s": 2.0, "kind": "lock", "piece": 0, "other_piece": 2,
+                   "magnet": "side"},
+                  _state(3.0, 0, "SEPARATE_ROBOTS", "SEARCH_FOR_ROBOT")])
+    (ep,) = search_episodes(ev, TYPES, PLAN, t_end=10.0)
+    assert ep.load == "5"  # 1 + 2
+
+
+def test_co_searching_pairs_and_their_meetings():
+    pairs = co_searches(search_episodes(_scene(), TYPES, PLAN, 100.0), PLAN)
+    # (0, 1): 12..40, met; (1, 2): 12..40.032, robot 1 left with robot 0; (0, 2): no bond
+    got = sorted(map(tuple, np.round(pairs, 3)))
+    assert got == [(28.0, 1.0), (28.032, 0.0)]
+
+
+def test_meeting_hazard_bins_and_pools_the_late_searches():
+    pairs = co_searches(search_episodes(_scene(), TYPES, PLAN, 100.0), PLAN)
+    table = meeting_hazard([pairs, pairs], bootstrap=50)
+    row = table[(table.age_low_s == 15.0) & (table.age_high_s == 30.0)].iloc[0]
+    assert row.meetings == 2 and row.exposure_pair_s == pytest.approx(2 * (13.0 + 13.032))
+    pooled = table.iloc[-1]
+    assert pooled.age_low_s == 5.0 and math.isinf(pooled.age_high_s)
+    assert pooled.exposure_pair_s == pytest.approx(2 * (23.0 + 23.032))
+    assert pooled.hazard_per_s == pytest.approx(2 / 92.064)
+    with pytest.raises(ReactionsError, match="bins"):
+        meeting_hazard([pairs], bins=(1.0, 2.0))
+
+
+def test_pairing_factor_is_measured_over_expected_meetings():
+    # a well-mixed search at rate k: exponential co-search times, every pair meets
+    rng = np.random.default_rng(1)
+    k = 0.05
+    runs = [np.column_stack([rng.exponential(1 / k, 400), np.ones(400)]) for _ in range(10)]
+    f = pairing_factor(runs, [k] * 10, after_s=5.0, bootstrap=200)
+    assert f.ci95[0] < 1.0 < f.ci95[1] and abs(f.factor - 1.0) < 0.1
+    slow = pairing_factor(runs, [2 * k] * 10, after_s=5.0, bootstrap=200)
+    assert slow.factor == pytest.approx(f.factor / 2)
+    with pytest.raises(ReactionsError, match="one geometric rate"):
+        pairing_factor(runs, [k])
+
+
+def test_the_factor_scales_the_pairing_reactions_only():
+    area = hexagon_area(0.9)
+    counts = PLAN.puzzles_worth(1)
+
+    def rates(geo):
+        net = phase_network(PLAN, PhaseParameters({}, geo), 4, counts, area).network
+        return {r.name: r.rate for r in net.reactions}
+
+    base, half = rates(Geometry()), rates(Geometry(pairing_factor=0.5))
+    assert base.keys() == half.keys()
+    for name, rate in base.items():
+        expect = 0.5 * rate if name in {b.name for b in PLAN.bonds} else rate
+        assert half[name] == pytest.approx(expect), name
+    with pytest.raises(NetworkError, match="pairing_factor"):
+        Geometry(pairing_factor=0.0)
+
+
+def test_model_file_keeps_the_factor_and_its_record(tmp_path):
+    from reactions.phase_model import nominal_model
+
+    model = nominal_model()
+    model = type(model)(model.plan, model.strategy,
+                        PhaseParameters(model.params.phases, Geometry(pairing_factor=0.7)),
+                        partner_check={"factor": 0.7, "factor_ci95": [0.6, 0.8],
+                                       "meetings": 50, "used": True})
+    again = load_model(save_model(model, tmp_path / "m.toml"))
+    assert again.params.geometry.pairing_factor == 0.7
+    assert again.partner_check["used"] is True
+    assert model_to_toml(again) == model_to_toml(model)
