@@ -414,58 +414,70 @@ def locality(train: SweepTables, other: SweepTables, out_dir: str | Path, labels
 
 
 def partner_search(train: SweepTables, out_dir: str | Path, bootstrap: int = BOOTSTRAP,
-                   seed: int = 0, small: bool = False) -> list[dict]:
+                   seed: int = 0, small: bool = False, strategy: str = "planned") -> list[dict]:
     """The search for a partner in the training runs: is it well mixed?
 
     Writes ``partner_hazard.csv`` (:func:`reactions.partner_search.meeting_hazard`:
     meetings of compatible co-searching robots per pair-second, per co-search
-    age, with the geometric constant beside) and returns two findings: the
-    calibrated model's ``pairing_factor`` (read from ``out_dir/model.toml``)
-    and the hazard after 30 s of co-search over the geometric constant.
+    age, with the geometric constant beside: planned, the radio-range
+    pairing constant; stochastic, the contact constant times the runs' mean
+    bond probability) and returns two findings: the calibrated model's
+    factor (``pairing_factor`` or ``contact_factor``, read from
+    ``out_dir/model.toml``) and the hazard after 30 s of co-search over the
+    geometric constant.
     """
     from reactions.partner_search import meeting_hazard
     from reactions.phase_calibrate import read_runs
     from reactions.phase_model import arena_radius_for, load_model, run_co_searches
     from reactions.phase_network import Geometry
-    from reactions.plan import report_plan
+    from reactions.plan import per_bond, report_plan
     from reactions.rates import hexagon_area
 
     plan = report_plan()
+    stochastic = strategy == "stochastic"
     runs = read_runs([str(train.folder)], arena_radius_for, plan)
     table = meeting_hazard(run_co_searches(runs, plan), bootstrap=bootstrap, seed=seed)
     radii = sorted({round(r.arena_radius, 6) for r in runs})
-    geometric = Geometry().geometric_pairing_rate(hexagon_area(radii[0]))
+    area = hexagon_area(radii[0])
+    if stochastic:
+        probs = [np.mean(list(per_bond(plan, r.bond_probability, "bond").values())) for r in runs]
+        geometric = Geometry().geometric_contact_rate(area) * float(np.mean(probs))
+    else:
+        geometric = Geometry().geometric_pairing_rate(area)
     table.insert(0, "arena_radius", radii[0] if len(radii) == 1 else math.nan)
     table["geometric_per_s"] = geometric
     table.to_csv(Path(out_dir) / "partner_hazard.csv", index=False)
     why = st.SMOKE if small else st.OK
     tail = "; smoke run, not a result." if small else "."
     found = load_model(Path(out_dir) / "model.toml").partner_check
+    name = found.get("constant", "contact_factor" if stochastic else "pairing_factor")
+    what = ("bonds of compatible carried loads" if stochastic
+            else "pairings begun by compatible searching robots")
     out = []
     f = found.get("factor", math.nan)
     lo, hi = found.get("factor_ci95", [math.nan, math.nan])
-    method = (f"meetings per pair-second of compatible robots searching together for more than "
+    method = (f"{what} per pair-second of robots searching together for more than "
               f"{found.get('after_s', 5.0):g} s, over the geometric constant; run-bootstrap 95% "
               f"interval, {bootstrap} resamples")
     out.append(st.finding(
-        f"measured partner search over the well-mixed geometric constant (the calibrated "
-        f"model's pairing_factor): {st.fmt(f)} (95% CI {st.fmt(lo)} to {st.fmt(hi)}; "
+        f"{strategy}: {what} over the well-mixed geometric expectation (the calibrated "
+        f"model's {name}): {st.fmt(f)} (95% CI {st.fmt(lo)} to {st.fmt(hi)}; "
         f"{found.get('meetings', 0)} meetings in {st.fmt(found.get('exposure_pair_s'))} "
         f"pair-s; n={len(runs)} runs){tail}", f, lo, hi, len(runs), method, why,
-        quantity="pairing_factor"))
+        quantity=name))
     late = table[(table["age_low_s"] >= 30) & np.isfinite(table["age_high_s"])]
     late = late[late["exposure_pair_s"] > 0]
     if len(late):
         row = late.iloc[0]
         ratio = row.hazard_per_s / geometric
         out.append(st.finding(
-            f"meeting hazard of pairs co-searching {row.age_low_s:g}-{row.age_high_s:g} s, "
-            f"over the geometric constant {st.fmt(geometric)}/s: {st.fmt(ratio)} (95% CI "
-            f"{st.fmt(row.ci_low / geometric)} to {st.fmt(row.ci_high / geometric)}; "
+            f"{strategy}: meeting hazard of pairs co-searching {row.age_low_s:g}-"
+            f"{row.age_high_s:g} s, over the geometric {st.fmt(geometric)}/s: {st.fmt(ratio)} "
+            f"(95% CI {st.fmt(row.ci_low / geometric)} to {st.fmt(row.ci_high / geometric)}; "
             f"{row.meetings:.0f} meetings; n={len(runs)} runs){tail}", ratio,
             row.ci_low / geometric, row.ci_high / geometric, len(runs),
             "meetings per pair-second in the age bin; run-bootstrap 95% interval", why,
-            quantity="late_hazard_ratio"))
+            quantity=f"late_hazard_ratio_{strategy}"))
     return out
 
 
@@ -539,6 +551,8 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                        bootstrap=bootstrap, workers=workers, model_names=STOCHASTIC_MODELS,
                        methods=STOCHASTIC_METHODS, strategy="stochastic")
     findings += merit_findings(s_merit, small, "stochastic")
+    findings += partner_search(s_train, out / "stochastic", bootstrap=bootstrap, small=small,
+                               strategy="stochastic")
     phase = merit[(merit["model"] == "phase") & (merit["method"] == "ssa")]
     s_phase = s_merit[(s_merit["model"] == "phase") & (s_merit["method"] == "ssa")]
     metrics = {"duration_s": t_end, "test_populations": len(tests),
@@ -562,6 +576,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                    data=existing(out, ["merit.csv", "curves.csv", "locality.csv",
                                        "partner_hazard.csv", "model.toml",
                                        "stochastic/merit.csv", "stochastic/curves.csv",
+                                       "stochastic/partner_hazard.csv",
                                        "stochastic/model.toml"]),
                    configs=existing(out, ["train.toml",
                                           *sorted(p.name for p in out.glob("test_*.toml")),

@@ -14,7 +14,10 @@ load it carries, read from the bar and side magnets), and every pair of
 episodes of two robots whose loads a bond joins and that overlap in time.
 Such a pair is *co-searching* from the later start to the earlier end; it
 ends in a meeting when both robots leave SEARCH_FOR_ROBOT for
-ALIGN_WITH_ROBOT within :data:`MEET_WINDOW_S` of each other. The meeting
+ALIGN_WITH_ROBOT within :data:`MEET_WINDOW_S` of each other (planned
+strategy), or when a side magnet joins their two loads (stochastic
+strategy: the robots never pair, their loads bond on contact; an episode
+also ends, :data:`BONDED`, when its load changes that way). The meeting
 hazard in a bin of co-search age is meetings over pair-seconds of exposure
 in that bin; its 95% interval comes from resampling whole runs.
 
@@ -26,7 +29,7 @@ with those base pieces).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +43,9 @@ ALIGN_ROBOT = "ALIGN_WITH_ROBOT"
 MEET_WINDOW_S = 0.1
 """Two robots that leave SEARCH_FOR_ROBOT for ALIGN_WITH_ROBOT this close in time
 met each other (the pairing handshake takes one or two 32 ms steps)."""
+BONDED = "BONDED"
+"""Exit of a search episode whose load a side magnet joined to another robot's."""
+MEETINGS = (ALIGN_ROBOT, BONDED)
 AGE_BINS_S = (0.0, 5.0, 15.0, 30.0, 60.0, 120.0, math.inf)
 """Co-search age bins (s). The first holds the scans and retries that begin a pairing
 at once (partners already in range); a well-mixed search has one hazard in all others."""
@@ -112,6 +118,33 @@ def search_episodes(events: pd.DataFrame, piece_types: Sequence[str], plan: Asse
             counts[piece_types[q]] = counts.get(piece_types[q], 0) + 1
         return names.get(tuple(sorted(counts.items())), "")
 
+    def group_of(piece: int) -> set[int]:
+        seen, todo = {piece}, [piece]
+        while todo:
+            for q in links.get(todo.pop(), ()):
+                if q not in seen:
+                    seen.add(q)
+                    todo.append(q)
+        return seen
+
+    def bonded(t: float, p: int, q: int) -> None:
+        """A side lock of ``p`` and ``q``: the searching carriers of both parts met."""
+        gp, gq = group_of(p), group_of(q)
+        who = [r for r, piece in bar.items() if piece in gp or piece in gq]
+        for r in who:
+            if r in open_since:
+                start, load = open_since.pop(r)
+                out.append(SearchEpisode(r, start, t, load, BONDED))
+                searching.add(r)
+            else:  # left SEARCH_FOR_ROBOT at this very step (the detaching robot)
+                for i in range(len(out) - 1, -1, -1):
+                    e = out[i]
+                    if e.robot == r:
+                        if abs(e.end_s - t) <= MEET_WINDOW_S:
+                            out[i] = SearchEpisode(r, e.start_s, e.end_s, e.load, BONDED)
+                        break
+
+    searching: set[int] = set()
     ev = events.sort_values("time_s", kind="stable")
     for t, kind, robot, piece, other, magnet, a, b in zip(
             ev["time_s"].to_numpy(float), ev["kind"], ev["robot"], ev["piece"],
@@ -125,8 +158,12 @@ def search_episodes(events: pd.DataFrame, piece_types: Sequence[str], plan: Asse
                 pd.isna(piece) or pd.isna(other)):
             p, q = int(piece), int(other)
             if kind == "lock":
+                searching.clear()
+                bonded(float(t), p, q)
                 links.setdefault(p, set()).add(q)
                 links.setdefault(q, set()).add(p)
+                for r in searching:  # still searching, with the new load
+                    open_since[r] = (float(t), load_of(r))
             else:
                 links.get(p, set()).discard(q)
                 links.get(q, set()).discard(p)
@@ -142,8 +179,14 @@ def search_episodes(events: pd.DataFrame, piece_types: Sequence[str], plan: Asse
     return out
 
 
-def co_searches(episodes: Iterable[SearchEpisode], plan: AssemblyPlan) -> np.ndarray:
-    """``(duration_s, met)`` of every co-searching pair of one run (array of shape (n, 2))."""
+def co_searches(episodes: Iterable[SearchEpisode], plan: AssemblyPlan,
+                weight: Callable[[str], float] | None = None) -> np.ndarray:
+    """``(duration_s, met, weight)`` of every co-searching pair of one run (shape (n, 3)).
+
+    ``weight(bond_name)`` scales the pair's expected meetings in
+    :func:`pairing_factor` (the stochastic strategy: the bond's probability,
+    as the network's contact reaction has it); default 1.
+    """
     eps = [e for e in episodes if e.load]
     rows = []
     for i, x in enumerate(eps):
@@ -153,14 +196,26 @@ def co_searches(episodes: Iterable[SearchEpisode], plan: AssemblyPlan) -> np.nda
             start, end = max(x.start_s, y.start_s), min(x.end_s, y.end_s)
             if end <= start:
                 continue
-            met = (x.exit_state == ALIGN_ROBOT and y.exit_state == ALIGN_ROBOT
+            met = (x.exit_state == y.exit_state and x.exit_state in MEETINGS
                    and abs(x.end_s - y.end_s) <= MEET_WINDOW_S)
-            rows.append((end - start, float(met)))
-    return np.asarray(rows, float).reshape(-1, 2)
+            bond = plan.bond_for(x.load, y.load)
+            rows.append((end - start, float(met), weight(bond.name) if weight else 1.0))
+    return np.asarray(rows, float).reshape(-1, 3)
+
+
+def _weighted(pairs: np.ndarray) -> np.ndarray:
+    """``(n, 3)`` pairs; a ``(n, 2)`` array gets weight 1."""
+    pairs = np.asarray(pairs, float)
+    if pairs.size == 0:
+        return np.zeros((0, 3))
+    if pairs.shape[1] == 2:
+        return np.column_stack([pairs, np.ones(len(pairs))])
+    return pairs
 
 
 def _binned(pairs: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Meetings and exposure (pair-s) per age bin of a set of co-searching pairs."""
+    pairs = _weighted(pairs)
     low, high = edges[:-1], edges[1:]
     d = pairs[:, :1]
     exposure = np.clip(np.minimum(d, high) - low, 0.0, None).sum(axis=0)
@@ -221,7 +276,8 @@ class PairingFactor:
     Attributes:
         factor: Meetings of co-searching pairs older than the first age bin,
             over the meetings a well-mixed search at the geometric constant
-            would give in the same pair-seconds (NaN without exposure).
+            (times each pair's weight) would give in the same pair-seconds
+            (NaN without exposure).
         ci95: Run-bootstrap 95% interval.
         meetings: Those meetings.
         exposure_pair_s: Those pair-seconds.
@@ -259,11 +315,14 @@ def pairing_factor(runs: Sequence[np.ndarray], geometric_rates: Sequence[float],
         raise ReactionsError("no runs to measure the partner search on")
     m = np.zeros(len(runs))
     e = np.zeros(len(runs))
+    x = np.zeros(len(runs))
     for i, pairs in enumerate(runs):
-        late = pairs[pairs[:, 0] > after_s] if pairs.size else pairs.reshape(0, 2)
+        pairs = _weighted(pairs)
+        late = pairs[pairs[:, 0] > after_s]
         m[i] = late[:, 1].sum()
-        e[i] = np.clip(pairs[:, 0] - after_s, 0.0, None).sum() if pairs.size else 0.0
-    x = e * np.asarray(geometric_rates, float)
+        span = np.clip(pairs[:, 0] - after_s, 0.0, None)
+        e[i] = span.sum()
+        x[i] = (span * pairs[:, 2]).sum() * float(geometric_rates[i])
     if x.sum() <= 0:
         return PairingFactor(math.nan, (math.nan, math.nan), 0, 0.0, 0.0, len(runs))
     rng = np.random.default_rng(seed)

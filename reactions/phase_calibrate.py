@@ -249,6 +249,8 @@ class RunRecord:
         strategy: ``"planned"`` or ``"stochastic"``.
         t_end: Simulated seconds the run lasted (NaN where not recorded:
             :meth:`end_s` then takes the last event).
+        bond_probability: Stochastic strategy: the run's bond probability
+            (one, or per bond name; the simulation's default 0.5 where not recorded).
     """
 
     source: str
@@ -258,6 +260,7 @@ class RunRecord:
     arena_radius: float
     strategy: str
     t_end: float = math.nan
+    bond_probability: float | dict = 0.5
 
     def end_s(self) -> float:
         """When the run ended: :attr:`t_end`, else its last event's time (0 without events)."""
@@ -295,7 +298,8 @@ def read_runs(paths: Iterable[str], arena_rule, plan) -> list[RunRecord]:
                                   {str(k): int(v) for k, v in summary["pieces"].items()},
                                   float(summary["arena_radius"]),
                                   str(summary.get("strategy", "planned")),
-                                  float(summary.get("sim_time_s", math.nan))))
+                                  float(summary.get("sim_time_s", math.nan)),
+                                  summary.get("scenario", {}).get("bond_prob", 0.5)))
         else:
             raise ReactionsError(
                 f"{str(path)!r} is neither a run folder (events.csv, summary.json) nor a "
@@ -324,7 +328,8 @@ def _sweep_runs(path, arena_rule, plan) -> list[RunRecord]:
         out.append(RunRecord(f"{path}/{row_path.parent.name}", pd.read_parquet(ev_path),
                              robots, pieces, float(radius),
                              str(setting.get("strategy", "planned")),
-                             float(row.get("sim_time_s") or math.nan)))
+                             float(row.get("sim_time_s") or math.nan),
+                             setting.get("bond_prob", 0.5)))
     if not out:
         raise ReactionsError(f"sweep folder {str(path)!r} has no finished runs with events "
                              "(write it with events = true)")

@@ -50,7 +50,7 @@ from reactions.phase_network import (
     PhaseParameters,
     phase_network,
 )
-from reactions.plan import AssemblyPlan, make_plan, report_plan
+from reactions.plan import AssemblyPlan, make_plan, per_bond, report_plan
 from reactions.rates import hexagon_area
 
 MODEL_KIND = "phase_network"
@@ -129,10 +129,11 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
         bootstrap: Bootstrap resamples of the runs for the 95% intervals.
         seed: Seed of the bootstrap.
         geometry: Encounter geometry (default: the report's radio range and speed).
-        measure_pairing: Planned runs: set the geometry's ``pairing_factor`` to
-            the measured partner search over the geometric one
-            (:func:`partner_check`; runs without magnet events have none);
-            off: the well-mixed geometric constant.
+        measure_pairing: Set the geometry's ``pairing_factor`` (planned runs) or
+            ``contact_factor`` (stochastic runs) to the measured search for a
+            partner over the geometric one (:func:`partner_check`; runs
+            without magnet events have none); off: the well-mixed geometric
+            constants.
 
     Raises:
         ReactionsError: for missing folders or events, or runs of several strategies.
@@ -148,15 +149,14 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
     estimates = estimate_phases(samples, bootstrap, seed)
     geo = geometry or Geometry()
     magnets = all({"piece", "other_piece", "magnet"} <= set(r.events.columns) for r in runs)
-    partner = (partner_check(runs, plan, geo, bootstrap, seed)
-               if strategies == ["planned"] and magnets else {})
+    partner = partner_check(runs, plan, geo, strategies[0], bootstrap, seed) if magnets else {}
     factor = partner.get("factor", math.nan)
     use = (measure_pairing and math.isfinite(factor) and factor > 0
            and partner.get("meetings", 0) >= MIN_PARTNER_MEETINGS)
     if partner:
         partner["used"] = bool(use)
     if use:
-        geo = dataclasses.replace(geo, pairing_factor=float(factor))
+        geo = dataclasses.replace(geo, **{FACTOR_OF[strategies[0]]: float(factor)})
     params = PhaseParameters({n: e.phase() for n, e in estimates.items()}, geo)
     pops = sorted({(r.robots, sum(r.pieces.values()), round(r.arena_radius, 6)) for r in runs})
     info = {"kind": "events", "sources": [str(p) for p in paths], "runs": len(runs),
@@ -166,40 +166,49 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
                       search_check=search_check(runs, params.geometry), partner_check=partner)
 
 
-PARTNER_CHECK_KEYS = ("factor", "factor_ci95", "meetings", "exposure_pair_s", "expected",
-                      "after_s", "runs", "used")
+PARTNER_CHECK_KEYS = ("constant", "factor", "factor_ci95", "meetings", "exposure_pair_s",
+                      "expected", "after_s", "runs", "used")
 MIN_PARTNER_MEETINGS = 20
+FACTOR_OF = {"planned": "pairing_factor", "stochastic": "contact_factor"}
 """Fewer meetings than this in the training runs: the measured pairing factor is
 recorded but not used (its interval spans more than about -40%/+50%)."""
 
 
-def partner_check(runs, plan: AssemblyPlan, geometry: Geometry, bootstrap: int = 1000,
-                  seed: int = 0) -> dict:
+def partner_check(runs, plan: AssemblyPlan, geometry: Geometry, strategy: str = "planned",
+                  bootstrap: int = 1000, seed: int = 0) -> dict:
     """The search for a partner measured against the geometric constant.
 
     Meetings of compatible co-searching robots per pair-second, after the
     first :data:`reactions.partner_search.AGE_BINS_S` bin, over what the
     well-mixed geometric constant of each run's arena gives
-    (:func:`reactions.partner_search.pairing_factor`).
+    (:func:`reactions.partner_search.pairing_factor`). Planned runs: a
+    meeting begins a pairing, the constant is the radio-range one.
+    Stochastic runs: a meeting is a bond of the two loads, the constant the
+    contact-range one times the run's bond probability.
     """
     from reactions.partner_search import AGE_BINS_S, pairing_factor
 
-    pairs = run_co_searches(runs, plan)
-    rates = [geometry.geometric_pairing_rate(hexagon_area(r.arena_radius)) for r in runs]
+    stochastic = strategy == "stochastic"
+    pairs = run_co_searches(runs, plan, stochastic)
+    rate = geometry.geometric_contact_rate if stochastic else geometry.geometric_pairing_rate
+    rates = [rate(hexagon_area(r.arena_radius)) for r in runs]
     f = pairing_factor(pairs, rates, AGE_BINS_S[1], bootstrap, seed)
-    return {"factor": f.factor, "factor_ci95": list(f.ci95), "meetings": f.meetings,
-            "exposure_pair_s": f.exposure_pair_s, "expected": f.expected,
-            "after_s": AGE_BINS_S[1], "runs": f.runs}
+    return {"constant": FACTOR_OF[strategy], "factor": f.factor, "factor_ci95": list(f.ci95),
+            "meetings": f.meetings, "exposure_pair_s": f.exposure_pair_s,
+            "expected": f.expected, "after_s": AGE_BINS_S[1], "runs": f.runs}
 
 
-def run_co_searches(runs, plan: AssemblyPlan) -> list[np.ndarray]:
-    """Per run, its co-searching pairs (:func:`reactions.partner_search.co_searches`)."""
+def run_co_searches(runs, plan: AssemblyPlan, bond_weighted: bool = False) -> list[np.ndarray]:
+    """Per run, its co-searching pairs (:func:`reactions.partner_search.co_searches`);
+    ``bond_weighted``: each pair weighted by its bond's probability in that run."""
     from reactions.partner_search import co_searches, search_episodes
 
     out = []
     for r in runs:
         types = [t for t in plan.base_species for _ in range(int(r.pieces.get(t, 0)))]
-        out.append(co_searches(search_episodes(r.events, types, plan, r.end_s()), plan))
+        probs = per_bond(plan, r.bond_probability, "bond_probability") if bond_weighted else None
+        out.append(co_searches(search_episodes(r.events, types, plan, r.end_s()), plan,
+                               probs.__getitem__ if probs else None))
     return out
 
 
@@ -289,7 +298,7 @@ def _plain(value):
 
 
 def _plain_keep_bool(value):
-    return value if isinstance(value, bool) else _plain(value)
+    return value if isinstance(value, bool | str) else _plain(value)
 
 
 def model_to_toml(model: PhaseModel) -> str:
@@ -315,6 +324,7 @@ def model_to_toml(model: PhaseModel) -> str:
               f"robot_margin = {_fmt(geo.robot_margin)}",
               f"piece_margin = {_fmt(geo.piece_margin)}",
               f"pairing_factor = {_fmt(float(geo.pairing_factor))}",
+              f"contact_factor = {_fmt(float(geo.contact_factor))}",
               "", "[arena_rule]", *(f"{k} = {_fmt(v)}" for k, v in ARENA_RULE.items()),
               "", "[stochastic]"]
     for key, value in model.stochastic.items():
@@ -386,7 +396,8 @@ def load_model(path: str | Path) -> PhaseModel:
     if not isinstance(scan, bool):
         raise ReactionsError(f"model file: geometry.search_scan = {scan!r}; valid: true, false")
     margins = {k: _num(g, k, "geometry")
-               for k in ("robot_margin", "piece_margin", "pairing_factor") if k in g}
+               for k in ("robot_margin", "piece_margin", "pairing_factor", "contact_factor")
+               if k in g}
     geo = Geometry(_num(g, "radio_range", "geometry"), _num(g, "speed", "geometry"),
                    _num(g, "contact_range", "geometry"), scan, **margins)
     phases, estimates = {}, {}

@@ -179,6 +179,9 @@ class Geometry:
         pairing_factor: The partner-search constant over its geometric value
             (1: well mixed; a calibrated model measures it from the runs'
             search episodes, :mod:`reactions.partner_search`).
+        contact_factor: The same for the stochastic strategy's bonding
+            contacts: bonds per pair-second of compatible carriers over the
+            geometric contact constant times the bond probability.
     """
 
     radio_range: float = 0.40
@@ -188,11 +191,14 @@ class Geometry:
     robot_margin: float = ROBOT_WALL_MARGIN
     piece_margin: float = PIECE_WALL_MARGIN
     pairing_factor: float = 1.0
+    contact_factor: float = 1.0
 
     def __post_init__(self) -> None:
-        f = self.pairing_factor
-        if isinstance(f, bool) or not isinstance(f, int | float) or not math.isfinite(f) or f <= 0:
-            raise NetworkError(f"pairing_factor={f!r}; valid: a finite number > 0")
+        for name in ("pairing_factor", "contact_factor"):
+            f = getattr(self, name)
+            if (isinstance(f, bool) or not isinstance(f, int | float) or not math.isfinite(f)
+                    or f <= 0):
+                raise NetworkError(f"{name}={f!r}; valid: a finite number > 0")
 
     def pickup_rate(self, area: float) -> float:
         """Robot-piece encounter constant ``2 R v / A`` (per s per pair)."""
@@ -219,9 +225,13 @@ class Geometry:
         """Partner-search constant: the geometric one times :attr:`pairing_factor`."""
         return self.pairing_factor * self.geometric_pairing_rate(area)
 
-    def contact_rate(self, area: float) -> float:
-        """Robot-robot encounter constant at contact range (stochastic bonding)."""
+    def geometric_contact_rate(self, area: float) -> float:
+        """Robot-robot encounter constant at contact range (well mixed)."""
         return robot_robot_rate(self.contact_range, self.speed, area)
+
+    def contact_rate(self, area: float) -> float:
+        """Contact constant of the stochastic bonding: geometric times :attr:`contact_factor`."""
+        return self.contact_factor * self.geometric_contact_rate(area)
 
 
 @dataclass(frozen=True)

@@ -77,7 +77,7 @@ def test_co_searching_pairs_and_their_meetings():
     pairs = co_searches(search_episodes(_scene(), TYPES, PLAN, 100.0), PLAN)
     # (0, 1): 12..40, met; (1, 2): 12..40.032, robot 1 left with robot 0; (0, 2): no bond
     got = sorted(map(tuple, np.round(pairs, 3)))
-    assert got == [(28.0, 1.0), (28.032, 0.0)]
+    assert got == [(28.0, 1.0, 1.0), (28.032, 0.0, 1.0)]
 
 
 def test_meeting_hazard_bins_and_pools_the_late_searches():
@@ -91,6 +91,28 @@ def test_meeting_hazard_bins_and_pools_the_late_searches():
     assert pooled.hazard_per_s == pytest.approx(2 / 92.064)
     with pytest.raises(ReactionsError, match="bins"):
         meeting_hazard([pairs], bins=(1.0, 2.0))
+
+
+def test_stochastic_loads_that_bond_while_searching_met():
+    ev = _events([
+        _bar(1.0, 0, 0), _bar(1.0, 1, 2),
+        _state(2.0, 0, "ROTATE_PIECE", "SEARCH_FOR_ROBOT"),
+        _state(4.0, 1, "ROTATE_PIECE", "SEARCH_FOR_ROBOT"),
+        # the detaching robot leaves first, then the side magnet locks, then its bar opens
+        _state(30.0, 1, "SEARCH_FOR_ROBOT", "SEPARATE_ROBOTS"),
+        {"time_s": 30.0, "kind": "lock", "piece": 0, "other_piece": 2, "magnet": "side"},
+        _bar(30.0, 1, 2, kind="unlock"),
+    ])
+    eps = search_episodes(ev, TYPES, PLAN, t_end=60.0)
+    keeper = [e for e in eps if e.robot == 0]
+    assert [(e.load, e.exit_state) for e in keeper] == [("1", "BONDED"), ("5", "")]
+    assert keeper[1].start_s == 30.0 and keeper[1].end_s == 60.0
+    (other,) = [e for e in eps if e.robot == 1]
+    assert other.exit_state == "BONDED"
+    pairs = co_searches(eps, PLAN, weight=lambda bond: 0.5)
+    np.testing.assert_allclose(pairs, [[26.0, 1.0, 0.5]])
+    f = pairing_factor([pairs], [0.1], after_s=5.0, bootstrap=20)
+    assert f.factor == pytest.approx(1 / (21.0 * 0.5 * 0.1))
 
 
 def test_pairing_factor_is_measured_over_expected_meetings():
