@@ -460,8 +460,9 @@ def partner_search(train: SweepTables, out_dir: str | Path, bootstrap: int = BOO
               f"{found.get('after_s', 5.0):g} s, over the geometric constant; run-bootstrap 95% "
               f"interval, {bootstrap} resamples")
     out.append(st.finding(
-        f"{strategy}: {what} over the well-mixed geometric expectation (the calibrated "
-        f"model's {name}): {st.fmt(f)} (95% CI {st.fmt(lo)} to {st.fmt(hi)}; "
+        f"{strategy}: {what} over the well-mixed geometric expectation ({name}, "
+        f"{'used by' if found.get('used') else 'recorded in, not used by'} the calibrated "
+        f"model): {st.fmt(f)} (95% CI {st.fmt(lo)} to {st.fmt(hi)}; "
         f"{found.get('meetings', 0)} meetings in {st.fmt(found.get('exposure_pair_s'))} "
         f"pair-s; n={len(runs)} runs){tail}", f, lo, hi, len(runs), method, why,
         quantity=name))

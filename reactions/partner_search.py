@@ -130,7 +130,11 @@ def search_episodes(events: pd.DataFrame, piece_types: Sequence[str], plan: Asse
     def bonded(t: float, p: int, q: int) -> None:
         """A side lock of ``p`` and ``q``: the searching carriers of both parts met."""
         gp, gq = group_of(p), group_of(q)
-        who = [r for r, piece in bar.items() if piece in gp or piece in gq]
+        held = dict(bar)
+        # a robot that let go of its part at this very step (the detaching one) counts too
+        held.update({r: piece for r, (piece, when) in released.items()
+                     if r not in held and abs(t - when) <= MEET_WINDOW_S})
+        who = [r for r, piece in held.items() if piece in gp or piece in gq]
         for r in who:
             if r in open_since:
                 start, load = open_since.pop(r)
@@ -145,6 +149,7 @@ def search_episodes(events: pd.DataFrame, piece_types: Sequence[str], plan: Asse
                         break
 
     searching: set[int] = set()
+    released: dict[int, tuple[int, float]] = {}
     ev = events.sort_values("time_s", kind="stable")
     for t, kind, robot, piece, other, magnet, a, b in zip(
             ev["time_s"].to_numpy(float), ev["kind"], ev["robot"], ev["piece"],
@@ -153,7 +158,9 @@ def search_episodes(events: pd.DataFrame, piece_types: Sequence[str], plan: Asse
             if kind == "lock" and not pd.isna(piece):
                 bar[int(robot)] = int(piece)
             else:
-                bar.pop(int(robot), None)
+                gone = bar.pop(int(robot), None)
+                if gone is not None:
+                    released[int(robot)] = (gone, float(t))
         elif kind in ("lock", "unlock") and magnet == "side" and not (
                 pd.isna(piece) or pd.isna(other)):
             p, q = int(piece), int(other)

@@ -129,11 +129,12 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
         bootstrap: Bootstrap resamples of the runs for the 95% intervals.
         seed: Seed of the bootstrap.
         geometry: Encounter geometry (default: the report's radio range and speed).
-        measure_pairing: Set the geometry's ``pairing_factor`` (planned runs) or
-            ``contact_factor`` (stochastic runs) to the measured search for a
-            partner over the geometric one (:func:`partner_check`; runs
-            without magnet events have none); off: the well-mixed geometric
-            constants.
+        measure_pairing: Planned runs: set the geometry's ``pairing_factor`` to
+            the measured search for a partner over the geometric one
+            (:func:`partner_check`; runs without magnet events have none);
+            off: the well-mixed geometric constant. Stochastic runs: the
+            ``contact_factor`` is measured and recorded, not used
+            (:data:`MEASURED_FACTOR`).
 
     Raises:
         ReactionsError: for missing folders or events, or runs of several strategies.
@@ -151,8 +152,8 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
     magnets = all({"piece", "other_piece", "magnet"} <= set(r.events.columns) for r in runs)
     partner = partner_check(runs, plan, geo, strategies[0], bootstrap, seed) if magnets else {}
     factor = partner.get("factor", math.nan)
-    use = (measure_pairing and math.isfinite(factor) and factor > 0
-           and partner.get("meetings", 0) >= MIN_PARTNER_MEETINGS)
+    use = (measure_pairing and strategies[0] in MEASURED_FACTOR and math.isfinite(factor)
+           and factor > 0 and partner.get("meetings", 0) >= MIN_PARTNER_MEETINGS)
     if partner:
         partner["used"] = bool(use)
     if use:
@@ -170,6 +171,14 @@ PARTNER_CHECK_KEYS = ("constant", "factor", "factor_ci95", "meetings", "exposure
                       "expected", "after_s", "runs", "used")
 MIN_PARTNER_MEETINGS = 20
 FACTOR_OF = {"planned": "pairing_factor", "stochastic": "contact_factor"}
+MEASURED_FACTOR = ("planned",)
+"""Strategies whose calibrated model uses the measured factor. The stochastic
+strategy's contact hazard falls about eightfold with the age of a co-searching
+pair (experiment 4's ``stochastic/partner_hazard.csv``), so no one constant
+stands for it: its mean over the training runs' pair-seconds (about 0.2 of the
+geometric) is set by the old pairs that rarely bond and makes the model slower
+than the robots, as the geometric constant makes it faster. It is recorded in
+``[partner_check]`` for reference; the network needs pair heterogeneity to use it."""
 """Fewer meetings than this in the training runs: the measured pairing factor is
 recorded but not used (its interval spans more than about -40%/+50%)."""
 

@@ -115,6 +115,21 @@ def test_stochastic_loads_that_bond_while_searching_met():
     assert f.factor == pytest.approx(1 / (21.0 * 0.5 * 0.1))
 
 
+def test_a_bond_logged_after_both_robots_left_and_one_let_go_is_a_meeting():
+    # the simulation's order: both robots to SEPARATE_ROBOTS, the bar opens, the side locks
+    ev = _events([
+        _bar(1.0, 3, 0), _bar(1.0, 4, 2),
+        _state(2.0, 3, "ROTATE_PIECE", "SEARCH_FOR_ROBOT"),
+        _state(2.0, 4, "ROTATE_PIECE", "SEARCH_FOR_ROBOT"),
+        _state(50.0, 3, "SEARCH_FOR_ROBOT", "SEPARATE_ROBOTS"),
+        _state(50.0, 4, "SEARCH_FOR_ROBOT", "SEPARATE_ROBOTS"),
+        _bar(50.0, 4, 2, kind="unlock"),
+        {"time_s": 50.0, "kind": "lock", "piece": 0, "other_piece": 2, "magnet": "side"},
+    ])
+    pairs = co_searches(search_episodes(ev, TYPES, PLAN, t_end=60.0), PLAN)
+    np.testing.assert_allclose(pairs, [[48.0, 1.0, 1.0]])
+
+
 def test_pairing_factor_is_measured_over_expected_meetings():
     # a well-mixed search at rate k: exponential co-search times, every pair meets
     rng = np.random.default_rng(1)
