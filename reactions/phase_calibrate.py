@@ -464,7 +464,9 @@ def compare_estimates(a: Mapping[str, PhaseEstimate],
 
     A statistic *agrees* when its two 95% intervals overlap, or when both
     estimates are equal up to :data:`ROUND_OFF` (fixed durations). Statistics
-    without data in either population (NaN) are left out.
+    without data in either population (a NaN estimate), or without an
+    interval (a cv of a single visit: a model file writes its default in
+    place of the estimate), are left out.
 
     Returns:
         Columns :data:`COMPARE_COLUMNS`; ``n_a``/``n_b`` are the visits
@@ -480,6 +482,8 @@ def compare_estimates(a: Mapping[str, PhaseEstimate],
             if not (math.isfinite(va) and math.isfinite(vb)):
                 continue
             (la, ha), (lb, hb) = ea.ci95[k], eb.ci95[k]
+            if not all(map(math.isfinite, (la, ha, lb, hb))):
+                continue
             same = abs(va - vb) <= ROUND_OFF * max(1.0, abs(va), abs(vb))
             overlap = (all(map(math.isfinite, (la, ha, lb, hb)))
                        and la <= hb + ROUND_OFF and lb <= ha + ROUND_OFF)

@@ -394,6 +394,11 @@ def test_compare_estimates_agree_by_overlap_or_round_off():
     assert table.loc[("WAIT", "cv"), "agree"]  # a fixed duration: 0 up to round-off
     assert table.loc[("WAIT", "p_success"), "agree"]
     assert ("WAIT", "fail_mean_s") not in table.index  # no data: left out
+    # one failed visit: a cv without an interval (a model file holds its default 1.0)
+    a["WAIT"].value["fail_cv"], b["WAIT"].value["fail_cv"] = 1.0, 0.2
+    b["WAIT"].ci95["fail_cv"] = (0.1, 0.3)
+    assert ("WAIT", "fail_cv") not in compare_estimates(a, b).set_index(
+        ["phase", "statistic"]).index
     assert int(table.loc[("WAIT", "mean_s"), "n_a"]) == 10
 
 
