@@ -359,7 +359,8 @@ def partner_row(a: dict, b: dict) -> list | None:
     where either lacks one)."""
     fa, fb = a.get("factor", math.nan), b.get("factor", math.nan)
     if not (isinstance(fa, float | int) and isinstance(fb, float | int)
-            and math.isfinite(fa) and math.isfinite(fb)):
+            and math.isfinite(fa) and math.isfinite(fb)
+            and "factor_ci95" in a and "factor_ci95" in b):
         return None
     (la, ha), (lb, hb) = a["factor_ci95"], b["factor_ci95"]
     agree = bool(la <= hb and lb <= ha)
@@ -388,8 +389,9 @@ def locality(train: SweepTables, other: SweepTables, out_dir: str | Path, labels
     table = compare_estimates(a.estimates, b.estimates)
     partner = partner_row(a.partner_check, b.partner_check)
     if partner is not None:
-        table = pd.concat([table, pd.DataFrame([partner], columns=table.columns)],
-                          ignore_index=True)
+        row = pd.DataFrame([partner], columns=table.columns)
+        table = row if table.empty else pd.concat([table, row], ignore_index=True)
+        table["agree"] = table["agree"].astype(bool)
     table.insert(0, "population_b", labels[1])
     table.insert(0, "population_a", labels[0])
     table.to_csv(Path(out_dir) / "locality.csv", index=False)
@@ -399,8 +401,9 @@ def locality(train: SweepTables, other: SweepTables, out_dir: str | Path, labels
                        f"{st.fmt(r.ci_high_a)}] vs {st.fmt(r.estimate_b)} [{st.fmt(r.ci_low_b)}, "
                        f"{st.fmt(r.ci_high_b)}]" for r in differ.itertuples())
     runs = (len(train.replicates), len(other.replicates))
-    claim = (f"phase statistics calibrated on {labels[0]} ({runs[0]} runs) and on {labels[1]} "
-             f"({runs[1]} runs) whose 95% intervals overlap: {agree} of {m}")
+    claim = (f"phase statistics (and the partner search's factor) calibrated on {labels[0]} "
+             f"({runs[0]} runs) and on {labels[1]} ({runs[1]} runs) whose 95% intervals "
+             f"overlap: {agree} of {m}")
     text = claim + (f"; differ: {listed}" if listed else "; none differs")
     method = (f"run-bootstrap 95% intervals of each statistic, {bootstrap} resamples, seeded; "
               "agree = intervals overlap or equal up to round-off")
@@ -423,8 +426,9 @@ def partner_search(train: SweepTables, out_dir: str | Path, bootstrap: int = BOO
     pairing constant; stochastic, the contact constant times the runs' mean
     bond probability) and returns two findings: the calibrated model's
     factor (``pairing_factor`` or ``contact_factor``, read from
-    ``out_dir/model.toml``) and the hazard after 30 s of co-search over the
-    geometric constant.
+    ``out_dir/model.toml``) and the hazard in the first age bin from 30 s on
+    that has exposure (30-60 s where the runs reach it), over the geometric
+    constant.
     """
     from reactions.partner_search import meeting_hazard
     from reactions.phase_calibrate import read_runs

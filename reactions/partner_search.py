@@ -3,7 +3,7 @@
 The phase network's partner search is well mixed: two robots in
 SEARCH_FOR_ROBOT whose loads a plan bond joins begin a pairing at a constant
 rate, the geometric constant ``2 R (4 v / pi) / A``
-(:meth:`reactions.phase_network.Geometry.pairing_rate`). Well mixed means
+(:meth:`reactions.phase_network.Geometry.geometric_pairing_rate`). Well mixed means
 the chance of meeting in the next second does not depend on how long the two
 have searched already. This module measures that chance from the runs.
 
@@ -44,8 +44,9 @@ MEET_WINDOW_S = 0.1
 """Two robots that leave SEARCH_FOR_ROBOT for ALIGN_WITH_ROBOT this close in time
 met each other (the pairing handshake takes one or two 32 ms steps)."""
 BONDED = "BONDED"
-"""Exit of a search episode whose load a side magnet joined to another robot's."""
-MEETINGS = (ALIGN_ROBOT, BONDED)
+"""Exit of a search stay whose load a side magnet joined to another robot's."""
+SPLIT = "SPLIT"
+"""Exit of a search stay whose load broke while the robot searched on (stochastic)."""
 AGE_BINS_S = (0.0, 5.0, 15.0, 30.0, 60.0, 120.0, math.inf)
 """Co-search age bins (s). The first holds the scans and retries that begin a pairing
 at once (partners already in range); a well-mixed search has one hazard in all others."""
@@ -55,14 +56,17 @@ COLUMNS = ("age_low_s", "age_high_s", "meetings", "exposure_pair_s", "hazard_per
 
 @dataclass(frozen=True)
 class SearchEpisode:
-    """One robot's visit to SEARCH_FOR_ROBOT.
+    """One robot's stay in SEARCH_FOR_ROBOT with one load.
 
     Attributes:
         robot: Robot id.
-        start_s: When it entered.
-        end_s: When it left (the run's end if it never did).
+        start_s: When it began (entered the state, or its load changed).
+        end_s: When it ended (the run's end if it never did).
         load: Plan species it carried (``""`` if unknown).
-        exit_state: The state it left for (``""``: still searching at the end).
+        exit_state: The state it left for; :data:`BONDED` (a side magnet
+            joined its load to another robot's), :data:`SPLIT` (its load broke
+            while it searched on), or ``""`` (still searching at the end).
+        partner: For :data:`BONDED`, the robot whose load it bonded with (-1: none).
     """
 
     robot: int
@@ -70,6 +74,7 @@ class SearchEpisode:
     end_s: float
     load: str
     exit_state: str
+    partner: int = -1
 
 
 def _species_by_composition(plan: AssemblyPlan) -> dict[tuple, str]:
@@ -82,13 +87,13 @@ def _species_by_composition(plan: AssemblyPlan) -> dict[tuple, str]:
 
 def search_episodes(events: pd.DataFrame, piece_types: Sequence[str], plan: AssemblyPlan,
                     t_end: float) -> list[SearchEpisode]:
-    """Every robot's SEARCH_FOR_ROBOT visits with the load it carried.
+    """Every robot's SEARCH_FOR_ROBOT stays, one per load it carried.
 
     Args:
         events: One run's events.
         piece_types: The base type of every piece id (placement order).
         plan: The plan (names loads).
-        t_end: The run's end (s): an open visit ends here.
+        t_end: The run's end (s): an open stay ends here.
     """
     need = {"time_s", "kind", "robot", "piece", "other_piece", "magnet", "from_state",
             "to_state"}
@@ -98,25 +103,9 @@ def search_episodes(events: pd.DataFrame, piece_types: Sequence[str], plan: Asse
     names = _species_by_composition(plan)
     links: dict[int, set[int]] = {}
     bar: dict[int, int] = {}
+    released: dict[int, tuple[int, float]] = {}
     open_since: dict[int, tuple[float, str]] = {}
     out: list[SearchEpisode] = []
-
-    def load_of(robot: int) -> str:
-        piece = bar.get(robot)
-        if piece is None:
-            return ""
-        seen, todo = {piece}, [piece]
-        while todo:
-            for q in links.get(todo.pop(), ()):
-                if q not in seen:
-                    seen.add(q)
-                    todo.append(q)
-        counts: dict[str, int] = {}
-        for q in seen:
-            if not 0 <= q < len(piece_types):
-                return ""
-            counts[piece_types[q]] = counts.get(piece_types[q], 0) + 1
-        return names.get(tuple(sorted(counts.items())), "")
 
     def group_of(piece: int) -> set[int]:
         seen, todo = {piece}, [piece]
@@ -127,60 +116,76 @@ def search_episodes(events: pd.DataFrame, piece_types: Sequence[str], plan: Asse
                     todo.append(q)
         return seen
 
-    def bonded(t: float, p: int, q: int) -> None:
-        """A side lock of ``p`` and ``q``: the searching carriers of both parts met."""
-        gp, gq = group_of(p), group_of(q)
+    def load_of(robot: int) -> str:
+        piece = bar.get(robot)
+        if piece is None:
+            return ""
+        counts: dict[str, int] = {}
+        for q in group_of(piece):
+            if not 0 <= q < len(piece_types):
+                return ""
+            counts[piece_types[q]] = counts.get(piece_types[q], 0) + 1
+        return names.get(tuple(sorted(counts.items())), "")
+
+    def holders(t: float, group: set[int]) -> list[int]:
+        """Robots holding a piece of ``group`` (or that let go of one at this very step)."""
         held = dict(bar)
-        # a robot that let go of its part at this very step (the detaching one) counts too
         held.update({r: piece for r, (piece, when) in released.items()
                      if r not in held and abs(t - when) <= MEET_WINDOW_S})
-        who = [r for r, piece in held.items() if piece in gp or piece in gq]
-        for r in who:
-            if r in open_since:
-                start, load = open_since.pop(r)
-                out.append(SearchEpisode(r, start, t, load, BONDED))
-                searching.add(r)
-            else:  # left SEARCH_FOR_ROBOT at this very step (the detaching robot)
-                for i in range(len(out) - 1, -1, -1):
-                    e = out[i]
-                    if e.robot == r:
-                        if abs(e.end_s - t) <= MEET_WINDOW_S:
-                            out[i] = SearchEpisode(r, e.start_s, e.end_s, e.load, BONDED)
-                        break
+        return sorted(r for r, piece in held.items() if piece in group)
 
-    searching: set[int] = set()
-    released: dict[int, tuple[int, float]] = {}
+    def close(r: int, t: float, exit_state: str, partner: int = -1) -> bool:
+        """End robot ``r``'s open stay (or relabel one it ended at this step); True if open."""
+        if r in open_since:
+            start, load = open_since.pop(r)
+            out.append(SearchEpisode(r, start, t, load, exit_state, partner))
+            return True
+        for i in range(len(out) - 1, -1, -1):  # left SEARCH_FOR_ROBOT at this very step
+            e = out[i]
+            if e.robot == r:
+                if exit_state == BONDED and abs(e.end_s - t) <= MEET_WINDOW_S:
+                    out[i] = SearchEpisode(r, e.start_s, e.end_s, e.load, BONDED, partner)
+                break
+        return False
+
     ev = events.sort_values("time_s", kind="stable")
     for t, kind, robot, piece, other, magnet, a, b in zip(
             ev["time_s"].to_numpy(float), ev["kind"], ev["robot"], ev["piece"],
             ev["other_piece"], ev["magnet"], ev["from_state"], ev["to_state"], strict=True):
+        t = float(t)
         if kind in ("lock", "unlock") and magnet == "bar" and not pd.isna(robot):
             if kind == "lock" and not pd.isna(piece):
                 bar[int(robot)] = int(piece)
             else:
                 gone = bar.pop(int(robot), None)
                 if gone is not None:
-                    released[int(robot)] = (gone, float(t))
+                    released[int(robot)] = (gone, t)
         elif kind in ("lock", "unlock") and magnet == "side" and not (
                 pd.isna(piece) or pd.isna(other)):
             p, q = int(piece), int(other)
             if kind == "lock":
-                searching.clear()
-                bonded(float(t), p, q)
+                side_a, side_b = holders(t, group_of(p)), holders(t, group_of(q))
+                still = []
+                for mine, theirs in ((side_a, side_b), (side_b, side_a)):
+                    for r in mine:
+                        if close(r, t, BONDED, theirs[0] if theirs else -1):
+                            still.append(r)
                 links.setdefault(p, set()).add(q)
                 links.setdefault(q, set()).add(p)
-                for r in searching:  # still searching, with the new load
-                    open_since[r] = (float(t), load_of(r))
             else:
+                still = [r for r in holders(t, group_of(p)) if r in open_since
+                         and close(r, t, SPLIT)]
                 links.get(p, set()).discard(q)
                 links.get(q, set()).discard(p)
+            for r in still:  # still searching, with the new load
+                open_since[r] = (t, load_of(r))
         elif kind == "robot_state" and not pd.isna(robot):
             r = int(robot)
             if a == SEARCH_ROBOT and r in open_since:
                 start, load = open_since.pop(r)
-                out.append(SearchEpisode(r, start, float(t), load, str(b)))
+                out.append(SearchEpisode(r, start, t, load, str(b)))
             if b == SEARCH_ROBOT:
-                open_since[r] = (float(t), load_of(r))
+                open_since[r] = (t, load_of(r))
     for r, (start, load) in open_since.items():
         out.append(SearchEpisode(r, start, float(t_end), load, ""))
     return out
@@ -190,24 +195,48 @@ def co_searches(episodes: Iterable[SearchEpisode], plan: AssemblyPlan,
                 weight: Callable[[str], float] | None = None) -> np.ndarray:
     """``(duration_s, met, weight)`` of every co-searching pair of one run (shape (n, 3)).
 
-    ``weight(bond_name)`` scales the pair's expected meetings in
-    :func:`pairing_factor` (the stochastic strategy: the bond's probability,
-    as the network's contact reaction has it); default 1.
+    ``met`` is 1 for the pair that met and 0 otherwise. A :data:`BONDED`
+    stay names its partner. Two stays that ended in ALIGN_WITH_ROBOT within
+    :data:`MEET_WINDOW_S` met each other unless either has several such
+    candidates (the log does not say who paired with whom): then each of
+    their pairs counts ``1 / max(candidates)``, so the meetings still add up
+    to the pairings. ``weight(bond_name)`` scales the pair's expected
+    meetings in :func:`pairing_factor` (the stochastic strategy: the bond's
+    probability, as the network's contact reaction has it); default 1.
     """
     eps = [e for e in episodes if e.load]
-    rows = []
+    pairs = []
     for i, x in enumerate(eps):
         for y in eps[i + 1:]:
-            if x.robot == y.robot or plan.bond_for(x.load, y.load) is None:
+            if x.robot == y.robot:
+                continue
+            bond = plan.bond_for(x.load, y.load)
+            if bond is None:
                 continue
             start, end = max(x.start_s, y.start_s), min(x.end_s, y.end_s)
             if end <= start:
                 continue
-            met = (x.exit_state == y.exit_state and x.exit_state in MEETINGS
-                   and abs(x.end_s - y.end_s) <= MEET_WINDOW_S)
-            bond = plan.bond_for(x.load, y.load)
-            rows.append((end - start, float(met), weight(bond.name) if weight else 1.0))
+            pairs.append((x, y, end - start, weight(bond.name) if weight else 1.0))
+    aligned: dict[SearchEpisode, int] = {}
+    for x, y, _, _ in pairs:
+        if _aligned_together(x, y):
+            aligned[x] = aligned.get(x, 0) + 1
+            aligned[y] = aligned.get(y, 0) + 1
+    rows = []
+    for x, y, d, w in pairs:
+        if x.exit_state == BONDED and y.exit_state == BONDED:
+            met = float(x.partner == y.robot and y.partner == x.robot)
+        elif _aligned_together(x, y):
+            met = 1.0 / max(aligned[x], aligned[y])
+        else:
+            met = 0.0
+        rows.append((d, met, w))
     return np.asarray(rows, float).reshape(-1, 3)
+
+
+def _aligned_together(x: SearchEpisode, y: SearchEpisode) -> bool:
+    return (x.exit_state == ALIGN_ROBOT and y.exit_state == ALIGN_ROBOT
+            and abs(x.end_s - y.end_s) <= MEET_WINDOW_S)
 
 
 def _weighted(pairs: np.ndarray) -> np.ndarray:
@@ -226,7 +255,8 @@ def _binned(pairs: np.ndarray, edges: np.ndarray) -> tuple[np.ndarray, np.ndarra
     low, high = edges[:-1], edges[1:]
     d = pairs[:, :1]
     exposure = np.clip(np.minimum(d, high) - low, 0.0, None).sum(axis=0)
-    idx = np.clip(np.searchsorted(edges, pairs[:, 0], side="right") - 1, 0, low.size - 1)
+    # bins are (low, high]: a pair that met at exactly ``high`` had its exposure below it
+    idx = np.clip(np.searchsorted(edges, pairs[:, 0], side="left") - 1, 0, low.size - 1)
     meetings = np.bincount(idx, weights=pairs[:, 1], minlength=low.size)
     return meetings, exposure
 
@@ -318,6 +348,8 @@ def pairing_factor(runs: Sequence[np.ndarray], geometric_rates: Sequence[float],
     """
     if len(runs) != len(geometric_rates):
         raise ReactionsError("give one geometric rate per run")
+    if isinstance(bootstrap, bool) or not isinstance(bootstrap, int) or bootstrap < 1:
+        raise ReactionsError(f"bootstrap must be an integer >= 1, got {bootstrap!r}")
     if not runs:
         raise ReactionsError("no runs to measure the partner search on")
     m = np.zeros(len(runs))
@@ -338,5 +370,5 @@ def pairing_factor(runs: Sequence[np.ndarray], geometric_rates: Sequence[float],
         boot = m[draws].sum(axis=1) / x[draws].sum(axis=1)
     boot = boot[np.isfinite(boot)]
     lo, hi = np.quantile(boot, [0.025, 0.975]) if boot.size else (math.nan, math.nan)
-    return PairingFactor(float(m.sum() / x.sum()), (float(lo), float(hi)), int(m.sum()),
+    return PairingFactor(float(m.sum() / x.sum()), (float(lo), float(hi)), round(m.sum()),
                          float(e.sum()), float(x.sum()), len(runs))

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from reactions.errors import ReactionsError
+from reactions.errors import NetworkError, ReactionsError
 from reactions.phase_calibrate import (
     DEFAULT_BOOTSTRAP,
     STATS,
@@ -54,7 +54,8 @@ from reactions.plan import AssemblyPlan, make_plan, per_bond, report_plan
 from reactions.rates import hexagon_area
 
 MODEL_KIND = "phase_network"
-MODEL_VERSION = 2
+MODEL_VERSION = 3
+"""3: the geometry's ``pairing_factor`` and ``contact_factor``, ``[partner_check]``."""
 METHODS = ("ode", "ssa", "lna")
 COMPLETION_QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 LNA_MAX_STEP_S = 2.0
@@ -131,8 +132,9 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
         geometry: Encounter geometry (default: the report's radio range and speed).
         measure_pairing: Planned runs: set the geometry's ``pairing_factor`` to
             the measured search for a partner over the geometric one
-            (:func:`partner_check`; runs without magnet events have none);
-            off: the well-mixed geometric constant. Stochastic runs: the
+            (:func:`partner_check`; event tables without the magnet columns
+            ``piece, other_piece, magnet`` have none); off: the well-mixed
+            geometric constant. Stochastic runs: the
             ``contact_factor`` is measured and recorded, not used
             (:data:`MEASURED_FACTOR`).
 
@@ -169,7 +171,6 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
 
 PARTNER_CHECK_KEYS = ("constant", "factor", "factor_ci95", "meetings", "exposure_pair_s",
                       "expected", "after_s", "runs", "used")
-MIN_PARTNER_MEETINGS = 20
 FACTOR_OF = {"planned": "pairing_factor", "stochastic": "contact_factor"}
 MEASURED_FACTOR = ("planned",)
 """Strategies whose calibrated model uses the measured factor. The stochastic
@@ -179,8 +180,9 @@ stands for it: its mean over the training runs' pair-seconds (about 0.2 of the
 geometric) is set by the old pairs that rarely bond and makes the model slower
 than the robots, as the geometric constant makes it faster. It is recorded in
 ``[partner_check]`` for reference; the network needs pair heterogeneity to use it."""
-"""Fewer meetings than this in the training runs: the measured pairing factor is
-recorded but not used (its interval spans more than about -40%/+50%)."""
+MIN_PARTNER_MEETINGS = 20
+"""Fewer meetings than this in the training runs: the measured factor is recorded
+but not used (its interval spans more than about -40%/+50%)."""
 
 
 def partner_check(runs, plan: AssemblyPlan, geometry: Geometry, strategy: str = "planned",
@@ -407,8 +409,11 @@ def load_model(path: str | Path) -> PhaseModel:
     margins = {k: _num(g, k, "geometry")
                for k in ("robot_margin", "piece_margin", "pairing_factor", "contact_factor")
                if k in g}
-    geo = Geometry(_num(g, "radio_range", "geometry"), _num(g, "speed", "geometry"),
-                   _num(g, "contact_range", "geometry"), scan, **margins)
+    try:
+        geo = Geometry(_num(g, "radio_range", "geometry"), _num(g, "speed", "geometry"),
+                       _num(g, "contact_range", "geometry"), scan, **margins)
+    except NetworkError as err:
+        raise ReactionsError(f"model file: geometry: {err}") from err
     phases, estimates = {}, {}
     for name, t in data.get("phases", {}).items():
         if name not in ALL_PHASES:
@@ -426,7 +431,31 @@ def load_model(path: str | Path) -> PhaseModel:
     checks = [dict(c) for c in data.get("search_check", [])]
     return PhaseModel(plan, strategy, PhaseParameters(phases, geo), estimates,
                       dict(data.get("calibrated_on", {})), stoch, checks,
-                      dict(data.get("partner_check", {})))
+                      _partner_table(data.get("partner_check", {})))
+
+
+def _partner_table(table) -> dict:
+    """``[partner_check]`` of a model file, checked (see :data:`PARTNER_CHECK_KEYS`)."""
+    if not isinstance(table, Mapping):
+        raise ReactionsError("model file: [partner_check] must be a table")
+    out = dict(table)
+    where = "partner_check"
+    for key in ("factor", "exposure_pair_s", "expected", "after_s"):
+        if key in out:
+            out[key] = _num(out, key, where)
+    for key in ("meetings", "runs"):
+        if key in out and (isinstance(out[key], bool) or not isinstance(out[key], int)):
+            raise ReactionsError(f"model file: {where}.{key} = {out[key]!r}; valid: an integer")
+    ci = out.get("factor_ci95")
+    if ci is not None and not (isinstance(ci, list) and len(ci) == 2 and all(
+            isinstance(v, int | float) and not isinstance(v, bool) for v in ci)):
+        raise ReactionsError(f"model file: {where}.factor_ci95 = {ci!r}; valid: [low, high]")
+    if "used" in out and not isinstance(out["used"], bool):
+        raise ReactionsError(f"model file: {where}.used = {out['used']!r}; valid: true, false")
+    if "constant" in out and out["constant"] not in FACTOR_OF.values():
+        raise ReactionsError(f"model file: {where}.constant = {out['constant']!r}; valid: "
+                             f"{', '.join(FACTOR_OF.values())}")
+    return out
 
 
 # ------------------------------------------------------------------------ predicting

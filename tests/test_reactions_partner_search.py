@@ -172,3 +172,119 @@ def test_model_file_keeps_the_factor_and_its_record(tmp_path):
     assert again.params.geometry.pairing_factor == 0.7
     assert again.partner_check["used"] is True
     assert model_to_toml(again) == model_to_toml(model)
+
+
+def test_two_pairings_in_one_step_count_two_meetings():
+    # robots 0, 2 carry 1s; 1, 3 carry 2s: every 1-2 pair is compatible, two pairings begin
+    ev = _events([
+        _bar(1.0, 0, 0), _bar(1.0, 1, 2), _bar(1.0, 2, 1), _bar(1.0, 3, 3),
+        *[_state(2.0, r, "ROTATE_PIECE", "SEARCH_FOR_ROBOT") for r in range(4)],
+        *[_state(20.0, r, "SEARCH_FOR_ROBOT", "ALIGN_WITH_ROBOT") for r in range(4)],
+    ])
+    pairs = co_searches(search_episodes(ev, TYPES, PLAN, 30.0), PLAN)
+    assert len(pairs) == 4 and pairs[:, 1].sum() == pytest.approx(2.0)
+
+
+def test_a_load_that_breaks_while_searching_starts_a_new_stay():
+    ev = _events([
+        _bar(1.0, 0, 0), {"time_s": 1.0, "kind": "lock", "piece": 0, "other_piece": 2,
+                          "magnet": "side"},
+        _bar(1.0, 1, 3),  # a 2
+        _state(2.0, 0, "SEPARATE_ROBOTS", "SEARCH_FOR_ROBOT"),
+        _state(2.0, 1, "ROTATE_PIECE", "SEARCH_FOR_ROBOT"),
+        {"time_s": 10.0, "kind": "unlock", "piece": 0, "other_piece": 2, "magnet": "side"},
+    ])
+    eps = [e for e in search_episodes(ev, TYPES, PLAN, 40.0) if e.robot == 0]
+    assert [(e.load, e.exit_state, e.start_s, e.end_s) for e in eps] == [
+        ("5", "SPLIT", 2.0, 10.0), ("1", "", 10.0, 40.0)]
+    pairs = co_searches(search_episodes(ev, TYPES, PLAN, 40.0), PLAN)
+    np.testing.assert_allclose(pairs, [[30.0, 0.0, 1.0]])  # the 1 and the 2, from the break
+
+
+def test_a_meeting_on_a_bin_edge_is_counted_where_its_exposure_is():
+    pairs = np.array([[5.0, 1.0, 1.0], [30.0, 1.0, 1.0]])
+    table = meeting_hazard([pairs], bootstrap=10)
+    first = table.iloc[0]
+    assert first.meetings == 1 and first.exposure_pair_s == pytest.approx(10.0)
+    assert table.iloc[-1].meetings == 1  # the pooled row from 5 s: only the 30 s pair
+    assert pairing_factor([pairs], [1.0], after_s=5.0, bootstrap=10).meetings == 1
+    with pytest.raises(ReactionsError, match="bootstrap"):
+        pairing_factor([pairs], [1.0], bootstrap=0)
+
+
+def test_the_contact_factor_scales_the_stochastic_bonds_only():
+    area = hexagon_area(0.9)
+    counts = PLAN.puzzles_worth(1)
+
+    def rates(geo):
+        net = phase_network(PLAN, PhaseParameters({}, geo), 4, counts, area,
+                            strategy="stochastic").network
+        return {r.equation: r.rate for r in net.reactions}
+
+    base, third = rates(Geometry()), rates(Geometry(contact_factor=1 / 3))
+    bonds = [eq for eq in base if base[eq] != third[eq]]
+    assert bonds and len(bonds) == len(PLAN.bonds)
+    for eq in bonds:
+        assert third[eq] == pytest.approx(base[eq] / 3)
+
+
+def _planned_run(tmp_path, meetings: int):
+    """A run folder whose robots pair ``meetings`` times after 10 s of searching together."""
+    import json
+
+    rows, t = [], 0.0
+    for k in range(meetings):
+        a, b = 2 * k, 2 * k + 1
+        rows += [_bar(t, a, 0), _bar(t, b, 1),  # a 1 and a 2 of pieces 1, 2, 3, 4
+                 _state(t + 1, a, "ROTATE_PIECE", "SEARCH_FOR_ROBOT"),
+                 _state(t + 1, b, "ROTATE_PIECE", "SEARCH_FOR_ROBOT"),
+                 _state(t + 11, a, "SEARCH_FOR_ROBOT", "ALIGN_WITH_ROBOT"),
+                 _state(t + 11, b, "SEARCH_FOR_ROBOT", "ALIGN_WITH_ROBOT"),
+                 _state(t + 12, a, "ALIGN_WITH_ROBOT", "SEARCH_FOR_PIECE"),
+                 _state(t + 12, b, "ALIGN_WITH_ROBOT", "SEARCH_FOR_PIECE"),
+                 _bar(t + 12, a, 0, "unlock"), _bar(t + 12, b, 1, "unlock")]
+        t += 20.0
+    tmp_path.mkdir()
+    ev = _events(rows)
+    ev["kind"] = ev["kind"].astype(str)
+    ev.to_csv(tmp_path / "events.csv", index=False)
+    summary = {"robots": 2 * meetings, "pieces": {"1": 1, "2": 1, "3": 1, "4": 1},
+               "arena_radius": 0.9, "strategy": "planned", "sim_time_s": t}
+    (tmp_path / "summary.json").write_text(json.dumps(summary))
+    return tmp_path
+
+
+def test_calibrate_uses_the_measured_factor_above_its_meeting_threshold(tmp_path):
+    from reactions.phase_model import MIN_PARTNER_MEETINGS, calibrate
+
+    many = _planned_run(tmp_path / "many", MIN_PARTNER_MEETINGS)
+    model = calibrate([many], bootstrap=20)
+    pc = model.partner_check
+    assert pc["meetings"] == MIN_PARTNER_MEETINGS and pc["used"] is True
+    geo = Geometry()
+    expected = 1 / (5.0 * geo.geometric_pairing_rate(hexagon_area(0.9)))  # 1 per 5 pair-s
+    assert model.params.geometry.pairing_factor == pytest.approx(expected)
+    off = calibrate([many], bootstrap=20, measure_pairing=False)
+    assert off.params.geometry.pairing_factor == 1.0 and off.partner_check["used"] is False
+    few = calibrate([_planned_run(tmp_path / "few", 3)], bootstrap=20)
+    assert few.partner_check["used"] is False and few.params.geometry.pairing_factor == 1.0
+
+
+def test_bad_partner_check_in_a_model_file_is_named(tmp_path):
+    from reactions.phase_model import nominal_model
+
+    text = model_to_toml(nominal_model())
+    for bad, what in (("factor = true", "partner_check.factor"),
+                      ("factor_ci95 = [0.6, \"x\"]", "factor_ci95"),
+                      ("used = \"false\"", "partner_check.used"),
+                      ("meetings = \"many\"", "partner_check.meetings")):
+        path = tmp_path / "m.toml"
+        path.write_text(text + f"\n[partner_check]\n{bad}\n")
+        with pytest.raises(ReactionsError, match=what):
+            load_model(path)
+    path.write_text(text.replace("pairing_factor = 1.0", "pairing_factor = 0.0"))
+    with pytest.raises(ReactionsError, match="model file: geometry"):
+        load_model(path)
+    old = "\n".join(line for line in text.splitlines() if "_factor" not in line)
+    path.write_text(old + "\n")  # a version-2 file without the factors
+    assert load_model(path).params.geometry.pairing_factor == 1.0
