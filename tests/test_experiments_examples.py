@@ -86,6 +86,13 @@ def test_exp_models_small(tmp_path):
     assert set(s_merit["model"]) == {"phase", "phase_nominal"}
     assert set(s_merit["method"]) == {"ode", "ssa"}
     assert (tmp_path / "stochastic" / "model.toml").exists()
+    for folder in (tmp_path, tmp_path / "stochastic"):
+        hazard = pd.read_csv(folder / "partner_hazard.csv")
+        assert {"age_low_s", "meetings", "exposure_pair_s", "hazard_per_s",
+                "geometric_per_s"} <= set(hazard)
+    quantities = {f.get("quantity") for f in json.loads(
+        (tmp_path / "findings.json").read_text())["findings"]}
+    assert {"pairing_factor", "contact_factor", "locality"} <= quantities
     _findings(tmp_path)
     _report(tmp_path)
 
