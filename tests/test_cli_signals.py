@@ -105,7 +105,9 @@ def test_crn_ssa_interrupted_inside_the_kernel(tmp_path, sig, moment):
     out = _prepare(tmp_path)
     network = tmp_path / "net.toml"
     network.write_text(NETWORK)
-    argv = ["crn", "ssa", "--network", str(network), "--t-end", "450", "--points", "5",
+    # about 9e7 events (propensity 1e5/s for 900 s, under the 1e8 cap): several seconds of
+    # kernel time even on a quiet machine, so the signal lands inside it
+    argv = ["crn", "ssa", "--network", str(network), "--t-end", "900", "--points", "5",
             "--trajectories", "1", "--out", str(out)]
     status, err, took = _interrupt(argv, sig, _after(moment), tmp_path)
     _check(status, err, took, sig, out)
