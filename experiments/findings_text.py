@@ -100,7 +100,11 @@ def findings_markdown(results_dir: str | Path, figures: dict[Path, Path] | None 
 
 
 def copy_figures(results_dir: str | Path, dest: str | Path) -> dict[Path, Path]:
-    """Copy each experiment's first figure to ``dest/<folder>_<name>``; return the copies."""
+    """Copy each experiment's first figure to ``dest/<folder>_<name>``; return the copies.
+
+    A figure whose name already begins with ``<folder>_`` keeps its name
+    (``models/models_16r_4p.png`` becomes ``models_16r_4p.png``).
+    """
     results, dest = Path(results_dir), Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     out = {}
@@ -108,7 +112,8 @@ def copy_figures(results_dir: str | Path, dest: str | Path) -> dict[Path, Path]:
         names = [f for f in data.get("figures", []) if (folder / f).is_file()]
         if names:
             rel = folder.relative_to(results).as_posix().replace("/", "_") or "results"
-            target = dest / f"{rel}_{Path(names[0]).name}"
+            name = Path(names[0]).name
+            target = dest / (name if name.startswith(f"{rel}_") else f"{rel}_{name}")
             shutil.copyfile(folder / names[0], target)
             out[folder] = target.resolve()
     return out

@@ -61,3 +61,17 @@ def test_missing_markers_and_folders_are_one_line_errors(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
     with pytest.raises(ft.FindingsTextError, match="holds no"):
         ft.findings_markdown(tmp_path / "empty")
+
+
+def test_a_figure_named_after_its_folder_is_not_prefixed_twice(tmp_path):
+    results = _results(tmp_path / "r")
+    folder = results / "exp1"
+    (folder / "fig.png").rename(folder / "exp1_curves.png")
+    import json
+
+    data = json.loads((folder / "findings.json").read_text())
+    data["figures"] = ["exp1_curves.png"]
+    (folder / "findings.json").write_text(json.dumps(data))
+    copies = ft.copy_figures(results, tmp_path / "img")
+    assert copies[folder].name == "exp1_curves.png"
+    assert copies[results / "exp2"].name == "exp2_fig.png"
