@@ -3,8 +3,10 @@
 * :func:`calibrate` measures every phase of the robot controller from the
   ``events.csv`` of runs of one training population
   (:mod:`reactions.phase_calibrate`); encounter constants come from
-  geometry (radio range, cruising speed, arena area), nothing is fitted to
-  a yield curve.
+  geometry (radio range, cruising speed, arena area), the planned partner
+  search's scaled by the meetings measured in the same events
+  (:mod:`reactions.partner_search`, :func:`partner_check`); nothing is
+  fitted to a yield curve.
 * :func:`nominal_model` is the geometry-only variant: phase durations from
   the controllers' nominal speeds, distances and timeouts, nothing measured.
 * :func:`save_model` / :func:`load_model`: the TOML model file, which
