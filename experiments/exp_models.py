@@ -356,7 +356,7 @@ PARTNER_PHASE = "PARTNER_SEARCH"
 
 def partner_row(a: dict, b: dict) -> list | None:
     """The pairing factors of two calibrations as a :func:`compare_estimates` row (None
-    where either lacks one)."""
+    where either lacks one); its ``n_a``/``n_b`` are the meetings behind each factor."""
     fa, fb = a.get("factor", math.nan), b.get("factor", math.nan)
     if not (isinstance(fa, float | int) and isinstance(fb, float | int)
             and math.isfinite(fa) and math.isfinite(fb)
@@ -444,7 +444,8 @@ def partner_search(train: SweepTables, out_dir: str | Path, bootstrap: int = BOO
     radii = sorted({round(r.arena_radius, 6) for r in runs})
     area = hexagon_area(radii[0])
     if stochastic:
-        probs = [np.mean(list(per_bond(plan, r.bond_probability, "bond").values())) for r in runs]
+        probs = [np.mean(list(per_bond(plan, r.bond_probability, "bond_probability").values()))
+                 for r in runs]
         geometric = Geometry().geometric_contact_rate(area) * float(np.mean(probs))
     else:
         geometric = Geometry().geometric_pairing_rate(area)

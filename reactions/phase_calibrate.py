@@ -485,8 +485,7 @@ def compare_estimates(a: Mapping[str, PhaseEstimate],
             if not all(map(math.isfinite, (la, ha, lb, hb))):
                 continue
             same = abs(va - vb) <= ROUND_OFF * max(1.0, abs(va), abs(vb))
-            overlap = (all(map(math.isfinite, (la, ha, lb, hb)))
-                       and la <= hb + ROUND_OFF and lb <= ha + ROUND_OFF)
+            overlap = la <= hb + ROUND_OFF and lb <= ha + ROUND_OFF
             rows.append((name, k, va, la, ha, ea.n_success + ea.n_fail,
                          vb, lb, hb, eb.n_success + eb.n_fail, bool(same or overlap)))
     return pd.DataFrame(rows, columns=list(COMPARE_COLUMNS))

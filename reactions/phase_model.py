@@ -305,13 +305,11 @@ def _fmt(value) -> str:
 
 
 def _plain(value):
+    if isinstance(value, bool | str):
+        return value
     if isinstance(value, tuple | list):
         return [float(v) for v in value]
     return value if isinstance(value, int) and not isinstance(value, bool) else float(value)
-
-
-def _plain_keep_bool(value):
-    return value if isinstance(value, bool | str) else _plain(value)
 
 
 def model_to_toml(model: PhaseModel) -> str:
@@ -352,7 +350,7 @@ def model_to_toml(model: PhaseModel) -> str:
         lines += [f"{k} = {_fmt(_plain(check[k]))}" for k in SEARCH_CHECK_KEYS]
     if model.partner_check:
         lines += ["", "[partner_check]"]
-        lines += [f"{k} = {_fmt(_plain_keep_bool(model.partner_check[k]))}"
+        lines += [f"{k} = {_fmt(_plain(model.partner_check[k]))}"
                   for k in PARTNER_CHECK_KEYS if k in model.partner_check]
     for name in ALL_PHASES:
         ph = model.params.phase(name)
