@@ -248,8 +248,10 @@ class StepMixin:
         else:
             moved_mask = (self._ppose[idx] != self._pprev[idx]).any(axis=1) & ~carried[idx]
             moved = np.nonzero(moved_mask)[0].tolist()
-        if moved:
-            self._pose_version += 1
+        if not moved:
+            self._settling = set()
+            return
+        self._pose_version += 1
         for k in moved:  # floor friction: a pushed piece stops
             p.resetBaseVelocity(ids[k], (0, 0, 0), (0, 0, 0), physicsClientId=c)
         # a piece that moved is fetched again next step, until it rests: its side links

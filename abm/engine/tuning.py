@@ -23,10 +23,13 @@ def gc_tuned():
     700 allocations. Moving the objects alive at the start to the permanent
     generation (``gc.freeze``) and collecting the young generation less often
     halves the radio's cost at 1000 robots. Nothing is leaked: collections
-    still run, and the settings are restored on exit.
+    still run, and the settings are restored on exit. Only the two young
+    generations are collected before the freeze (under a millisecond): a full
+    collection scans every object the imports made (about 75 ms, once per run,
+    several per cent of a short run's time), and garbage that old is rare.
     """
     old = gc.get_threshold()
-    gc.collect()
+    gc.collect(1)
     gc.freeze()
     gc.set_threshold(GC_GEN0_THRESHOLD, old[1], old[2])
     try:
