@@ -424,11 +424,12 @@ def partner_search(train: SweepTables, out_dir: str | Path, bootstrap: int = BOO
     meetings of compatible co-searching robots per pair-second, per co-search
     age, with the geometric constant beside: planned, the radio-range
     pairing constant; stochastic, the contact constant times the runs' mean
-    bond probability) and returns two findings: the calibrated model's
-    factor (``pairing_factor`` or ``contact_factor``, read from
-    ``out_dir/model.toml``) and the hazard in the first age bin from 30 s on
-    that has exposure (30-60 s where the runs reach it), over the geometric
-    constant.
+    bond probability; ``bond`` is ``all`` for every compatible pair, else the
+    plan bond whose pairs the row counts) and returns the findings: the
+    calibrated model's factor (``pairing_factor`` or ``contact_factor``, read
+    from ``out_dir/model.toml``), each bond's own factor, and the hazard of
+    all pairs in the first age bin from 30 s on that has exposure (30-60 s
+    where the runs reach it), over the geometric constant.
     """
     from reactions.partner_search import meeting_hazard
     from reactions.phase_calibrate import read_runs
@@ -440,7 +441,15 @@ def partner_search(train: SweepTables, out_dir: str | Path, bootstrap: int = BOO
     plan = report_plan()
     stochastic = strategy == "stochastic"
     runs = read_runs([str(train.folder)], arena_radius_for, plan)
-    table = meeting_hazard(run_co_searches(runs, plan), bootstrap=bootstrap, seed=seed)
+    pairs = run_co_searches(runs, plan)
+    tables = [meeting_hazard(pairs, bootstrap=bootstrap, seed=seed).assign(bond="all")]
+    for j, bond in enumerate(plan.bonds):  # each bond's own hazard by age
+        mine = [x[x[:, 3] == j] for x in pairs]
+        if sum(len(x) for x in mine):
+            tables.append(meeting_hazard(mine, bootstrap=bootstrap, seed=seed)
+                          .assign(bond=bond.name))
+    table = pd.concat(tables, ignore_index=True)
+    table.insert(0, "bond", table.pop("bond"))
     radii = sorted({round(r.arena_radius, 6) for r in runs})
     area = hexagon_area(radii[0])
     if stochastic:
@@ -471,6 +480,17 @@ def partner_search(train: SweepTables, out_dir: str | Path, bootstrap: int = BOO
         f"{found.get('meetings', 0)} meetings in {st.fmt(found.get('exposure_pair_s'))} "
         f"pair-s; n={len(runs)} runs){tail}", f, lo, hi, len(runs), method, why,
         quantity=name))
+    for bond, b in found.get("bonds", {}).items():
+        blo, bhi = b.get("factor_ci95", [math.nan, math.nan])
+        out.append(st.finding(
+            f"{strategy}: {what} of bond {bond} over its geometric expectation: "
+            f"{st.fmt(b.get('factor'))} (95% CI {st.fmt(blo)} to {st.fmt(bhi)}; "
+            f"{b.get('meetings', 0)} meetings in {st.fmt(b.get('exposure_pair_s'))} pair-s; "
+            f"{'used by' if found.get('bonds_used') else 'not used by'} the calibrated model; "
+            f"n={len(runs)} runs){tail}", b.get("factor", math.nan), blo, bhi, len(runs),
+            method + "; only the pairs whose loads this bond joins", why,
+            quantity=f"{name}_{bond}"))
+    table = table[table["bond"] == "all"]
     late = table[(table["age_low_s"] >= 30) & np.isfinite(table["age_high_s"])]
     late = late[late["exposure_pair_s"] > 0]
     if len(late):

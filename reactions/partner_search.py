@@ -193,9 +193,10 @@ def search_episodes(events: pd.DataFrame, piece_types: Sequence[str], plan: Asse
 
 def co_searches(episodes: Iterable[SearchEpisode], plan: AssemblyPlan,
                 weight: Callable[[str], float] | None = None) -> np.ndarray:
-    """``(duration_s, met, weight)`` of every co-searching pair of one run (shape (n, 3)).
+    """``(duration_s, met, weight, bond)`` of every co-searching pair of one run (shape (n, 4)).
 
-    ``met`` is 1 for the pair that met and 0 otherwise. A :data:`BONDED`
+    ``met`` is 1 for the pair that met and 0 otherwise; ``bond`` is the index
+    in ``plan.bonds`` of the bond that joins the two loads. A :data:`BONDED`
     stay names its partner. Two stays that ended in ALIGN_WITH_ROBOT within
     :data:`MEET_WINDOW_S` met each other unless either has several such
     candidates (the log does not say who paired with whom): then each of
@@ -205,6 +206,7 @@ def co_searches(episodes: Iterable[SearchEpisode], plan: AssemblyPlan,
     probability, as the network's contact reaction has it); default 1.
     """
     eps = [e for e in episodes if e.load]
+    bond_index = {b.name: j for j, b in enumerate(plan.bonds)}
     pairs = []
     for i, x in enumerate(eps):
         for y in eps[i + 1:]:
@@ -216,22 +218,23 @@ def co_searches(episodes: Iterable[SearchEpisode], plan: AssemblyPlan,
             start, end = max(x.start_s, y.start_s), min(x.end_s, y.end_s)
             if end <= start:
                 continue
-            pairs.append((x, y, end - start, weight(bond.name) if weight else 1.0))
+            pairs.append((x, y, end - start, weight(bond.name) if weight else 1.0,
+                          bond_index[bond.name]))
     aligned: dict[SearchEpisode, int] = {}
-    for x, y, _, _ in pairs:
+    for x, y, _, _, _ in pairs:
         if _aligned_together(x, y):
             aligned[x] = aligned.get(x, 0) + 1
             aligned[y] = aligned.get(y, 0) + 1
     rows = []
-    for x, y, d, w in pairs:
+    for x, y, d, w, j in pairs:
         if x.exit_state == BONDED and y.exit_state == BONDED:
             met = float(x.partner == y.robot and y.partner == x.robot)
         elif _aligned_together(x, y):
             met = 1.0 / max(aligned[x], aligned[y])
         else:
             met = 0.0
-        rows.append((d, met, w))
-    return np.asarray(rows, float).reshape(-1, 3)
+        rows.append((d, met, w, j))
+    return np.asarray(rows, float).reshape(-1, 4)
 
 
 def _aligned_together(x: SearchEpisode, y: SearchEpisode) -> bool:
@@ -240,10 +243,10 @@ def _aligned_together(x: SearchEpisode, y: SearchEpisode) -> bool:
 
 
 def _weighted(pairs: np.ndarray) -> np.ndarray:
-    """``(n, 3)`` pairs; a ``(n, 2)`` array gets weight 1."""
+    """``(n, 3)`` or ``(n, 4)`` pairs; a ``(n, 2)`` array gets weight 1."""
     pairs = np.asarray(pairs, float)
     if pairs.size == 0:
-        return np.zeros((0, 3))
+        return np.zeros((0, 4))
     if pairs.shape[1] == 2:
         return np.column_stack([pairs, np.ones(len(pairs))])
     return pairs
@@ -372,3 +375,34 @@ def pairing_factor(runs: Sequence[np.ndarray], geometric_rates: Sequence[float],
     lo, hi = np.quantile(boot, [0.025, 0.975]) if boot.size else (math.nan, math.nan)
     return PairingFactor(float(m.sum() / x.sum()), (float(lo), float(hi)), round(m.sum()),
                          float(e.sum()), float(x.sum()), len(runs))
+
+
+def bond_factors(runs: Sequence[np.ndarray], geometric_rates: Sequence[float],
+                 plan: AssemblyPlan, after_s: float = AGE_BINS_S[1], bootstrap: int = 1000,
+                 seed: int = 0) -> dict[str, PairingFactor]:
+    """:func:`pairing_factor` of each plan bond: only the pairs that bond joins.
+
+    The loads of different bonds meet at different rates where the bond needs
+    faces that the carried pieces rarely present to each other; pooled over
+    bonds, that alone makes the hazard fall with a pair's age (the pairs of
+    the quick bonds leave first). Each bond's factor is resampled over the
+    same runs.
+
+    Args:
+        runs: One :func:`co_searches` array per run (with its bond column).
+        geometric_rates: The geometric constant (per s per pair) of each run's arena.
+        plan: The plan whose bonds index the bond column.
+        after_s: Co-search age (s) from which exposure and meetings count.
+        bootstrap: Resamples of the runs.
+        seed: Seed of the resampling.
+    """
+    out = {}
+    for j, bond in enumerate(plan.bonds):
+        mine = []
+        for pairs in runs:
+            pairs = _weighted(pairs)
+            if pairs.shape[1] < 4:
+                raise ReactionsError("co-searching pairs lack their bond column")
+            mine.append(pairs[pairs[:, 3] == j])
+        out[bond.name] = pairing_factor(mine, geometric_rates, after_s, bootstrap, seed)
+    return out

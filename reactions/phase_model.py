@@ -56,8 +56,10 @@ from reactions.plan import AssemblyPlan, make_plan, per_bond, report_plan
 from reactions.rates import hexagon_area
 
 MODEL_KIND = "phase_network"
-MODEL_VERSION = 3
-"""3: the geometry's ``pairing_factor`` and ``contact_factor``, ``[partner_check]``."""
+MODEL_VERSION = 4
+"""3: the geometry's ``pairing_factor`` and ``contact_factor``, ``[partner_check]``;
+4: ``bond_contact_factors`` and ``[partner_check.bonds]``, the stochastic search from
+a pair's first second."""
 METHODS = ("ode", "ssa", "lna")
 COMPLETION_QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 LNA_MAX_STEP_S = 2.0
@@ -162,6 +164,11 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
         partner["used"] = bool(use)
     if use:
         geo = dataclasses.replace(geo, **{FACTOR_OF[strategies[0]]: float(factor)})
+    if use and strategies[0] in BOND_FACTORS:
+        per_bond_used = bond_factors_to_use(partner.get("bonds", {}))
+        partner["bonds_used"] = bool(per_bond_used)
+        if per_bond_used:
+            geo = dataclasses.replace(geo, bond_contact_factors=per_bond_used)
     params = PhaseParameters({n: e.phase() for n, e in estimates.items()}, geo)
     pops = sorted({(r.robots, sum(r.pieces.values()), round(r.arena_radius, 6)) for r in runs})
     info = {"kind": "events", "sources": [str(p) for p in paths], "runs": len(runs),
@@ -172,16 +179,40 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
 
 
 PARTNER_CHECK_KEYS = ("constant", "factor", "factor_ci95", "meetings", "exposure_pair_s",
-                      "expected", "after_s", "runs", "used")
+                      "expected", "after_s", "runs", "used", "bonds_used")
+BOND_CHECK_KEYS = ("factor", "factor_ci95", "meetings", "exposure_pair_s", "expected")
 FACTOR_OF = {"planned": "pairing_factor", "stochastic": "contact_factor"}
-MEASURED_FACTOR = ("planned",)
-"""Strategies whose calibrated model uses the measured factor. The stochastic
-strategy's contact hazard falls about eightfold with the age of a co-searching
-pair (experiment 4's ``stochastic/partner_hazard.csv``), so no one constant
-stands for it: its mean over the training runs' pair-seconds (about 0.2 of the
-geometric) is set by the old pairs that rarely bond and makes the model slower
-than the robots, as the geometric constant makes it faster. It is recorded in
-``[partner_check]`` for reference; the network needs pair heterogeneity to use it."""
+MEASURED_FACTOR = ("planned", "stochastic")
+"""Strategies whose calibrated model uses the measured factor."""
+BOND_FACTORS = ("stochastic",)
+"""Strategies whose calibrated model uses one measured factor per bond
+(:func:`reactions.partner_search.bond_factors`). The stochastic strategy's
+pooled contact hazard falls about eightfold with the age of a co-searching
+pair; its bonds differ by more than that (the loads of one bond touch with the
+right faces far more rarely than another's), and the pairs of the quick bonds
+leave the pool first. The planned strategy's pairing is a radio handshake, the
+same for every bond: its one factor stays."""
+MIN_BOND_MEETINGS = 10
+"""A bond's own factor is used when every bond has at least this many meetings
+in the training runs; otherwise the pooled factor stands for all."""
+PARTNER_AFTER_S = {"planned": 5.0, "stochastic": 0.0}
+"""Co-search age (s) from which the partner search is measured. Planned: after
+the network's scan and retry of the first seconds (a partner already in radio
+range pairs at once). Stochastic: from the start, as its network has no scan."""
+
+
+def bond_factors_to_use(bonds: Mapping[str, Mapping]) -> tuple[tuple[str, float], ...]:
+    """``(bond, factor)`` pairs for the geometry, or ``()`` if any bond has too few
+    meetings (:data:`MIN_BOND_MEETINGS`) or no finite factor."""
+    if not bonds:
+        return ()
+    out = []
+    for name, b in bonds.items():
+        f = b.get("factor", math.nan)
+        if not (math.isfinite(f) and f > 0 and b.get("meetings", 0) >= MIN_BOND_MEETINGS):
+            return ()
+        out.append((name, float(f)))
+    return tuple(out)
 MIN_PARTNER_MEETINGS = 20
 """Fewer meetings than this in the training runs: the measured factor is recorded
 but not used (its interval spans more than about -40%/+50%)."""
@@ -199,16 +230,25 @@ def partner_check(runs, plan: AssemblyPlan, geometry: Geometry, strategy: str = 
     Stochastic runs: a meeting is a bond of the two loads, the constant the
     contact-range one times the run's bond probability.
     """
-    from reactions.partner_search import AGE_BINS_S, pairing_factor
+    from reactions.partner_search import bond_factors, pairing_factor
 
     stochastic = strategy == "stochastic"
     pairs = run_co_searches(runs, plan, stochastic)
     rate = geometry.geometric_contact_rate if stochastic else geometry.geometric_pairing_rate
     rates = [rate(hexagon_area(r.arena_radius)) for r in runs]
-    f = pairing_factor(pairs, rates, AGE_BINS_S[1], bootstrap, seed)
-    return {"constant": FACTOR_OF[strategy], "factor": f.factor, "factor_ci95": list(f.ci95),
-            "meetings": f.meetings, "exposure_pair_s": f.exposure_pair_s,
-            "expected": f.expected, "after_s": AGE_BINS_S[1], "runs": f.runs}
+    after = PARTNER_AFTER_S[strategy]
+    f = pairing_factor(pairs, rates, after, bootstrap, seed)
+    out = _factor_entry(f)
+    out = {"constant": FACTOR_OF[strategy], **out, "after_s": after, "runs": f.runs}
+    out["bonds"] = {name: _factor_entry(b)
+                    for name, b in bond_factors(pairs, rates, plan, after, bootstrap,
+                                                seed).items()}
+    return out
+
+
+def _factor_entry(f) -> dict:
+    return {"factor": f.factor, "factor_ci95": list(f.ci95), "meetings": f.meetings,
+            "exposure_pair_s": f.exposure_pair_s, "expected": f.expected}
 
 
 def run_co_searches(runs, plan: AssemblyPlan, bond_weighted: bool = False) -> list[np.ndarray]:
@@ -336,15 +376,13 @@ def model_to_toml(model: PhaseModel) -> str:
               f"piece_margin = {_fmt(geo.piece_margin)}",
               f"pairing_factor = {_fmt(float(geo.pairing_factor))}",
               f"contact_factor = {_fmt(float(geo.contact_factor))}",
+              *([_inline("bond_contact_factors", dict(geo.bond_contact_factors))]
+                if geo.bond_contact_factors else []),
               "", "[arena_rule]", *(f"{k} = {_fmt(v)}" for k, v in ARENA_RULE.items()),
               "", "[stochastic]"]
     for key, value in model.stochastic.items():
-        if isinstance(value, Mapping):
-            value_text = "{ " + ", ".join(f"{json.dumps(k)} = {_fmt(float(v))}"
-                                          for k, v in value.items()) + " }"
-        else:
-            value_text = _fmt(float(value))
-        lines.append(f"{key} = {value_text}")
+        lines.append(_inline(key, value) if isinstance(value, Mapping)
+                     else f"{key} = {_fmt(float(value))}")
     for check in model.search_check:
         lines += ["", "[[search_check]]"]
         lines += [f"{k} = {_fmt(_plain(check[k]))}" for k in SEARCH_CHECK_KEYS]
@@ -352,6 +390,9 @@ def model_to_toml(model: PhaseModel) -> str:
         lines += ["", "[partner_check]"]
         lines += [f"{k} = {_fmt(_plain(model.partner_check[k]))}"
                   for k in PARTNER_CHECK_KEYS if k in model.partner_check]
+        for name, entry in model.partner_check.get("bonds", {}).items():
+            lines += ["", f"[partner_check.bonds.{json.dumps(name)}]"]
+            lines += [f"{k} = {_fmt(_plain(entry[k]))}" for k in BOND_CHECK_KEYS if k in entry]
     for name in ALL_PHASES:
         ph = model.params.phase(name)
         lines += ["", f"[phases.{name}]"]
@@ -362,6 +403,12 @@ def model_to_toml(model: PhaseModel) -> str:
             lines += [f"n_success = {est.n_success}", f"n_fail = {est.n_fail}"]
             lines += [f"{k}_ci95 = {_fmt([float(x) for x in est.ci95[k]])}" for k in STATS]
     return "\n".join(lines) + "\n"
+
+
+def _inline(key: str, table: Mapping[str, float]) -> str:
+    """``key = { "name" = number, ... }``: a TOML inline table of numbers."""
+    return f"{key} = {{ " + ", ".join(f"{json.dumps(k)} = {_fmt(float(v))}"
+                                       for k, v in table.items()) + " }"
 
 
 def save_model(model: PhaseModel, path: str | Path) -> Path:
@@ -409,6 +456,16 @@ def load_model(path: str | Path) -> PhaseModel:
     margins = {k: _num(g, k, "geometry")
                for k in ("robot_margin", "piece_margin", "pairing_factor", "contact_factor")
                if k in g}
+    per_bond = g.get("bond_contact_factors", {})
+    if not isinstance(per_bond, Mapping):
+        raise ReactionsError(f"model file: geometry.bond_contact_factors = {per_bond!r}; "
+                             "valid: a table of bond name = number")
+    unknown = sorted(set(per_bond) - {b.name for b in plan.bonds})
+    if unknown:
+        raise ReactionsError(f"model file: geometry.bond_contact_factors names {unknown}; "
+                             f"valid: {', '.join(b.name for b in plan.bonds)}")
+    margins["bond_contact_factors"] = tuple(
+        (b, _num(per_bond, b, "geometry.bond_contact_factors")) for b in per_bond)
     try:
         geo = Geometry(_num(g, "radio_range", "geometry"), _num(g, "speed", "geometry"),
                        _num(g, "contact_range", "geometry"), scan, **margins)
@@ -439,22 +496,41 @@ def _partner_table(table) -> dict:
     if not isinstance(table, Mapping):
         raise ReactionsError("model file: [partner_check] must be a table")
     out = dict(table)
-    where = "partner_check"
-    for key in ("factor", "exposure_pair_s", "expected", "after_s"):
+    bonds = out.get("bonds", {})
+    if not isinstance(bonds, Mapping) or not all(isinstance(b, Mapping) for b in bonds.values()):
+        raise ReactionsError("model file: [partner_check.bonds] must hold one table per bond")
+    if "bonds" in out:
+        out["bonds"] = {name: _check_factor_entry(dict(b), f"partner_check.bonds.{name}")
+                        for name, b in bonds.items()}
+    for key in ("used", "bonds_used"):
+        if key in out and not isinstance(out[key], bool):
+            raise ReactionsError(f"model file: partner_check.{key} = {out[key]!r}; "
+                                 "valid: true, false")
+    out = _check_factor_entry(out, "partner_check")
+    if "after_s" in out:
+        out["after_s"] = _num(out, "after_s", "partner_check")
+    if "runs" in out and (isinstance(out["runs"], bool) or not isinstance(out["runs"], int)):
+        raise ReactionsError(f"model file: partner_check.runs = {out['runs']!r}; "
+                             "valid: an integer")
+    if "constant" in out and out["constant"] not in FACTOR_OF.values():
+        raise ReactionsError(f"model file: partner_check.constant = {out['constant']!r}; "
+                             f"valid: {', '.join(FACTOR_OF.values())}")
+    return out
+
+
+def _check_factor_entry(out: dict, where: str) -> dict:
+    """A measured factor's numbers (factor, interval, meetings, exposure), checked."""
+    for key in ("factor", "exposure_pair_s", "expected"):
         if key in out:
             out[key] = _num(out, key, where)
-    for key in ("meetings", "runs"):
-        if key in out and (isinstance(out[key], bool) or not isinstance(out[key], int)):
-            raise ReactionsError(f"model file: {where}.{key} = {out[key]!r}; valid: an integer")
+    if "meetings" in out and (isinstance(out["meetings"], bool)
+                              or not isinstance(out["meetings"], int)):
+        raise ReactionsError(f"model file: {where}.meetings = {out['meetings']!r}; "
+                             "valid: an integer")
     ci = out.get("factor_ci95")
     if ci is not None and not (isinstance(ci, list) and len(ci) == 2 and all(
             isinstance(v, int | float) and not isinstance(v, bool) for v in ci)):
         raise ReactionsError(f"model file: {where}.factor_ci95 = {ci!r}; valid: [low, high]")
-    if "used" in out and not isinstance(out["used"], bool):
-        raise ReactionsError(f"model file: {where}.used = {out['used']!r}; valid: true, false")
-    if "constant" in out and out["constant"] not in FACTOR_OF.values():
-        raise ReactionsError(f"model file: {where}.constant = {out['constant']!r}; valid: "
-                             f"{', '.join(FACTOR_OF.values())}")
     return out
 
 

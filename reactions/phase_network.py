@@ -182,6 +182,10 @@ class Geometry:
         contact_factor: The same for the stochastic strategy's bonding
             contacts: bonds per pair-second of compatible carriers over the
             geometric contact constant times the bond probability.
+        bond_contact_factors: ``(bond name, factor)`` pairs: the contact
+            factor of one plan bond, where it was measured per bond (the
+            loads of different bonds meet at different rates); a bond not
+            named takes :attr:`contact_factor`.
     """
 
     radio_range: float = 0.40
@@ -192,13 +196,18 @@ class Geometry:
     piece_margin: float = PIECE_WALL_MARGIN
     pairing_factor: float = 1.0
     contact_factor: float = 1.0
+    bond_contact_factors: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
-        for name in ("pairing_factor", "contact_factor"):
-            f = getattr(self, name)
+        named = [(f"bond_contact_factors[{b!r}]", f) for b, f in self.bond_contact_factors]
+        for name, f in [(n, getattr(self, n)) for n in ("pairing_factor", "contact_factor")
+                        ] + named:
             if (isinstance(f, bool) or not isinstance(f, int | float) or not math.isfinite(f)
                     or f <= 0):
                 raise NetworkError(f"{name}={f!r}; valid: a finite number > 0")
+        bonds = [b for b, _ in self.bond_contact_factors]
+        if len(set(bonds)) != len(bonds) or not all(isinstance(b, str) for b in bonds):
+            raise NetworkError(f"bond_contact_factors names {bonds!r}; valid: distinct bond names")
 
     def pickup_rate(self, area: float) -> float:
         """Robot-piece encounter constant ``2 R v / A`` (per s per pair)."""
@@ -229,9 +238,11 @@ class Geometry:
         """Robot-robot encounter constant at contact range (well mixed)."""
         return robot_robot_rate(self.contact_range, self.speed, area)
 
-    def contact_rate(self, area: float) -> float:
-        """Contact constant of the stochastic bonding: geometric times :attr:`contact_factor`."""
-        return self.contact_factor * self.geometric_contact_rate(area)
+    def contact_rate(self, area: float, bond: str | None = None) -> float:
+        """Contact constant of the stochastic bonding: geometric times the factor of
+        ``bond`` (:attr:`bond_contact_factors`), else :attr:`contact_factor`."""
+        factor = dict(self.bond_contact_factors).get(bond, self.contact_factor)
+        return factor * self.geometric_contact_rate(area)
 
 
 @dataclass(frozen=True)
@@ -491,7 +502,6 @@ def phase_network(
     if stochastic:
         probs = per_bond(plan, bond_probability, "bond_probability")
         detach = per_bond(plan, detachment_rate, "detachment_rate")
-        k_touch = geo.contact_rate(area)
     else:
         k_pair = geo.pairing_rate(area)
     pair_entries: list[tuple[Bond, list[tuple[list[str], float]]]] = []
@@ -506,7 +516,8 @@ def phase_network(
                                    [carrying(p) if stochastic else begin_search(p)])
             lock = [keep, leave]
         if stochastic:
-            bld.react(left, lock, k_touch * probs[bond.name], bond.name)
+            bld.react(left, lock, geo.contact_rate(area, bond.name) * probs[bond.name],
+                      bond.name)
             if p not in plan.finals or not release_final:
                 kept = keeper_of(plan, bond, keepers)
                 other = b if kept == a else a

@@ -88,8 +88,10 @@ def test_exp_models_small(tmp_path):
     assert (tmp_path / "stochastic" / "model.toml").exists()
     for folder in (tmp_path, tmp_path / "stochastic"):
         hazard = pd.read_csv(folder / "partner_hazard.csv")
-        assert {"age_low_s", "meetings", "exposure_pair_s", "hazard_per_s",
+        assert {"bond", "age_low_s", "meetings", "exposure_pair_s", "hazard_per_s",
                 "geometric_per_s"} <= set(hazard)
+        assert "all" in set(hazard["bond"])
+        assert set(hazard["bond"]) <= {"all", "1+2->5", "3+4->6", "5+6->7", "7+2->8"}
     quantities = {f.get("quantity") for f in json.loads(
         (tmp_path / "findings.json").read_text())["findings"]}
     assert {"pairing_factor", "contact_factor", "locality"} <= quantities

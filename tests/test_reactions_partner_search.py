@@ -77,7 +77,7 @@ def test_co_searching_pairs_and_their_meetings():
     pairs = co_searches(search_episodes(_scene(), TYPES, PLAN, 100.0), PLAN)
     # (0, 1): 12..40, met; (1, 2): 12..40.032, robot 1 left with robot 0; (0, 2): no bond
     got = sorted(map(tuple, np.round(pairs, 3)))
-    assert got == [(28.0, 1.0, 1.0), (28.032, 0.0, 1.0)]
+    assert got == [(28.0, 1.0, 1.0, 0.0), (28.032, 0.0, 1.0, 0.0)]  # bond 0: 1+2->5
 
 
 def test_meeting_hazard_bins_and_pools_the_late_searches():
@@ -110,7 +110,7 @@ def test_stochastic_loads_that_bond_while_searching_met():
     (other,) = [e for e in eps if e.robot == 1]
     assert other.exit_state == "BONDED"
     pairs = co_searches(eps, PLAN, weight=lambda bond: 0.5)
-    np.testing.assert_allclose(pairs, [[26.0, 1.0, 0.5]])
+    np.testing.assert_allclose(pairs, [[26.0, 1.0, 0.5, 0.0]])
     f = pairing_factor([pairs], [0.1], after_s=5.0, bootstrap=20)
     assert f.factor == pytest.approx(1 / (21.0 * 0.5 * 0.1))
 
@@ -127,7 +127,7 @@ def test_a_bond_logged_after_both_robots_left_and_one_let_go_is_a_meeting():
         {"time_s": 50.0, "kind": "lock", "piece": 0, "other_piece": 2, "magnet": "side"},
     ])
     pairs = co_searches(search_episodes(ev, TYPES, PLAN, t_end=60.0), PLAN)
-    np.testing.assert_allclose(pairs, [[48.0, 1.0, 1.0]])
+    np.testing.assert_allclose(pairs, [[48.0, 1.0, 1.0, 0.0]])
 
 
 def test_pairing_factor_is_measured_over_expected_meetings():
@@ -198,7 +198,7 @@ def test_a_load_that_breaks_while_searching_starts_a_new_stay():
     assert [(e.load, e.exit_state, e.start_s, e.end_s) for e in eps] == [
         ("5", "SPLIT", 2.0, 10.0), ("1", "", 10.0, 40.0)]
     pairs = co_searches(search_episodes(ev, TYPES, PLAN, 40.0), PLAN)
-    np.testing.assert_allclose(pairs, [[30.0, 0.0, 1.0]])  # the 1 and the 2, from the break
+    np.testing.assert_allclose(pairs, [[30.0, 0.0, 1.0, 0.0]])  # the 1 and the 2, from the break
 
 
 def test_a_meeting_on_a_bin_edge_is_counted_where_its_exposure_is():
@@ -288,3 +288,135 @@ def test_bad_partner_check_in_a_model_file_is_named(tmp_path):
     old = "\n".join(line for line in text.splitlines() if "_factor" not in line)
     path.write_text(old + "\n")  # a version-2 file without the factors
     assert load_model(path).params.geometry.pairing_factor == 1.0
+
+
+def test_bond_factors_split_the_pairs_by_their_bond():
+    from reactions.partner_search import bond_factors
+
+    # bond 0 (1+2->5): every pair meets after 10 s; bond 1 (3+4->6): 2 of 4 pairs, 40 s each
+    quick = [[10.0, 1.0, 1.0, 0.0]] * 4
+    slow = [[40.0, 1.0, 1.0, 1.0]] * 2 + [[40.0, 0.0, 1.0, 1.0]] * 2
+    runs = [np.array(quick + slow)] * 3
+    got = bond_factors(runs, [0.1] * 3, PLAN, after_s=0.0, bootstrap=20)
+    assert list(got) == [b.name for b in PLAN.bonds]
+    assert got["1+2->5"].factor == pytest.approx(4 / (40.0 * 0.1))
+    assert got["3+4->6"].factor == pytest.approx(2 / (160.0 * 0.1))
+    assert got["1+2->5"].meetings == 12 and got["3+4->6"].meetings == 6
+    assert math.isnan(got["5+6->7"].factor)  # never co-searching
+    pooled = pairing_factor(runs, [0.1] * 3, after_s=0.0, bootstrap=20)
+    assert pooled.factor == pytest.approx(6 / (200.0 * 0.1))
+    with pytest.raises(ReactionsError, match="bond column"):
+        bond_factors([np.array([[10.0, 1.0, 1.0]])], [0.1], PLAN)
+
+
+def test_each_bond_gets_its_own_contact_factor():
+    area = hexagon_area(0.9)
+    counts = PLAN.puzzles_worth(1)
+
+    def rates(geo):
+        net = phase_network(PLAN, PhaseParameters({}, geo), 4, counts, area,
+                            strategy="stochastic").network
+        return {r.name: r.rate for r in net.reactions}
+
+    base = rates(Geometry())
+    mixed = rates(Geometry(contact_factor=0.5, bond_contact_factors=(("1+2->5", 0.1),
+                                                                      ("7+2->8", 2.0))))
+    names = [b.name for b in PLAN.bonds]
+    want = {"1+2->5": 0.1, "3+4->6": 0.5, "5+6->7": 0.5, "7+2->8": 2.0}
+    for name in names:
+        assert mixed[name] == pytest.approx(want[name] * base[name]), name
+    for name in set(base) - set(names):
+        assert mixed[name] == base[name], name
+    geo = Geometry(bond_contact_factors=(("3+4->6", 0.25),))
+    touch = geo.geometric_contact_rate(area)
+    assert geo.contact_rate(area, "3+4->6") == pytest.approx(0.25 * touch)
+    assert geo.contact_rate(area) == geo.geometric_contact_rate(area)
+    with pytest.raises(NetworkError, match="bond_contact_factors"):
+        Geometry(bond_contact_factors=(("1+2->5", 0.0),))
+    with pytest.raises(NetworkError, match="distinct"):
+        Geometry(bond_contact_factors=(("1+2->5", 1.0), ("1+2->5", 2.0)))
+
+
+def test_model_file_keeps_the_bond_factors_and_their_record(tmp_path):
+    from reactions.phase_model import nominal_model
+
+    model = nominal_model(strategy="stochastic")
+    geo = Geometry(contact_factor=0.3, bond_contact_factors=(("1+2->5", 0.05), ("3+4->6", 0.2),
+                                                             ("5+6->7", 0.6), ("7+2->8", 1.1)))
+    bonds = {b.name: {"factor": f, "factor_ci95": [f / 2, 2 * f], "meetings": 12,
+                      "exposure_pair_s": 1000.0, "expected": 12 / f}
+             for b, (_, f) in zip(PLAN.bonds, geo.bond_contact_factors, strict=True)}
+    model = type(model)(model.plan, model.strategy, PhaseParameters(model.params.phases, geo),
+                        partner_check={"constant": "contact_factor", "factor": 0.3,
+                                       "meetings": 48, "used": True, "bonds_used": True,
+                                       "bonds": bonds})
+    path = save_model(model, tmp_path / "m.toml")
+    again = load_model(path)
+    assert again.params.geometry.bond_contact_factors == geo.bond_contact_factors
+    assert again.partner_check["bonds"]["1+2->5"]["factor_ci95"] == [0.025, 0.1]
+    assert model_to_toml(again) == model_to_toml(model)
+    text = path.read_text()
+    for bad, what in (('"9+9->18" = 1.0', "bond_contact_factors names"),
+                      ('"1+2->5" = "x"', r"bond_contact_factors\.1\+2->5")):
+        path.write_text(text.replace('"1+2->5" = 0.05', bad))
+        with pytest.raises(ReactionsError, match=what):
+            load_model(path)
+    path.write_text(text.replace("[partner_check.bonds.\"3+4->6\"]\nfactor = 0.2",
+                                 "[partner_check.bonds.\"3+4->6\"]\nfactor = false"))
+    with pytest.raises(ReactionsError, match=r"partner_check\.bonds\.3\+4->6\.factor"):
+        load_model(path)
+
+
+def test_bond_factors_are_used_only_when_every_bond_has_enough_meetings():
+    from reactions.phase_model import MIN_BOND_MEETINGS, bond_factors_to_use
+
+    ok = {"a": {"factor": 0.5, "meetings": MIN_BOND_MEETINGS},
+          "b": {"factor": 2.0, "meetings": 40}}
+    assert bond_factors_to_use(ok) == (("a", 0.5), ("b", 2.0))
+    few = {"factor": 1.0, "meetings": MIN_BOND_MEETINGS - 1}
+    assert bond_factors_to_use({**ok, "c": few}) == ()
+    assert bond_factors_to_use({**ok, "c": {"factor": math.nan, "meetings": 50}}) == ()
+    assert bond_factors_to_use({}) == ()
+
+
+def _stochastic_run(tmp_path, meetings: int):
+    """A stochastic run folder: ``meetings`` times a 1 and a 2 bond after 10 s together."""
+    import json
+
+    rows, t = [], 0.0
+    for k in range(meetings):
+        a, b, qa, qb = 2 * k, 2 * k + 1, k, meetings + k  # pieces: the 1s, then the 2s
+        rows += [_bar(t, a, qa), _bar(t, b, qb),
+                 _state(t + 1, a, "ROTATE_PIECE", "SEARCH_FOR_ROBOT"),
+                 _state(t + 1, b, "ROTATE_PIECE", "SEARCH_FOR_ROBOT"),
+                 _state(t + 11, b, "SEARCH_FOR_ROBOT", "SEPARATE_ROBOTS"),
+                 {"time_s": t + 11, "kind": "lock", "piece": qa, "other_piece": qb,
+                  "magnet": "side"},
+                 _bar(t + 11, b, qb, "unlock"),
+                 _state(t + 13, b, "SEPARATE_ROBOTS", "SEARCH_FOR_PIECE")]
+        t += 20.0
+    tmp_path.mkdir()
+    ev = _events(rows)
+    ev["kind"] = ev["kind"].astype(str)
+    ev.to_csv(tmp_path / "events.csv", index=False)
+    summary = {"robots": 2 * meetings, "pieces": {"1": meetings, "2": meetings},
+               "arena_radius": 0.9, "strategy": "stochastic", "sim_time_s": t,
+               "scenario": {"bond_prob": 0.5}}
+    (tmp_path / "summary.json").write_text(json.dumps(summary))
+    return tmp_path
+
+
+def test_calibrate_stochastic_uses_the_pooled_factor_when_a_bond_has_too_few_meetings(tmp_path):
+    from reactions.phase_model import MIN_PARTNER_MEETINGS, calibrate
+
+    model = calibrate([_stochastic_run(tmp_path / "run", MIN_PARTNER_MEETINGS)], bootstrap=20)
+    pc = model.partner_check
+    assert model.strategy == "stochastic" and pc["after_s"] == 0.0
+    assert pc["meetings"] == MIN_PARTNER_MEETINGS and pc["used"] is True
+    assert pc["bonds"]["1+2->5"]["meetings"] == MIN_PARTNER_MEETINGS
+    assert pc["bonds"]["3+4->6"]["meetings"] == 0 and pc["bonds_used"] is False
+    geo = Geometry()
+    # one bond per 10 pair-s, at the contact constant times p = 0.5
+    expected = 1 / (10.0 * 0.5 * geo.geometric_contact_rate(hexagon_area(0.9)))
+    assert model.params.geometry.contact_factor == pytest.approx(expected)
+    assert model.params.geometry.bond_contact_factors == ()
