@@ -193,10 +193,12 @@ def search_episodes(events: pd.DataFrame, piece_types: Sequence[str], plan: Asse
 
 def co_searches(episodes: Iterable[SearchEpisode], plan: AssemblyPlan,
                 weight: Callable[[str], float] | None = None) -> np.ndarray:
-    """``(duration_s, met, weight, bond)`` of every co-searching pair of one run (shape (n, 4)).
+    """``(duration_s, met, weight, bond, age_a, age_b)`` of every co-searching pair of one
+    run (shape (n, 6)).
 
     ``met`` is 1 for the pair that met and 0 otherwise; ``bond`` is the index
-    in ``plan.bonds`` of the bond that joins the two loads. A :data:`BONDED`
+    in ``plan.bonds`` of the bond that joins the two loads; ``age_a`` and
+    ``age_b`` are how long each robot's stay had lasted when the pair began. A :data:`BONDED`
     stay names its partner. Two stays that ended in ALIGN_WITH_ROBOT within
     :data:`MEET_WINDOW_S` met each other unless either has several such
     candidates (the log does not say who paired with whom): then each of
@@ -219,22 +221,22 @@ def co_searches(episodes: Iterable[SearchEpisode], plan: AssemblyPlan,
             if end <= start:
                 continue
             pairs.append((x, y, end - start, weight(bond.name) if weight else 1.0,
-                          bond_index[bond.name]))
+                          bond_index[bond.name], start - x.start_s, start - y.start_s))
     aligned: dict[SearchEpisode, int] = {}
-    for x, y, _, _, _ in pairs:
+    for x, y, *_ in pairs:
         if _aligned_together(x, y):
             aligned[x] = aligned.get(x, 0) + 1
             aligned[y] = aligned.get(y, 0) + 1
     rows = []
-    for x, y, d, w, j in pairs:
+    for x, y, d, w, j, age_x, age_y in pairs:
         if x.exit_state == BONDED and y.exit_state == BONDED:
             met = float(x.partner == y.robot and y.partner == x.robot)
         elif _aligned_together(x, y):
             met = 1.0 / max(aligned[x], aligned[y])
         else:
             met = 0.0
-        rows.append((d, met, w, j))
-    return np.asarray(rows, float).reshape(-1, 4)
+        rows.append((d, met, w, j, age_x, age_y))
+    return np.asarray(rows, float).reshape(-1, 6)
 
 
 def _aligned_together(x: SearchEpisode, y: SearchEpisode) -> bool:
@@ -243,10 +245,10 @@ def _aligned_together(x: SearchEpisode, y: SearchEpisode) -> bool:
 
 
 def _weighted(pairs: np.ndarray) -> np.ndarray:
-    """``(n, 3)`` or ``(n, 4)`` pairs; a ``(n, 2)`` array gets weight 1."""
+    """``(n, 3)`` or more columns; a ``(n, 2)`` array gets weight 1."""
     pairs = np.asarray(pairs, float)
     if pairs.size == 0:
-        return np.zeros((0, 4))
+        return np.zeros((0, 6))
     if pairs.shape[1] == 2:
         return np.column_stack([pairs, np.ones(len(pairs))])
     return pairs
@@ -406,3 +408,169 @@ def bond_factors(runs: Sequence[np.ndarray], geometric_rates: Sequence[float],
             mine.append(pairs[pairs[:, 3] == j])
         out[bond.name] = pairing_factor(mine, geometric_rates, after_s, bootstrap, seed)
     return out
+
+
+SLICE_S = 1.0
+"""Co-search time is cut into slices this long (s) for :func:`carrier_classes`: each
+slice's class probabilities are taken at its middle."""
+SETTLE_RATE_BOUNDS = (1e-4, 1.0)
+"""Search range of the settling rate (1/s): a mean fresh time of 1 s to about 3 h."""
+SETTLED_FACTOR_BOUNDS = (1e-3, 1.0)
+"""Search range of the settled pairs' factor."""
+
+
+@dataclass(frozen=True)
+class CarrierClasses:
+    """Fresh and settled carriers, fitted to the co-searching pairs by maximum likelihood.
+
+    A robot's stay in SEARCH_FOR_ROBOT begins fresh and becomes settled at
+    ``settle_rate`` (each robot on its own). A pair with a fresh robot meets
+    at ``bond_factors[bond]`` times the geometric constant (times each
+    pair's weight); two settled robots at ``settled_factor`` times that. So
+    a robot's chance of being fresh at stay age ``a`` is ``exp(-settle_rate
+    a)``, and a pair's hazard at the robots' ages ``a, b`` is ``bond_factor
+    g w (1 - (1 - settled_factor)(1 - e^{-k a})(1 - e^{-k b}))``.
+
+    Attributes:
+        settle_rate: The settling rate (1/s).
+        settled_factor: Settled pairs' constant over fresh ones'.
+        bond_factors: Per bond, the fresh pairs' constant over the geometric one.
+        ci95: 95% run-bootstrap interval of each of ``settle_rate``,
+            ``settled_factor`` and ``bond:<name>``.
+        meetings: Meetings per bond.
+        log_likelihood: At the fit.
+        log_likelihood_one_class: With ``settled_factor = 1`` (the bond
+            factors alone): the likelihood-ratio test of the classes.
+        runs: Runs fitted.
+    """
+
+    settle_rate: float
+    settled_factor: float
+    bond_factors: dict[str, float]
+    ci95: dict[str, tuple[float, float]]
+    meetings: dict[str, float]
+    log_likelihood: float
+    log_likelihood_one_class: float
+    runs: int
+
+
+def _slices(pairs: np.ndarray, rate: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exposure slices ``(bond, weighted exposure, age a, age b)`` and meetings
+    ``(bond, met, age a, age b)`` of one run's co-searching pairs."""
+    pairs = _weighted(pairs)
+    if pairs.shape[1] < 6:
+        raise ReactionsError("co-searching pairs lack their bond and age columns")
+    d = pairs[:, 0]
+    n = np.maximum(np.ceil(d / SLICE_S).astype(np.int64), 1)
+    owner = np.repeat(np.arange(len(pairs)), n)
+    k = np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)
+    lo = k * SLICE_S
+    hi = np.minimum(lo + SLICE_S, d[owner])
+    mid = 0.5 * (lo + hi)
+    p = pairs[owner]
+    exposure = np.column_stack([p[:, 3], (hi - lo) * p[:, 2] * rate, p[:, 4] + mid,
+                                p[:, 5] + mid])
+    met = pairs[pairs[:, 1] > 0]
+    meetings = np.column_stack([met[:, 3], met[:, 1], met[:, 4] + met[:, 0],
+                                met[:, 5] + met[:, 0]])
+    return exposure, meetings
+
+
+CLASS_STARTS = ((0.003, 0.1), (0.03, 0.1), (0.3, 0.1))
+"""Starting points ``(settle_rate, settled_factor)`` of the fit on all runs (the
+likelihood surface can have shallow ridges); resamples start from its optimum."""
+
+
+def _class_fit(exposure: np.ndarray, meetings: np.ndarray, n_bonds: int,
+               one_class: bool = False, starts=CLASS_STARTS
+               ) -> tuple[float, float, np.ndarray, float]:
+    """``(settle_rate, settled_factor, bond factors, log-likelihood)`` at the maximum."""
+    from scipy.optimize import minimize
+
+    bond_e = exposure[:, 0].astype(np.int64)
+    bond_m = meetings[:, 0].astype(np.int64)
+    m_j = np.bincount(bond_m, weights=meetings[:, 1], minlength=n_bonds)
+
+    def share(k: float, phi: float, ages: np.ndarray) -> np.ndarray:
+        return 1.0 - (1.0 - phi) * (-np.expm1(-k * ages[:, 0])) * (-np.expm1(-k * ages[:, 1]))
+
+    def profile(k: float, phi: float) -> tuple[float, np.ndarray]:
+        e_j = np.bincount(bond_e, weights=exposure[:, 1] * share(k, phi, exposure[:, 2:]),
+                          minlength=n_bonds)
+        beta = np.divide(m_j, e_j, out=np.zeros(n_bonds), where=e_j > 0)
+        with np.errstate(divide="ignore"):
+            ll = float((meetings[:, 1] * np.log(share(k, phi, meetings[:, 2:]))).sum()
+                       + (m_j * np.log(np.where(beta > 0, beta, 1.0))).sum() - m_j.sum())
+        return ll, beta
+
+    if one_class:
+        ll, beta = profile(1.0, 1.0)
+        return math.nan, 1.0, beta, ll
+    lo = np.log([SETTLE_RATE_BOUNDS[0], SETTLED_FACTOR_BOUNDS[0]])
+    hi = np.log([SETTLE_RATE_BOUNDS[1], SETTLED_FACTOR_BOUNDS[1]])
+
+    def cost(x: np.ndarray) -> float:
+        return -profile(math.exp(x[0]), math.exp(x[1]))[0]
+
+    best = None
+    for x0 in starts:
+        res = minimize(cost, np.log(x0), method="L-BFGS-B",
+                       bounds=list(zip(lo, hi, strict=True)))
+        if best is None or res.fun < best.fun:
+            best = res
+    k, phi = (float(v) for v in np.exp(best.x))
+    ll, beta = profile(k, phi)
+    return k, phi, beta, ll
+
+
+def carrier_classes(runs: Sequence[np.ndarray], geometric_rates: Sequence[float],
+                    plan: AssemblyPlan, bootstrap: int = 200, seed: int = 0) -> CarrierClasses:
+    """Fit fresh and settled carriers (:class:`CarrierClasses`) to co-searching pairs.
+
+    For given ``settle_rate`` and ``settled_factor`` each bond's factor has a
+    closed form (its meetings over its class-weighted expected meetings); the
+    two are found by maximising the profile likelihood (Poisson meetings in
+    :data:`SLICE_S` slices of co-search time, both in log space within
+    :data:`SETTLE_RATE_BOUNDS` and :data:`SETTLED_FACTOR_BOUNDS`). Intervals:
+    percentile bootstrap, refitting on resampled runs.
+
+    Args:
+        runs: One :func:`co_searches` array per run (with bond and age columns).
+        geometric_rates: The geometric constant (per s per pair) of each run's arena.
+        plan: The plan whose bonds index the bond column.
+        bootstrap: Resamples of the runs.
+        seed: Seed of the resampling.
+    """
+    if len(runs) != len(geometric_rates):
+        raise ReactionsError("give one geometric rate per run")
+    if not runs:
+        raise ReactionsError("no runs to fit the carrier classes on")
+    if isinstance(bootstrap, bool) or not isinstance(bootstrap, int) or bootstrap < 1:
+        raise ReactionsError(f"bootstrap must be an integer >= 1, got {bootstrap!r}")
+    n_bonds = len(plan.bonds)
+    per_run = [_slices(p, float(g)) for p, g in zip(runs, geometric_rates, strict=True)]
+
+    def fit(idx, one_class: bool = False, starts=CLASS_STARTS):
+        exposure = np.concatenate([per_run[i][0] for i in idx])
+        meetings = np.concatenate([per_run[i][1] for i in idx])
+        return _class_fit(exposure, meetings, n_bonds, one_class, starts)
+
+    everything = range(len(runs))
+    k, phi, beta, ll = fit(everything)
+    ll_one = fit(everything, one_class=True)[3]
+    rng = np.random.default_rng(seed)
+    draws = [fit(rng.integers(0, len(runs), len(runs)), starts=((k, phi),))[:3]
+             for _ in range(bootstrap)]
+    ks = np.array([d[0] for d in draws], float)
+    phis = np.array([d[1] for d in draws], float)
+    betas = np.array([d[2] for d in draws], float)
+    names = [b.name for b in plan.bonds]
+    ci = {"settle_rate": tuple(np.quantile(ks, [0.025, 0.975]).tolist()),
+          "settled_factor": tuple(np.quantile(phis, [0.025, 0.975]).tolist())}
+    for j, name in enumerate(names):
+        ci[f"bond:{name}"] = tuple(np.quantile(betas[:, j], [0.025, 0.975]).tolist())
+    met = np.zeros(n_bonds)
+    for _, m in per_run:
+        met += np.bincount(m[:, 0].astype(np.int64), weights=m[:, 1], minlength=n_bonds)
+    return CarrierClasses(k, phi, dict(zip(names, beta.tolist(), strict=True)), ci,
+                          dict(zip(names, met.tolist(), strict=True)), ll, ll_one, len(runs))

@@ -166,8 +166,17 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
         geo = dataclasses.replace(geo, **{FACTOR_OF[strategies[0]]: float(factor)})
     if use and strategies[0] in BOND_FACTORS:
         per_bond_used = bond_factors_to_use(partner.get("bonds", {}))
-        partner["bonds_used"] = bool(per_bond_used)
-        if per_bond_used:
+        classes = partner.get("classes", {})
+        classes_used = bool(per_bond_used) and classes_to_use(classes)
+        partner["bonds_used"] = bool(per_bond_used) and not classes_used
+        if classes:
+            classes["used"] = classes_used
+        if classes_used:
+            geo = dataclasses.replace(
+                geo, bond_contact_factors=tuple(classes["bond_factors"].items()),
+                settle_rate=float(classes["settle_rate"]),
+                settled_factor=float(classes["settled_factor"]))
+        elif per_bond_used:
             geo = dataclasses.replace(geo, bond_contact_factors=per_bond_used)
     params = PhaseParameters({n: e.phase() for n, e in estimates.items()}, geo)
     pops = sorted({(r.robots, sum(r.pieces.values()), round(r.arena_radius, 6)) for r in runs})
@@ -181,6 +190,9 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
 PARTNER_CHECK_KEYS = ("constant", "factor", "factor_ci95", "meetings", "exposure_pair_s",
                       "expected", "after_s", "runs", "used", "bonds_used")
 BOND_CHECK_KEYS = ("factor", "factor_ci95", "meetings", "exposure_pair_s", "expected")
+CLASS_CHECK_KEYS = ("settle_rate", "settle_rate_ci95", "settled_factor", "settled_factor_ci95",
+                    "bond_factors", "bond_factors_ci95", "log_likelihood",
+                    "log_likelihood_one_class", "bootstrap", "used")
 FACTOR_OF = {"planned": "pairing_factor", "stochastic": "contact_factor"}
 MEASURED_FACTOR = ("planned", "stochastic")
 """Strategies whose calibrated model uses the measured factor."""
@@ -199,6 +211,21 @@ PARTNER_AFTER_S = {"planned": 5.0, "stochastic": 0.0}
 """Co-search age (s) from which the partner search is measured. Planned: after
 the network's scan and retry of the first seconds (a partner already in radio
 range pairs at once). Stochastic: from the start, as its network has no scan."""
+
+
+CLASS_BOOTSTRAP = 200
+"""At most this many resamples for the carrier classes' intervals (each refits them)."""
+MIN_CLASS_LOG_LIKELIHOOD_GAIN = 3.0
+"""The carrier classes are used when they raise the log-likelihood of the meetings by at
+least this much over the bond factors alone (two more parameters: the likelihood-ratio
+test's 95% point is 3.0)."""
+
+
+def classes_to_use(classes: Mapping) -> bool:
+    """Whether the fitted carrier classes (``[partner_check.classes]``) are used."""
+    gain = classes.get("log_likelihood", math.nan) - classes.get("log_likelihood_one_class",
+                                                                 math.nan)
+    return bool(classes) and math.isfinite(gain) and gain >= MIN_CLASS_LOG_LIKELIHOOD_GAIN
 
 
 def bond_factors_to_use(bonds: Mapping[str, Mapping]) -> tuple[tuple[str, float], ...]:
@@ -230,7 +257,7 @@ def partner_check(runs, plan: AssemblyPlan, geometry: Geometry, strategy: str = 
     Stochastic runs: a meeting is a bond of the two loads, the constant the
     contact-range one times the run's bond probability.
     """
-    from reactions.partner_search import bond_factors, pairing_factor
+    from reactions.partner_search import bond_factors, carrier_classes, pairing_factor
 
     stochastic = strategy == "stochastic"
     pairs = run_co_searches(runs, plan, stochastic)
@@ -243,6 +270,17 @@ def partner_check(runs, plan: AssemblyPlan, geometry: Geometry, strategy: str = 
     out["bonds"] = {name: _factor_entry(b)
                     for name, b in bond_factors(pairs, rates, plan, after, bootstrap,
                                                 seed).items()}
+    if stochastic and f.meetings:
+        c = carrier_classes(pairs, rates, plan, min(bootstrap, CLASS_BOOTSTRAP), seed)
+        out["classes"] = {
+            "settle_rate": c.settle_rate, "settle_rate_ci95": list(c.ci95["settle_rate"]),
+            "settled_factor": c.settled_factor,
+            "settled_factor_ci95": list(c.ci95["settled_factor"]),
+            "bond_factors": dict(c.bond_factors),
+            "bond_factors_ci95": {b: list(c.ci95[f"bond:{b}"]) for b in c.bond_factors},
+            "log_likelihood": c.log_likelihood,
+            "log_likelihood_one_class": c.log_likelihood_one_class,
+            "bootstrap": min(bootstrap, CLASS_BOOTSTRAP)}
     return out
 
 
@@ -378,6 +416,8 @@ def model_to_toml(model: PhaseModel) -> str:
               f"contact_factor = {_fmt(float(geo.contact_factor))}",
               *([_inline("bond_contact_factors", dict(geo.bond_contact_factors))]
                 if geo.bond_contact_factors else []),
+              f"settle_rate = {_fmt(float(geo.settle_rate))}",
+              f"settled_factor = {_fmt(float(geo.settled_factor))}",
               "", "[arena_rule]", *(f"{k} = {_fmt(v)}" for k, v in ARENA_RULE.items()),
               "", "[stochastic]"]
     for key, value in model.stochastic.items():
@@ -393,6 +433,12 @@ def model_to_toml(model: PhaseModel) -> str:
         for name, entry in model.partner_check.get("bonds", {}).items():
             lines += ["", f"[partner_check.bonds.{json.dumps(name)}]"]
             lines += [f"{k} = {_fmt(_plain(entry[k]))}" for k in BOND_CHECK_KEYS if k in entry]
+        classes = model.partner_check.get("classes")
+        if classes:
+            lines += ["", "[partner_check.classes]"]
+            lines += [_inline(k, classes[k]) if isinstance(classes[k], Mapping)
+                      else f"{k} = {_fmt(_plain(classes[k]))}"
+                      for k in CLASS_CHECK_KEYS if k in classes]
     for name in ALL_PHASES:
         ph = model.params.phase(name)
         lines += ["", f"[phases.{name}]"]
@@ -405,9 +451,9 @@ def model_to_toml(model: PhaseModel) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _inline(key: str, table: Mapping[str, float]) -> str:
-    """``key = { "name" = number, ... }``: a TOML inline table of numbers."""
-    return f"{key} = {{ " + ", ".join(f"{json.dumps(k)} = {_fmt(float(v))}"
+def _inline(key: str, table: Mapping) -> str:
+    """``key = { "name" = value, ... }``: a TOML inline table of numbers (or intervals)."""
+    return f"{key} = {{ " + ", ".join(f"{json.dumps(k)} = {_fmt(_plain(v))}"
                                        for k, v in table.items()) + " }"
 
 
@@ -454,7 +500,8 @@ def load_model(path: str | Path) -> PhaseModel:
     if not isinstance(scan, bool):
         raise ReactionsError(f"model file: geometry.search_scan = {scan!r}; valid: true, false")
     margins = {k: _num(g, k, "geometry")
-               for k in ("robot_margin", "piece_margin", "pairing_factor", "contact_factor")
+               for k in ("robot_margin", "piece_margin", "pairing_factor", "contact_factor",
+                         "settle_rate", "settled_factor")
                if k in g}
     per_bond = g.get("bond_contact_factors", {})
     if not isinstance(per_bond, Mapping):
@@ -502,6 +549,8 @@ def _partner_table(table) -> dict:
     if "bonds" in out:
         out["bonds"] = {name: _check_factor_entry(dict(b), f"partner_check.bonds.{name}")
                         for name, b in bonds.items()}
+    if "classes" in out:
+        out["classes"] = _class_table(out["classes"])
     for key in ("used", "bonds_used"):
         if key in out and not isinstance(out[key], bool):
             raise ReactionsError(f"model file: partner_check.{key} = {out[key]!r}; "
@@ -515,6 +564,33 @@ def _partner_table(table) -> dict:
     if "constant" in out and out["constant"] not in FACTOR_OF.values():
         raise ReactionsError(f"model file: partner_check.constant = {out['constant']!r}; "
                              f"valid: {', '.join(FACTOR_OF.values())}")
+    return out
+
+
+def _class_table(table) -> dict:
+    """``[partner_check.classes]`` of a model file, checked (:data:`CLASS_CHECK_KEYS`)."""
+    where = "partner_check.classes"
+    if not isinstance(table, Mapping):
+        raise ReactionsError(f"model file: [{where}] must be a table")
+    out = dict(table)
+    for key in ("settle_rate", "settled_factor", "log_likelihood", "log_likelihood_one_class"):
+        if key in out:
+            out[key] = _num(out, key, where)
+    for key in ("bond_factors", "bond_factors_ci95"):
+        if not isinstance(out.get(key, {}), Mapping):
+            raise ReactionsError(f"model file: {where}.{key} must be a table of bond names")
+    if "bond_factors" in out:
+        out["bond_factors"] = {b: _num(out["bond_factors"], b, f"{where}.bond_factors")
+                               for b in out["bond_factors"]}
+    intervals = [(k, out[k]) for k in ("settle_rate_ci95", "settled_factor_ci95") if k in out]
+    intervals += [(f"bond_factors_ci95.{b}", v)
+                  for b, v in out.get("bond_factors_ci95", {}).items()]
+    for key, ci in intervals:
+        if not (isinstance(ci, list) and len(ci) == 2 and all(
+                isinstance(v, int | float) and not isinstance(v, bool) for v in ci)):
+            raise ReactionsError(f"model file: {where}.{key} = {ci!r}; valid: [low, high]")
+    if "used" in out and not isinstance(out["used"], bool):
+        raise ReactionsError(f"model file: {where}.used = {out['used']!r}; valid: true, false")
     return out
 
 

@@ -81,6 +81,7 @@ ROBOT_WALL_MARGIN = 0.074
 PIECE_WALL_MARGIN = 0.045
 """Closest approach (m) of a piece's centre to a wall: half its diagonal 0.035 plus the gap."""
 CARRY_PREFIX = "carrying_"
+SETTLED_PREFIX = "settled_"
 MAX_STAGES = 8
 """Most Erlang stages of a successful phase (cv down to about 0.35 is resolved)."""
 MAX_FAIL_STAGES = 3
@@ -186,6 +187,11 @@ class Geometry:
             factor of one plan bond, where it was measured per bond (the
             loads of different bonds meet at different rates); a bond not
             named takes :attr:`contact_factor`.
+        settle_rate: Stochastic strategy: rate (1/s) at which a carrier that
+            began its search (``carrying_<s>``, fresh) becomes settled
+            (``settled_<s>``); 0: one class of carriers.
+        settled_factor: The contact constant of two settled carriers over
+            that of a pair with a fresh one (1: no difference).
     """
 
     radio_range: float = 0.40
@@ -197,11 +203,17 @@ class Geometry:
     pairing_factor: float = 1.0
     contact_factor: float = 1.0
     bond_contact_factors: tuple[tuple[str, float], ...] = ()
+    settle_rate: float = 0.0
+    settled_factor: float = 1.0
 
     def __post_init__(self) -> None:
         named = [(f"bond_contact_factors[{b!r}]", f) for b, f in self.bond_contact_factors]
-        for name, f in [(n, getattr(self, n)) for n in ("pairing_factor", "contact_factor")
-                        ] + named:
+        rate = self.settle_rate
+        if (isinstance(rate, bool) or not isinstance(rate, int | float) or not math.isfinite(rate)
+                or rate < 0):
+            raise NetworkError(f"settle_rate={rate!r}; valid: a finite number >= 0 (1/s)")
+        for name, f in [(n, getattr(self, n)) for n in ("pairing_factor", "contact_factor",
+                                                        "settled_factor")] + named:
             if (isinstance(f, bool) or not isinstance(f, int | float) or not math.isfinite(f)
                     or f <= 0):
                 raise NetworkError(f"{name}={f!r}; valid: a finite number > 0")
@@ -275,6 +287,12 @@ def keeper_of(plan: AssemblyPlan, bond: Bond, keepers: Mapping[str, str] | None 
 def carrying(species: str) -> str:
     """Robot species carrying ``species``."""
     return f"{CARRY_PREFIX}{species}"
+
+
+def settled(species: str) -> str:
+    """Robot species carrying ``species`` that has searched long enough to be settled
+    (:attr:`Geometry.settle_rate`)."""
+    return f"{SETTLED_PREFIX}{species}"
 
 
 def scanning(species: str) -> str:
@@ -474,8 +492,12 @@ def phase_network(
     scan = _scan_chain(bld, SCAN, {}, "SEARCH_FOR_PIECE", IDLE) if geo.search_scan else []
     start = scan[0] if scan else IDLE
     nonfinal = [s for s in plan.species if s not in plan.finals]
+    classes = stochastic and geo.settle_rate > 0
     for s in nonfinal:
         bld.add(carrying(s), {s: 1}, "SEARCH_FOR_ROBOT")
+        if classes:  # fresh carriers settle; bonds and breaks begin a fresh search
+            bld.add(settled(s), {s: 1}, "SEARCH_FOR_ROBOT")
+            bld.react([carrying(s)], [settled(s)], geo.settle_rate, f"settle_{s}")
     k_pick = geo.pickup_rate(area)
     if scan:  # each free piece is in range with probability q (no catch: about (1 - q)^F)
         k_scan = scan_constant(geo.scan_probability(area))
@@ -516,14 +538,20 @@ def phase_network(
                                    [carrying(p) if stochastic else begin_search(p)])
             lock = [keep, leave]
         if stochastic:
-            bld.react(left, lock, geo.contact_rate(area, bond.name) * probs[bond.name],
-                      bond.name)
+            k_bond = geo.contact_rate(area, bond.name) * probs[bond.name]
+            bld.react(left, lock, k_bond, bond.name)
+            if classes:
+                bld.react([settled(a), carrying(b)], lock, k_bond, bond.name)
+                if a != b:
+                    bld.react([carrying(a), settled(b)], lock, k_bond, bond.name)
+                bld.react([settled(a), settled(b)], lock, k_bond * geo.settled_factor, bond.name)
             if p not in plan.finals or not release_final:
                 kept = keeper_of(plan, bond, keepers)
                 other = b if kept == a else a
                 if p not in plan.finals:
-                    bld.react([carrying(p)], [carrying(kept), other], detach[bond.name],
-                              f"{bond.name}_break_carried")
+                    for holder in [carrying(p), settled(p)] if classes else [carrying(p)]:
+                        bld.react([holder], [carrying(kept), other], detach[bond.name],
+                                  f"{bond.name}_break_carried")
                 bld.react([p], [a, b], detach[bond.name], f"{bond.name}_break_free")
             continue
         pair_load = {a: 1, b: 1} if a != b else {a: 2}

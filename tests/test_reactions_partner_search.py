@@ -75,9 +75,10 @@ def test_a_side_magnet_names_the_assembly():
 
 def test_co_searching_pairs_and_their_meetings():
     pairs = co_searches(search_episodes(_scene(), TYPES, PLAN, 100.0), PLAN)
-    # (0, 1): 12..40, met; (1, 2): 12..40.032, robot 1 left with robot 0; (0, 2): no bond
+    # (0, 1): 12..40, met; (1, 2): 12..40.032, robot 1 left with robot 0; (0, 2): no bond.
+    # Columns: duration, met, weight, bond 0 (1+2->5), each stay's age when the pair began
     got = sorted(map(tuple, np.round(pairs, 3)))
-    assert got == [(28.0, 1.0, 1.0, 0.0), (28.032, 0.0, 1.0, 0.0)]  # bond 0: 1+2->5
+    assert got == [(28.0, 1.0, 1.0, 0.0, 2.0, 0.0), (28.032, 0.0, 1.0, 0.0, 0.0, 1.0)]
 
 
 def test_meeting_hazard_bins_and_pools_the_late_searches():
@@ -110,7 +111,7 @@ def test_stochastic_loads_that_bond_while_searching_met():
     (other,) = [e for e in eps if e.robot == 1]
     assert other.exit_state == "BONDED"
     pairs = co_searches(eps, PLAN, weight=lambda bond: 0.5)
-    np.testing.assert_allclose(pairs, [[26.0, 1.0, 0.5, 0.0]])
+    np.testing.assert_allclose(pairs, [[26.0, 1.0, 0.5, 0.0, 0.0, 2.0]])
     f = pairing_factor([pairs], [0.1], after_s=5.0, bootstrap=20)
     assert f.factor == pytest.approx(1 / (21.0 * 0.5 * 0.1))
 
@@ -127,7 +128,7 @@ def test_a_bond_logged_after_both_robots_left_and_one_let_go_is_a_meeting():
         {"time_s": 50.0, "kind": "lock", "piece": 0, "other_piece": 2, "magnet": "side"},
     ])
     pairs = co_searches(search_episodes(ev, TYPES, PLAN, t_end=60.0), PLAN)
-    np.testing.assert_allclose(pairs, [[48.0, 1.0, 1.0, 0.0]])
+    np.testing.assert_allclose(pairs, [[48.0, 1.0, 1.0, 0.0, 0.0, 0.0]])
 
 
 def test_pairing_factor_is_measured_over_expected_meetings():
@@ -198,7 +199,8 @@ def test_a_load_that_breaks_while_searching_starts_a_new_stay():
     assert [(e.load, e.exit_state, e.start_s, e.end_s) for e in eps] == [
         ("5", "SPLIT", 2.0, 10.0), ("1", "", 10.0, 40.0)]
     pairs = co_searches(search_episodes(ev, TYPES, PLAN, 40.0), PLAN)
-    np.testing.assert_allclose(pairs, [[30.0, 0.0, 1.0, 0.0]])  # the 1 and the 2, from the break
+    # the 2 (its stay 8 s old) and the 1 (a new stay, from the break)
+    np.testing.assert_allclose(pairs, [[30.0, 0.0, 1.0, 0.0, 8.0, 0.0]])
 
 
 def test_a_meeting_on_a_bin_edge_is_counted_where_its_exposure_is():
