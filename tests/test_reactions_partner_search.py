@@ -422,3 +422,106 @@ def test_calibrate_stochastic_uses_the_pooled_factor_when_a_bond_has_too_few_mee
     expected = 1 / (10.0 * 0.5 * geo.geometric_contact_rate(hexagon_area(0.9)))
     assert model.params.geometry.contact_factor == pytest.approx(expected)
     assert model.params.geometry.bond_contact_factors == ()
+
+
+def _class_pairs(rng, n_pairs, k, phi, betas, g):
+    """Co-searching pairs whose meetings follow the fresh/settled hazard exactly (thinned)."""
+    rows = []
+    for i in range(n_pairs):
+        j = i % len(betas)
+        a0, b0, cap = rng.uniform(0, 100), rng.uniform(0, 100), rng.uniform(10, 300)
+        t, met = 0.0, 0.0
+        # hazard is at most betas[j] * g: thin a Poisson stream at that rate
+        while True:
+            t += rng.exponential(1 / (betas[j] * g))
+            if t >= cap:
+                t = cap
+                break
+            fa, fb = math.exp(-k * (a0 + t)), math.exp(-k * (b0 + t))
+            if rng.random() < 1 - (1 - phi) * (1 - fa) * (1 - fb):
+                met = 1.0
+                break
+        rows.append((t, met, 1.0, float(j), a0, b0))
+    return np.array(rows)
+
+
+def test_carrier_classes_recover_the_rates_that_made_the_meetings():
+    from reactions.partner_search import carrier_classes
+
+    rng = np.random.default_rng(3)
+    k, phi, betas, g = 0.02, 0.2, (0.5, 2.0), 0.01
+    runs = [_class_pairs(rng, 400, k, phi, betas, g) for _ in range(10)]
+    fit = carrier_classes(runs, [g] * 10, PLAN, bootstrap=30)
+    assert fit.settle_rate == pytest.approx(k, rel=0.35)
+    assert fit.settled_factor == pytest.approx(phi, rel=0.35)
+    assert fit.bond_factors["1+2->5"] == pytest.approx(0.5, rel=0.2)
+    assert fit.bond_factors["3+4->6"] == pytest.approx(2.0, rel=0.2)
+    lo, hi = fit.ci95["settled_factor"]
+    assert lo < fit.settled_factor < hi
+    assert fit.log_likelihood - fit.log_likelihood_one_class > 10  # the classes are real
+    assert fit.meetings["5+6->7"] == 0 and fit.bond_factors["5+6->7"] == 0.0
+    # meetings at one constant hazard: no gain from the classes
+    flat = [_class_pairs(rng, 400, k, 1.0, betas, g) for _ in range(10)]
+    same = carrier_classes(flat, [g] * 10, PLAN, bootstrap=5)
+    assert same.log_likelihood - same.log_likelihood_one_class < 3.0
+    with pytest.raises(ReactionsError, match="bond and age"):
+        carrier_classes([np.array([[10.0, 1.0, 1.0, 0.0]])], [g], PLAN, bootstrap=2)
+
+
+def test_settled_carriers_in_the_stochastic_network():
+    from reactions.phase_network import carrying, settled
+
+    area = hexagon_area(0.9)
+    counts = PLAN.puzzles_worth(1)
+    geo = Geometry(settle_rate=0.02, settled_factor=0.25)
+    net = phase_network(PLAN, PhaseParameters({}, geo), 4, counts, area,
+                        strategy="stochastic", detachment_rate=1e-3).network
+    rx = {(tuple(sorted(s for s, _ in r.reactants)), r.name): r.rate for r in net.reactions}
+    assert rx[((carrying("1"),), "settle_1")] == 0.02
+    touch = geo.contact_rate(area, "1+2->5") * 0.5
+    assert rx[(tuple(sorted([carrying("1"), carrying("2")])), "1+2->5")] == pytest.approx(touch)
+    assert rx[(tuple(sorted([settled("1"), carrying("2")])), "1+2->5")] == pytest.approx(touch)
+    assert rx[(tuple(sorted([carrying("1"), settled("2")])), "1+2->5")] == pytest.approx(touch)
+    assert rx[(tuple(sorted([settled("1"), settled("2")])), "1+2->5")] == pytest.approx(
+        0.25 * touch)
+    # a carried product that breaks: its keeper begins a fresh search, from either class
+    breaks = [r for r in net.reactions if r.name == "1+2->5_break_carried"]
+    assert sorted(r.reactants[0][0] for r in breaks) == [carrying("5"), settled("5")]
+    assert all(dict(r.products).get(carrying("1")) == 1 for r in breaks)
+    plain = phase_network(PLAN, PhaseParameters({}, Geometry()), 4, counts, area,
+                          strategy="stochastic").network
+    assert not any(s.startswith("settled_") for s in plain.species)
+    with pytest.raises(NetworkError, match="settle_rate"):
+        Geometry(settle_rate=-1.0)
+    with pytest.raises(NetworkError, match="settled_factor"):
+        Geometry(settled_factor=0.0)
+
+
+def test_model_file_keeps_the_carrier_classes(tmp_path):
+    from reactions.phase_model import classes_to_use, nominal_model
+
+    model = nominal_model(strategy="stochastic")
+    geo = Geometry(settle_rate=0.02, settled_factor=0.2,
+                   bond_contact_factors=(("1+2->5", 0.4), ("3+4->6", 0.5)))
+    classes = {"settle_rate": 0.02, "settle_rate_ci95": [0.01, 0.03], "settled_factor": 0.2,
+               "settled_factor_ci95": [0.1, 0.3], "bond_factors": {"1+2->5": 0.4, "3+4->6": 0.5},
+               "bond_factors_ci95": {"1+2->5": [0.3, 0.6], "3+4->6": [0.4, 0.7]},
+               "log_likelihood": -300.0, "log_likelihood_one_class": -330.0, "bootstrap": 20,
+               "used": True}
+    model = type(model)(model.plan, model.strategy, PhaseParameters(model.params.phases, geo),
+                        partner_check={"constant": "contact_factor", "factor": 0.3,
+                                       "classes": classes})
+    path = save_model(model, tmp_path / "m.toml")
+    again = load_model(path)
+    assert again.params.geometry.settle_rate == 0.02
+    assert again.params.geometry.settled_factor == 0.2
+    assert again.partner_check["classes"] == classes
+    assert model_to_toml(again) == model_to_toml(model)
+    assert classes_to_use(classes) and not classes_to_use({**classes, "log_likelihood": -329.0})
+    text = path.read_text()
+    path.write_text(text.replace("settled_factor_ci95 = [0.1, 0.3]", "settled_factor_ci95 = 3"))
+    with pytest.raises(ReactionsError, match="settled_factor_ci95"):
+        load_model(path)
+    path.write_text(text.replace("settle_rate = 0.02\n", "settle_rate = -0.02\n", 1))
+    with pytest.raises(ReactionsError, match="settle_rate"):
+        load_model(path)
