@@ -354,22 +354,38 @@ PARTNER_PHASE = "PARTNER_SEARCH"
 """The locality table's name of the measured partner search (statistic ``pairing_factor``)."""
 
 
-def partner_row(a: dict, b: dict) -> list | None:
-    """The pairing factors of two calibrations as a :func:`compare_estimates` row (None
-    where either lacks one); its ``n_a``/``n_b`` are the meetings behind each factor."""
-    fa, fb = a.get("factor", math.nan), b.get("factor", math.nan)
-    if not (isinstance(fa, float | int) and isinstance(fb, float | int)
-            and math.isfinite(fa) and math.isfinite(fb)
-            and "factor_ci95" in a and "factor_ci95" in b):
-        return None
-    (la, ha), (lb, hb) = a["factor_ci95"], b["factor_ci95"]
-    agree = bool(la <= hb and lb <= ha)
-    return [PARTNER_PHASE, "pairing_factor", fa, la, ha, int(a.get("meetings", 0)),
-            fb, lb, hb, int(b.get("meetings", 0)), agree]
+def partner_rows(a: dict, b: dict) -> list[list]:
+    """The partner-search parameters of two calibrations as :func:`compare_estimates` rows:
+    the pooled factor and, where both fitted them, the carrier classes (settling rate,
+    settled factor, each bond's fresh factor). ``n_a``/``n_b`` are the meetings behind
+    each; a parameter either lacks (or has no interval) gives no row."""
+    def row(name: str, va, ca, vb, cb) -> list | None:
+        if not all(isinstance(v, float | int) and math.isfinite(v) for v in (va, vb)):
+            return None
+        if ca is None or cb is None:
+            return None
+        (la, ha), (lb, hb) = ca, cb
+        return [PARTNER_PHASE, name, va, la, ha, int(a.get("meetings", 0)), vb, lb, hb,
+                int(b.get("meetings", 0)), bool(la <= hb and lb <= ha)]
+
+    rows = [row("pairing_factor" if a.get("constant") != "contact_factor" else "contact_factor",
+                a.get("factor", math.nan), a.get("factor_ci95"), b.get("factor", math.nan),
+                b.get("factor_ci95"))]
+    ka, kb = a.get("classes"), b.get("classes")
+    if ka and kb:
+        for name in ("settle_rate", "settled_factor"):
+            rows.append(row(name, ka.get(name, math.nan), ka.get(f"{name}_ci95"),
+                            kb.get(name, math.nan), kb.get(f"{name}_ci95")))
+        for bond, va in ka.get("bond_factors", {}).items():
+            rows.append(row(f"fresh_factor:{bond}", va, ka.get("bond_factors_ci95", {}).get(bond),
+                            kb.get("bond_factors", {}).get(bond, math.nan),
+                            kb.get("bond_factors_ci95", {}).get(bond)))
+    return [r for r in rows if r is not None]
 
 
 def locality(train: SweepTables, other: SweepTables, out_dir: str | Path, labels: tuple[str, str],
-             bootstrap: int = BOOTSTRAP, seed: int = 0, small: bool = False) -> dict:
+             bootstrap: int = BOOTSTRAP, seed: int = 0, small: bool = False,
+             quantity: str = "locality") -> dict:
     """Calibrate on a second population too and compare every phase statistic.
 
     The training estimates are those :func:`evaluate` wrote to ``out_dir/model.toml``
@@ -387,10 +403,10 @@ def locality(train: SweepTables, other: SweepTables, out_dir: str | Path, labels
     a = load_model(Path(out_dir) / "model.toml")  # the training calibration of evaluate()
     b = calibrate([other.folder], report_plan(), bootstrap=bootstrap, seed=seed)
     table = compare_estimates(a.estimates, b.estimates)
-    partner = partner_row(a.partner_check, b.partner_check)
-    if partner is not None:
-        row = pd.DataFrame([partner], columns=table.columns)
-        table = row if table.empty else pd.concat([table, row], ignore_index=True)
+    partner = partner_rows(a.partner_check, b.partner_check)
+    if partner:
+        rows = pd.DataFrame(partner, columns=table.columns)
+        table = rows if table.empty else pd.concat([table, rows], ignore_index=True)
         table["agree"] = table["agree"].astype(bool)
     table.insert(0, "population_b", labels[1])
     table.insert(0, "population_a", labels[0])
@@ -401,7 +417,7 @@ def locality(train: SweepTables, other: SweepTables, out_dir: str | Path, labels
                        f"{st.fmt(r.ci_high_a)}] vs {st.fmt(r.estimate_b)} [{st.fmt(r.ci_low_b)}, "
                        f"{st.fmt(r.ci_high_b)}]" for r in differ.itertuples())
     runs = (len(train.replicates), len(other.replicates))
-    claim = (f"phase statistics (and the partner search's factor) calibrated on {labels[0]} "
+    claim = (f"phase statistics (and the partner search's parameters) calibrated on {labels[0]} "
              f"({runs[0]} runs) and on {labels[1]} ({runs[1]} runs) whose 95% intervals "
              f"overlap: {agree} of {m}")
     text = claim + (f"; differ: {listed}" if listed else "; none differs")
@@ -411,9 +427,9 @@ def locality(train: SweepTables, other: SweepTables, out_dir: str | Path, labels
     if small or not m:
         why = "smoke run" if small else "no phase statistics"
         return st.finding(f"{text}; {why}, not a result.", estimate, None, None, min(runs),
-                          method, why, quantity="locality")
+                          method, why, quantity=quantity)
     return st.finding(text + ".", estimate, None, None, min(runs), method, st.OK,
-                      quantity="locality")
+                      quantity=quantity)
 
 
 def partner_search(train: SweepTables, out_dir: str | Path, bootstrap: int = BOOTSTRAP,
@@ -579,6 +595,12 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
     findings += merit_findings(s_merit, small, "stochastic")
     findings += partner_search(s_train, out / "stochastic", bootstrap=bootstrap, small=small,
                                strategy="stochastic")
+    s_twice = [t for t in s_tests if t[1] == 2 * train_robots and t[3] is None]
+    s_other = s_twice[0] if s_twice else max(s_tests, key=lambda t: t[1])
+    s_labels = (f"stochastic, {labels[0]}", f"stochastic, {s_other[1]} robots / {s_other[2]} "
+                "puzzles" + (f", arena {s_other[3]:g} m" if s_other[3] else ""))
+    findings.append(locality(s_train, s_other[0], out / "stochastic", s_labels,
+                             bootstrap=bootstrap, small=small, quantity="locality_stochastic"))
     phase = merit[(merit["model"] == "phase") & (merit["method"] == "ssa")]
     s_phase = s_merit[(s_merit["model"] == "phase") & (s_merit["method"] == "ssa")]
     metrics = {"duration_s": t_end, "test_populations": len(tests),

@@ -94,7 +94,8 @@ def test_exp_models_small(tmp_path):
         assert set(hazard["bond"]) <= {"all", "1+2->5", "3+4->6", "5+6->7", "7+2->8"}
     quantities = {f.get("quantity") for f in json.loads(
         (tmp_path / "findings.json").read_text())["findings"]}
-    assert {"pairing_factor", "contact_factor", "locality"} <= quantities
+    assert {"pairing_factor", "contact_factor", "locality", "locality_stochastic"} <= quantities
+    assert (tmp_path / "stochastic" / "locality.csv").exists()
     _findings(tmp_path)
     _report(tmp_path)
 
