@@ -168,8 +168,8 @@ def experiment_main(run: Callable[..., dict], prog: str, argv: list[str] | None 
                     model_option: bool = False) -> int:
     """Command line of an experiment module: ``OUT [--small] [--workers N] [--scheduler URL]``.
 
-    ``model_option`` adds ``--model MODEL.toml`` (a phase model file), passed
-    to ``run`` as ``model``.
+    ``model_option`` adds ``--model MODEL.toml [MODEL.toml ...]`` (phase model
+    files, at most one per strategy), passed to ``run`` as ``model`` (a list).
 
     User errors (the project's ``ValueError`` families) end as one line on
     stderr and exit status 2.
@@ -181,8 +181,10 @@ def experiment_main(run: Callable[..., dict], prog: str, argv: list[str] | None 
     parser.add_argument("--workers", type=int, help="sweep worker processes (default: all cores)")
     parser.add_argument("--scheduler", help="run the sweeps on a Dask scheduler, tcp://HOST:PORT")
     if model_option:
-        parser.add_argument("--model", type=Path,
-                            help="phase model file for the prediction (default: the nominal one)")
+        parser.add_argument("--model", type=Path, nargs="+",
+                            help="phase model files for the prediction, at most one per "
+                                 "strategy; a strategy without its own takes the first "
+                                 "(default: the nominal one)")
     args = parser.parse_args(argv)
     try:
         if args.workers is not None and args.workers < 1:

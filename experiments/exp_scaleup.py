@@ -19,20 +19,23 @@ Outputs:
   time per simulated second, the arena and the density;
 - ``prediction.csv``: the rate-equation prediction of each population and
   strategy (mean and sd of the yield over time, LNA of the phase-resolved
-  model: the calibrated one given by ``--model FILE``, else the geometry-only
-  nominal model, :func:`reactions.phase_model.nominal_model`);
+  model: the calibrated ones given by ``--model FILE [FILE]``, each used for
+  the strategy it was calibrated on and the first for a strategy without its
+  own, else the geometry-only nominal model,
+  :func:`reactions.phase_model.nominal_model`);
 - ``yield_vs_population.png`` (final yield, mean with its 95% interval, 5-95%
   of replicates, the prediction beside), ``completion_time_vs_population.png``,
   ``wall_time_per_sim_s.png``.
 
 Run: ``python -m experiments.exp_scaleup OUT [--small] [--workers N]
-[--scheduler URL] [--model MODEL.toml]``.
+[--scheduler URL] [--model MODEL.toml [MODEL.toml]]``.
 """
 
 from __future__ import annotations
 
 import math
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -123,6 +126,30 @@ def _model(path: str | Path | None):
     return load_model(path), f"calibrated ({Path(path).name})"
 
 
+def model_files(model: str | Path | Sequence[str | Path] | None) -> dict[str, str | None]:
+    """The model file each strategy's prediction uses (None: the nominal model).
+
+    ``model`` is one file or several, at most one per strategy (each file
+    records the strategy it was calibrated on); a strategy without its own
+    file takes the first. Every file is read here, so a bad one stops the run
+    before any sweep.
+    """
+    if model is None:
+        return dict.fromkeys(STRATEGIES)
+    paths = [model] if isinstance(model, str | Path) else list(model)
+    if not paths:
+        return dict.fromkeys(STRATEGIES)
+    by_strategy: dict[str, str] = {}
+    for path in paths:
+        found = _model(path)[0].strategy
+        if found in by_strategy:
+            raise ValueError(f"--model: two model files of the {found} strategy "
+                             f"({by_strategy[found]!r}, {str(path)!r}); give at most one each")
+        by_strategy[found] = str(Path(path).resolve())
+    first = str(Path(paths[0]).resolve())
+    return {s: by_strategy.get(s, first) for s in STRATEGIES}
+
+
 def _final_table(ok: pd.DataFrame) -> pd.DataFrame:
     rows = []
     for (robots, strategy), g in ok.groupby(["robots", "strategy"]):
@@ -205,7 +232,8 @@ def _plot_xy(final: pd.DataFrame, column: str, path: Path, ylabel: str, title: s
 
 
 def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
-        scheduler: str | None = None, model: str | Path | None = None) -> dict:
+        scheduler: str | None = None,
+        model: str | Path | Sequence[str | Path] | None = None) -> dict:
     """Run experiment 6 into ``out_dir`` and return its metrics.
 
     Args:
@@ -213,13 +241,15 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
         small: The test suite's setting (4 and 8 robots, seconds; a smoke test).
         workers: Sweep worker processes (default: all cores).
         scheduler: A Dask scheduler address for the sweeps.
-        model: A calibrated phase model file (``swarm-assembly model calibrate``);
-            default the geometry-only nominal model.
+        model: Calibrated phase model files (``swarm-assembly model calibrate``),
+            at most one per strategy (:func:`model_files`); default the
+            geometry-only nominal model.
     """
     from experiments.abm_job import require_stochastic
 
     require_stochastic()
-    _phase_model, model_name = _model(model)  # a bad model file stops the run here
+    files = model_files(model)  # a bad model file stops the run here
+    model_name = "; ".join(f"{s}: {_model(f)[1]}" for s, f in files.items())
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     config = load_config(NAME)
@@ -251,8 +281,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                           + (" (smoke test)" if small else ""))
     sample = float(config["base"]["sample_interval_s"])
     points = round(duration / sample) + 1
-    model_file = None if model is None else str(Path(model).resolve())
-    calls = [(model_file, r, s, duration, points) for r in populations for s in STRATEGIES]
+    calls = [(files[s], r, s, duration, points) for r in populations for s in STRATEGIES]
     prediction = pd.concat(map_in_processes(prediction_job, calls, workers),
                            ignore_index=True)
     prediction.to_csv(out / "prediction.csv", index=False)
@@ -310,7 +339,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m experiments.exp_scaleup OUT [--small] [--workers N] [--scheduler URL]
-    [--model MODEL.toml]``."""
+    [--model MODEL.toml [MODEL.toml]]``."""
     return experiment_main(run, "python -m experiments.exp_scaleup", argv, model_option=True)
 
 
