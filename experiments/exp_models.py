@@ -506,6 +506,24 @@ def partner_search(train: SweepTables, out_dir: str | Path, bootstrap: int = BOO
             f"n={len(runs)} runs){tail}", b.get("factor", math.nan), blo, bhi, len(runs),
             method + "; only the pairs whose loads this bond joins", why,
             quantity=f"{name}_{bond}"))
+    classes = found.get("classes")
+    if classes:
+        gain = classes.get("log_likelihood", math.nan) - classes.get("log_likelihood_one_class",
+                                                                     math.nan)
+        used = "used by" if classes.get("used") else "not used by"
+        for key, label in (("settle_rate", "settling rate of a fresh carrier (1/s)"),
+                           ("settled_factor", "contact constant of two settled carriers over "
+                                              "that of a pair with a fresh one")):
+            v = classes.get(key, math.nan)
+            clo, chi = classes.get(f"{key}_ci95", [math.nan, math.nan])
+            out.append(st.finding(
+                f"{strategy}: {label}, fitted to the meetings of co-searching pairs by maximum "
+                f"likelihood: {st.fmt(v)} (95% CI {st.fmt(clo)} to {st.fmt(chi)}; "
+                f"log-likelihood {st.fmt(gain)} above the bond factors alone; {used} the "
+                f"calibrated model; n={len(runs)} runs){tail}", v, clo, chi, len(runs),
+                "maximum likelihood of the meetings per 1 s slice of co-search time "
+                "(reactions.partner_search.carrier_classes); run-bootstrap 95% interval, "
+                f"{classes.get('bootstrap', 0)} resamples, each a refit", why, quantity=key))
     table = table[table["bond"] == "all"]
     late = table[(table["age_low_s"] >= 30) & np.isfinite(table["age_high_s"])]
     late = late[late["exposure_pair_s"] > 0]

@@ -178,6 +178,8 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
                 settled_factor=float(classes["settled_factor"]))
         elif per_bond_used:
             geo = dataclasses.replace(geo, bond_contact_factors=per_bond_used)
+        # the pooled factor sets a rate only where no bond has its own
+        partner["used"] = not (per_bond_used or classes_used)
     params = PhaseParameters({n: e.phase() for n, e in estimates.items()}, geo)
     pops = sorted({(r.robots, sum(r.pieces.values()), round(r.arena_radius, 6)) for r in runs})
     info = {"kind": "events", "sources": [str(p) for p in paths], "runs": len(runs),
