@@ -138,9 +138,13 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
             the measured search for a partner over the geometric one
             (:func:`partner_check`; event tables without the magnet columns
             ``piece, other_piece, magnet`` have none); off: the well-mixed
-            geometric constant. Stochastic runs: the
-            ``contact_factor`` is measured and recorded, not used
-            (:data:`MEASURED_FACTOR`).
+            geometric constant. Stochastic runs: the contacts are measured
+            per bond and with fresh and settled carriers
+            (:func:`reactions.partner_search.carrier_classes`); the classes
+            set the geometry's ``settle_rate``, ``settled_factor`` and
+            ``bond_contact_factors`` where the meetings support them
+            (:func:`classes_to_use`), else the bond factors alone
+            (:func:`bond_factors_to_use`), else the pooled ``contact_factor``.
 
     Raises:
         ReactionsError: for missing folders or events, or runs of several strategies.
