@@ -29,7 +29,9 @@ use lower-case prefixes and must not clash with them):
   load ``s``; ``scan_carrying_<s>_<i>`` (planned strategy): robots that have
   just entered SEARCH_FOR_ROBOT with load ``s`` and for one step hear every
   searching robot within radio range (a compatible one there: the pairing
-  begins at once);
+  begins at once); ``settled_<s>`` (stochastic strategy, with
+  :attr:`Geometry.settle_rate` > 0): robots whose search with load ``s``
+  has settled (``carrying_<s>`` is then the fresh search);
 * ``pk_<phase>_<s>_<i>``: a robot in stage ``i`` of pick-up phase
   ``<phase>`` (``al``, ``ap``, ``ro``) of a piece ``s`` (claimed);
   ``pkf_<phase>_<i>``: a robot in a failed pick-up phase (the piece is
