@@ -264,8 +264,9 @@ def _add_model_parser(sub) -> None:
     cal.add_argument("--seed", type=seed, default=0,
                      help="bootstrap seed (default: %(default)s)")
     cal.add_argument("--geometric-pairing", action="store_true",
-                     help="keep the well-mixed geometric partner-search constant instead of "
-                          "the one measured from the runs (default: off)")
+                     help="keep the well-mixed geometric partner-search (planned) or "
+                          "contact (stochastic) constant instead of the ones measured from "
+                          "the runs (default: off)")
     nom = msub.add_parser("nominal", help="geometry-only model (nominal controller phases)")
     nom.add_argument("--out", type=_path("--out"), required=True,
                      help="model file to write (TOML) (required)")
@@ -599,6 +600,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
         pm.save_model(model, args.out)
         print(f"model ({model.calibrated_on.get('kind')}, {model.calibrated_on.get('runs', 0)} "
               f"runs) -> {args.out}")
+        print(pm.partner_summary(model))
         return 0
     if (args.puzzles is None) == (args.pieces is None):
         raise UsageError("swarm-assembly model predict: give --puzzles K or --pieces (one of them)")

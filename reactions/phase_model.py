@@ -234,6 +234,34 @@ def classes_to_use(classes: Mapping) -> bool:
     return bool(classes) and math.isfinite(gain) and gain >= MIN_CLASS_LOG_LIKELIHOOD_GAIN
 
 
+def partner_summary(model: PhaseModel) -> str:
+    """One line: which encounter constants the model uses for the partner search."""
+    geo, found = model.params.geometry, model.partner_check
+
+    def ci(table: Mapping, key: str) -> str:
+        lo, hi = table.get(f"{key}_ci95", [math.nan, math.nan])
+        return f" [{lo:.3g}, {hi:.3g}]"
+
+    if model.strategy == "planned":
+        if found.get("used"):
+            return (f"partner search: pairing_factor {geo.pairing_factor:.3g}"
+                    f"{ci(found, 'factor')} (measured, {found.get('meetings', 0)} meetings)")
+        return "partner search: the geometric pairing constant (pairing_factor 1)"
+    if geo.settle_rate > 0:
+        fresh = ", ".join(f"{b} {f:.3g}" for b, f in geo.bond_contact_factors)
+        classes = found.get("classes", {})
+        return (f"contacts: fresh and settled carriers, settle_rate {geo.settle_rate:.3g}/s"
+                f"{ci(classes, 'settle_rate')}, settled_factor {geo.settled_factor:.3g}"
+                f"{ci(classes, 'settled_factor')}; fresh factor per bond: {fresh}")
+    if geo.bond_contact_factors:
+        return "contacts: one factor per bond: " + ", ".join(
+            f"{b} {f:.3g}" for b, f in geo.bond_contact_factors)
+    if found.get("used"):
+        return (f"contacts: contact_factor {geo.contact_factor:.3g}{ci(found, 'factor')} "
+                f"(measured, {found.get('meetings', 0)} meetings)")
+    return "contacts: the geometric contact constant (contact_factor 1)"
+
+
 def bond_factors_to_use(bonds: Mapping[str, Mapping]) -> tuple[tuple[str, float], ...]:
     """``(bond, factor)`` pairs for the geometry, or ``()`` if any bond has too few
     meetings (:data:`MIN_BOND_MEETINGS`) or no finite factor."""

@@ -525,3 +525,27 @@ def test_model_file_keeps_the_carrier_classes(tmp_path):
     path.write_text(text.replace("settle_rate = 0.02\n", "settle_rate = -0.02\n", 1))
     with pytest.raises(ReactionsError, match="settle_rate"):
         load_model(path)
+
+
+def test_partner_summary_names_the_constants_the_model_uses():
+    from reactions.phase_model import nominal_model, partner_summary
+
+    def model(strategy, geo, check):
+        m = nominal_model(strategy=strategy)
+        return type(m)(m.plan, strategy, PhaseParameters(m.params.phases, geo),
+                       partner_check=check)
+
+    measured = {"used": True, "factor_ci95": [0.5, 0.9], "meetings": 136}
+    text = partner_summary(model("planned", Geometry(pairing_factor=0.685), measured))
+    assert "pairing_factor 0.685 [0.5, 0.9]" in text and "136 meetings" in text
+    assert "geometric pairing" in partner_summary(nominal_model())
+    classes = {"settle_rate_ci95": [0.01, 0.03], "settled_factor_ci95": [0.1, 0.3]}
+    geo = Geometry(settle_rate=0.02, settled_factor=0.2,
+                   bond_contact_factors=(("1+2->5", 0.4), ("3+4->6", 0.5)))
+    text = partner_summary(model("stochastic", geo, {"classes": classes}))
+    assert "settle_rate 0.02/s [0.01, 0.03]" in text and "1+2->5 0.4, 3+4->6 0.5" in text
+    text = partner_summary(model("stochastic", Geometry(bond_contact_factors=(("1+2->5", 0.4),)),
+                                 {}))
+    assert text == "contacts: one factor per bond: 1+2->5 0.4"
+    assert "contact_factor 0.2 [0.5, 0.9]" in partner_summary(
+        model("stochastic", Geometry(contact_factor=0.2), measured))
