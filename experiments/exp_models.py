@@ -358,15 +358,21 @@ def partner_rows(a: dict, b: dict) -> list[list]:
     """The partner-search parameters of two calibrations as :func:`compare_estimates` rows:
     the pooled factor and, where both fitted them, the carrier classes (settling rate,
     settled factor, each bond's fresh factor). ``n_a``/``n_b`` are the meetings behind
-    each; a parameter either lacks (or has no interval) gives no row."""
-    def row(name: str, va, ca, vb, cb) -> list | None:
+    each (a bond's own for its fresh factor, all meetings for the others); a parameter
+    either lacks (or has no interval) gives no row."""
+    def row(name: str, va, ca, vb, cb, bond: str | None = None) -> list | None:
         if not all(isinstance(v, float | int) and math.isfinite(v) for v in (va, vb)):
             return None
         if ca is None or cb is None:
             return None
         (la, ha), (lb, hb) = ca, cb
-        return [PARTNER_PHASE, name, va, la, ha, int(a.get("meetings", 0)), vb, lb, hb,
-                int(b.get("meetings", 0)), bool(la <= hb and lb <= ha)]
+
+        def meetings(check: dict) -> int:
+            table = check.get("bonds", {}).get(bond, {}) if bond else check
+            return int(table.get("meetings", 0))
+
+        return [PARTNER_PHASE, name, va, la, ha, meetings(a), vb, lb, hb, meetings(b),
+                bool(la <= hb and lb <= ha)]
 
     rows = [row("pairing_factor" if a.get("constant") != "contact_factor" else "contact_factor",
                 a.get("factor", math.nan), a.get("factor_ci95"), b.get("factor", math.nan),
@@ -379,7 +385,7 @@ def partner_rows(a: dict, b: dict) -> list[list]:
         for bond, va in ka.get("bond_factors", {}).items():
             rows.append(row(f"fresh_factor:{bond}", va, ka.get("bond_factors_ci95", {}).get(bond),
                             kb.get("bond_factors", {}).get(bond, math.nan),
-                            kb.get("bond_factors_ci95", {}).get(bond)))
+                            kb.get("bond_factors_ci95", {}).get(bond), bond))
     return [r for r in rows if r is not None]
 
 
@@ -468,14 +474,17 @@ def partner_search(train: SweepTables, out_dir: str | Path, bootstrap: int = BOO
     table.insert(0, "bond", table.pop("bond"))
     radii = sorted({round(r.arena_radius, 6) for r in runs})
     area = hexagon_area(radii[0])
-    if stochastic:
-        probs = [np.mean(list(per_bond(plan, r.bond_probability, "bond_probability").values()))
-                 for r in runs]
-        geometric = Geometry().geometric_contact_rate(area) * float(np.mean(probs))
+    if stochastic:  # the contact constant times each bond's probability, over the runs
+        probs = [per_bond(plan, r.bond_probability, "bond_probability") for r in runs]
+        by_bond = {b.name: float(np.mean([p[b.name] for p in probs])) for b in plan.bonds}
+        touch = Geometry().geometric_contact_rate(area)
+        geometric = touch * float(np.mean(list(by_bond.values())))
+        per_row = table["bond"].map(lambda b: touch * by_bond[b] if b in by_bond else geometric)
     else:
         geometric = Geometry().geometric_pairing_rate(area)
+        per_row = geometric
     table.insert(0, "arena_radius", radii[0] if len(radii) == 1 else math.nan)
-    table["geometric_per_s"] = geometric
+    table["geometric_per_s"] = per_row
     table.to_csv(Path(out_dir) / "partner_hazard.csv", index=False)
     why = st.SMOKE if small else st.OK
     tail = "; smoke run, not a result." if small else "."
@@ -594,12 +603,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
     merit = evaluate(train, tests, out, t_end, trajectories=trajectories, bootstrap=bootstrap,
                      workers=workers)
     findings = merit_findings(merit, small)
-    train_robots = int(config["grid"]["robots"][0])
-    twice = [t for t in tests if t[1] == 2 * train_robots and t[3] is None]
-    other = twice[0] if twice else max(tests, key=lambda t: t[1])
-    labels = (f"{train_robots} robots / {config['grid']['puzzles'][0]} puzzles",
-              f"{other[1]} robots / {other[2]} puzzles"
-              + (f", arena {other[3]:g} m" if other[3] else ""))
+    other, labels = _second_population(config, tests)
     findings.append(locality(train, other[0], out, labels, bootstrap=bootstrap, small=small))
     findings += partner_search(train, out, bootstrap=bootstrap, small=small)
     s_config = with_overrides(config, SMALL_STOCHASTIC if small else STOCHASTIC)
@@ -613,10 +617,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
     findings += merit_findings(s_merit, small, "stochastic")
     findings += partner_search(s_train, out / "stochastic", bootstrap=bootstrap, small=small,
                                strategy="stochastic")
-    s_twice = [t for t in s_tests if t[1] == 2 * train_robots and t[3] is None]
-    s_other = s_twice[0] if s_twice else max(s_tests, key=lambda t: t[1])
-    s_labels = (f"stochastic, {labels[0]}", f"stochastic, {s_other[1]} robots / {s_other[2]} "
-                "puzzles" + (f", arena {s_other[3]:g} m" if s_other[3] else ""))
+    s_other, s_labels = _second_population(config, s_tests, "stochastic, ")
     findings.append(locality(s_train, s_other[0], out / "stochastic", s_labels,
                              bootstrap=bootstrap, small=small, quantity="locality_stochastic"))
     phase = merit[(merit["model"] == "phase") & (merit["method"] == "ssa")]
@@ -650,6 +651,18 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                                           *sorted(p.name for p in
                                                   out.glob("stochastic_test_*.toml"))]))
     return metrics
+
+
+def _second_population(config: dict, tests: list, prefix: str = "") -> tuple[tuple, tuple]:
+    """The test population the locality check calibrates on too (twice the training
+    robots in the rule's arena, else the largest), and the two populations' labels."""
+    robots = int(config["grid"]["robots"][0])
+    twice = [t for t in tests if t[1] == 2 * robots and t[3] is None]
+    other = twice[0] if twice else max(tests, key=lambda t: t[1])
+    labels = (f"{prefix}{robots} robots / {config['grid']['puzzles'][0]} puzzles",
+              f"{prefix}{other[1]} robots / {other[2]} puzzles"
+              + (f", arena {other[3]:g} m" if other[3] else ""))
+    return other, labels
 
 
 def _sweeps(config: dict, out: Path, prefix: str,

@@ -117,13 +117,16 @@ def prediction_job(model_file: str | None, robots: int, strategy: str, t_end: fl
     return predict_population(_model(model_file)[0], robots, strategy, t_end, points)
 
 
+def _model_name(path: str | Path | None) -> str:
+    return "nominal (geometry only)" if path is None else f"calibrated ({Path(path).name})"
+
+
 def _model(path: str | Path | None):
     from reactions.phase_model import load_model, nominal_model
     from reactions.plan import report_plan
 
-    if path is None:
-        return nominal_model(report_plan()), "nominal (geometry only)"
-    return load_model(path), f"calibrated ({Path(path).name})"
+    model = nominal_model(report_plan()) if path is None else load_model(path)
+    return model, _model_name(path)
 
 
 def model_files(model: str | Path | Sequence[str | Path] | None) -> dict[str, str | None]:
@@ -249,7 +252,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
 
     require_stochastic()
     files = model_files(model)  # a bad model file stops the run here
-    model_name = "; ".join(f"{s}: {_model(f)[1]}" for s, f in files.items())
+    model_name = "; ".join(f"{s}: {_model_name(f)}" for s, f in files.items())
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     config = load_config(NAME)

@@ -421,7 +421,7 @@ SETTLED_FACTOR_BOUNDS = (1e-3, 1.0)
 
 @dataclass(frozen=True)
 class CarrierClasses:
-    """Fresh and settled carriers, fitted to the co-searching pairs by maximum likelihood.
+    """Fresh and settled carriers, fitted to the co-searching pairs (marginal-hazard likelihood).
 
     A robot's stay in SEARCH_FOR_ROBOT begins fresh and becomes settled at
     ``settle_rate`` (each robot on its own). A pair with a fresh robot meets
@@ -430,6 +430,16 @@ class CarrierClasses:
     a robot's chance of being fresh at stay age ``a`` is ``exp(-settle_rate
     a)``, and a pair's hazard at the robots' ages ``a, b`` is ``bond_factor
     g w (1 - (1 - settled_factor)(1 - e^{-k a})(1 - e^{-k b}))``.
+
+    That hazard averages the classes with their prior chances; it does not
+    condition on the pair's survival (a pair with a fresh robot tends to
+    meet sooner, so the pairs still apart are more often settled than
+    ``e^{-k a}`` says). It is a pseudo-likelihood: on synthetic pairs whose
+    robots keep their class (the test suite's), the settling rate comes out
+    up to about 1.5x too high, the settled factor up to about 20% too low
+    and the fresh factors about 10% too high; on the training runs a fit of
+    the full per-pair likelihood gave the same parameters within 5%
+    (``docs/phase_network.md``).
 
     Attributes:
         settle_rate: The settling rate (1/s).
@@ -477,8 +487,8 @@ def _slices(pairs: np.ndarray, rate: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 CLASS_STARTS = ((0.003, 0.1), (0.03, 0.1), (0.3, 0.1))
-"""Starting points ``(settle_rate, settled_factor)`` of the fit on all runs (the
-likelihood surface can have shallow ridges); resamples start from its optimum."""
+"""Starting points ``(settle_rate, settled_factor)`` of every fit (the likelihood
+surface can have shallow ridges); a resample also starts from the full fit's optimum."""
 
 
 def _class_fit(exposure: np.ndarray, meetings: np.ndarray, n_bonds: int,
@@ -529,10 +539,12 @@ def carrier_classes(runs: Sequence[np.ndarray], geometric_rates: Sequence[float]
 
     For given ``settle_rate`` and ``settled_factor`` each bond's factor has a
     closed form (its meetings over its class-weighted expected meetings); the
-    two are found by maximising the profile likelihood (Poisson meetings in
-    :data:`SLICE_S` slices of co-search time, both in log space within
-    :data:`SETTLE_RATE_BOUNDS` and :data:`SETTLED_FACTOR_BOUNDS`). Intervals:
-    percentile bootstrap, refitting on resampled runs.
+    two are found by maximising the profile of the marginal-hazard likelihood
+    (Poisson meetings in :data:`SLICE_S` slices of co-search time, both in
+    log space within :data:`SETTLE_RATE_BOUNDS` and
+    :data:`SETTLED_FACTOR_BOUNDS`, from each of :data:`CLASS_STARTS`).
+    Intervals: percentile bootstrap, refitting on resampled runs from the
+    full fit's optimum and from every start.
 
     Args:
         runs: One :func:`co_searches` array per run (with bond and age columns).
@@ -559,7 +571,8 @@ def carrier_classes(runs: Sequence[np.ndarray], geometric_rates: Sequence[float]
     k, phi, beta, ll = fit(everything)
     ll_one = fit(everything, one_class=True)[3]
     rng = np.random.default_rng(seed)
-    draws = [fit(rng.integers(0, len(runs), len(runs)), starts=((k, phi),))[:3]
+    starts = ((k, phi), *CLASS_STARTS)
+    draws = [fit(rng.integers(0, len(runs), len(runs)), starts=starts)[:3]
              for _ in range(bootstrap)]
     ks = np.array([d[0] for d in draws], float)
     phis = np.array([d[1] for d in draws], float)

@@ -58,8 +58,8 @@ from reactions.rates import hexagon_area
 MODEL_KIND = "phase_network"
 MODEL_VERSION = 4
 """3: the geometry's ``pairing_factor`` and ``contact_factor``, ``[partner_check]``;
-4: ``bond_contact_factors`` and ``[partner_check.bonds]``, the stochastic search from
-a pair's first second."""
+4: ``bond_contact_factors``, ``settle_rate``, ``settled_factor``, ``[partner_check.bonds]``
+and ``[partner_check.classes]``; the stochastic search measured from the start of a pair."""
 METHODS = ("ode", "ssa", "lna")
 COMPLETION_QUANTILES = (0.05, 0.25, 0.5, 0.75, 0.95)
 LNA_MAX_STEP_S = 2.0
@@ -205,7 +205,7 @@ MEASURED_FACTOR = ("planned", "stochastic")
 BOND_FACTORS = ("stochastic",)
 """Strategies whose calibrated model uses one measured factor per bond
 (:func:`reactions.partner_search.bond_factors`). The stochastic strategy's
-pooled contact hazard falls about eightfold with the age of a co-searching
+pooled contact hazard falls about tenfold with the age of a co-searching
 pair; its bonds differ by more than that (the loads of one bond touch with the
 right faces far more rarely than another's), and the pairs of the quick bonds
 leave the pool first. The planned strategy's pairing is a radio handshake, the
@@ -223,8 +223,10 @@ CLASS_BOOTSTRAP = 200
 """At most this many resamples for the carrier classes' intervals (each refits them)."""
 MIN_CLASS_LOG_LIKELIHOOD_GAIN = 3.0
 """The carrier classes are used when they raise the log-likelihood of the meetings by at
-least this much over the bond factors alone (two more parameters: the likelihood-ratio
-test's 95% point is 3.0)."""
+least this much over the bond factors alone. A heuristic threshold: half the chi-square
+95% point for two more parameters, but the classes' settling rate has no effect at
+``settled_factor = 1`` (the nested model sits on a boundary), so the usual reference
+distribution does not strictly apply; the training runs give 29.7."""
 
 
 def classes_to_use(classes: Mapping) -> bool:
@@ -247,15 +249,14 @@ def partner_summary(model: PhaseModel) -> str:
             return (f"partner search: pairing_factor {geo.pairing_factor:.3g}"
                     f"{ci(found, 'factor')} (measured, {found.get('meetings', 0)} meetings)")
         return "partner search: the geometric pairing constant (pairing_factor 1)"
+    per_bond = ", ".join(f"{b} {f:.3g}" for b, f in geo.bond_contact_factors)
     if geo.settle_rate > 0:
-        fresh = ", ".join(f"{b} {f:.3g}" for b, f in geo.bond_contact_factors)
         classes = found.get("classes", {})
         return (f"contacts: fresh and settled carriers, settle_rate {geo.settle_rate:.3g}/s"
                 f"{ci(classes, 'settle_rate')}, settled_factor {geo.settled_factor:.3g}"
-                f"{ci(classes, 'settled_factor')}; fresh factor per bond: {fresh}")
+                f"{ci(classes, 'settled_factor')}; fresh factor per bond: {per_bond}")
     if geo.bond_contact_factors:
-        return "contacts: one factor per bond: " + ", ".join(
-            f"{b} {f:.3g}" for b, f in geo.bond_contact_factors)
+        return f"contacts: one factor per bond: {per_bond}"
     if found.get("used"):
         return (f"contacts: contact_factor {geo.contact_factor:.3g}{ci(found, 'factor')} "
                 f"(measured, {found.get('meetings', 0)} meetings)")
@@ -579,7 +580,8 @@ def _partner_table(table) -> dict:
     out = dict(table)
     bonds = out.get("bonds", {})
     if not isinstance(bonds, Mapping) or not all(isinstance(b, Mapping) for b in bonds.values()):
-        raise ReactionsError("model file: [partner_check.bonds] must hold one table per bond")
+        raise ReactionsError(f"model file: partner_check.bonds = {bonds!r}; valid: one table "
+                             "per bond name")
     if "bonds" in out:
         out["bonds"] = {name: _check_factor_entry(dict(b), f"partner_check.bonds.{name}")
                         for name, b in bonds.items()}
@@ -612,20 +614,30 @@ def _class_table(table) -> dict:
             out[key] = _num(out, key, where)
     for key in ("bond_factors", "bond_factors_ci95"):
         if not isinstance(out.get(key, {}), Mapping):
-            raise ReactionsError(f"model file: {where}.{key} must be a table of bond names")
+            raise ReactionsError(f"model file: {where}.{key} = {out[key]!r}; valid: a table "
+                                 "of bond name = value")
     if "bond_factors" in out:
         out["bond_factors"] = {b: _num(out["bond_factors"], b, f"{where}.bond_factors")
                                for b in out["bond_factors"]}
-    intervals = [(k, out[k]) for k in ("settle_rate_ci95", "settled_factor_ci95") if k in out]
-    intervals += [(f"bond_factors_ci95.{b}", v)
-                  for b, v in out.get("bond_factors_ci95", {}).items()]
-    for key, ci in intervals:
-        if not (isinstance(ci, list) and len(ci) == 2 and all(
-                isinstance(v, int | float) and not isinstance(v, bool) for v in ci)):
-            raise ReactionsError(f"model file: {where}.{key} = {ci!r}; valid: [low, high]")
+    for key in ("settle_rate_ci95", "settled_factor_ci95"):
+        if key in out:
+            _interval(out[key], f"{where}.{key}")
+    for b, ci in out.get("bond_factors_ci95", {}).items():
+        _interval(ci, f"{where}.bond_factors_ci95.{b}")
+    if "bootstrap" in out and (isinstance(out["bootstrap"], bool)
+                               or not isinstance(out["bootstrap"], int)):
+        raise ReactionsError(f"model file: {where}.bootstrap = {out['bootstrap']!r}; "
+                             "valid: an integer")
     if "used" in out and not isinstance(out["used"], bool):
         raise ReactionsError(f"model file: {where}.used = {out['used']!r}; valid: true, false")
     return out
+
+
+def _interval(ci, where: str) -> None:
+    """A model file's ``[low, high]`` pair of numbers, or a one-line error naming it."""
+    if not (isinstance(ci, list) and len(ci) == 2 and all(
+            isinstance(v, int | float) and not isinstance(v, bool) for v in ci)):
+        raise ReactionsError(f"model file: {where} = {ci!r}; valid: [low, high]")
 
 
 def _check_factor_entry(out: dict, where: str) -> dict:
@@ -637,10 +649,8 @@ def _check_factor_entry(out: dict, where: str) -> dict:
                               or not isinstance(out["meetings"], int)):
         raise ReactionsError(f"model file: {where}.meetings = {out['meetings']!r}; "
                              "valid: an integer")
-    ci = out.get("factor_ci95")
-    if ci is not None and not (isinstance(ci, list) and len(ci) == 2 and all(
-            isinstance(v, int | float) and not isinstance(v, bool) for v in ci)):
-        raise ReactionsError(f"model file: {where}.factor_ci95 = {ci!r}; valid: [low, high]")
+    if "factor_ci95" in out:
+        _interval(out["factor_ci95"], f"{where}.factor_ci95")
     return out
 
 

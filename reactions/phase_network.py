@@ -209,7 +209,12 @@ class Geometry:
     settled_factor: float = 1.0
 
     def __post_init__(self) -> None:
-        named = [(f"bond_contact_factors[{b!r}]", f) for b, f in self.bond_contact_factors]
+        pairs = self.bond_contact_factors
+        if not isinstance(pairs, tuple) or not all(
+                isinstance(x, tuple) and len(x) == 2 for x in pairs):
+            raise NetworkError(f"bond_contact_factors={pairs!r}; valid: a tuple of "
+                               "(bond name, factor) pairs")
+        named = [(f"bond_contact_factors[{b!r}]", f) for b, f in pairs]
         rate = self.settle_rate
         if (isinstance(rate, bool) or not isinstance(rate, int | float) or not math.isfinite(rate)
                 or rate < 0):
@@ -526,6 +531,10 @@ def phase_network(
     if stochastic:
         probs = per_bond(plan, bond_probability, "bond_probability")
         detach = per_bond(plan, detachment_rate, "detachment_rate")
+        unknown = sorted({b for b, _ in geo.bond_contact_factors} - set(probs))
+        if unknown:
+            raise NetworkError(f"bond_contact_factors names {unknown}, not bonds of the plan; "
+                               f"valid: {', '.join(probs)}")
     else:
         k_pair = geo.pairing_rate(area)
     pair_entries: list[tuple[Bond, list[tuple[list[str], float]]]] = []

@@ -21,7 +21,8 @@ def test_gc_tuned_still_collects_cycles_made_inside():
         pass
 
     with gc_tuned():
-        a, b = Node(), Node()
-        a.other, b.other = b, a
-        del a, b
-        assert gc.collect() >= 2
+        before = gc.get_stats()[0]["collections"]
+        for _ in range(3 * GC_GEN0_THRESHOLD):  # young-generation collections run by themselves
+            a, b = Node(), Node()
+            a.other, b.other = b, a
+        assert gc.get_stats()[0]["collections"] > before

@@ -451,7 +451,7 @@ def test_carrier_classes_recover_the_rates_that_made_the_meetings():
     rng = np.random.default_rng(3)
     k, phi, betas, g = 0.02, 0.2, (0.5, 2.0), 0.01
     runs = [_class_pairs(rng, 400, k, phi, betas, g) for _ in range(10)]
-    fit = carrier_classes(runs, [g] * 10, PLAN, bootstrap=30)
+    fit = carrier_classes(runs, [g] * 10, PLAN, bootstrap=10)
     assert fit.settle_rate == pytest.approx(k, rel=0.35)
     assert fit.settled_factor == pytest.approx(phi, rel=0.35)
     assert fit.bond_factors["1+2->5"] == pytest.approx(0.5, rel=0.2)
@@ -462,7 +462,7 @@ def test_carrier_classes_recover_the_rates_that_made_the_meetings():
     assert fit.meetings["5+6->7"] == 0 and fit.bond_factors["5+6->7"] == 0.0
     # meetings at one constant hazard: no gain from the classes
     flat = [_class_pairs(rng, 400, k, 1.0, betas, g) for _ in range(10)]
-    same = carrier_classes(flat, [g] * 10, PLAN, bootstrap=5)
+    same = carrier_classes(flat, [g] * 10, PLAN, bootstrap=2)
     assert same.log_likelihood - same.log_likelihood_one_class < 3.0
     with pytest.raises(ReactionsError, match="bond and age"):
         carrier_classes([np.array([[10.0, 1.0, 1.0, 0.0]])], [g], PLAN, bootstrap=2)
@@ -549,3 +549,30 @@ def test_partner_summary_names_the_constants_the_model_uses():
     assert text == "contacts: one factor per bond: 1+2->5 0.4"
     assert "contact_factor 0.2 [0.5, 0.9]" in partner_summary(
         model("stochastic", Geometry(contact_factor=0.2), measured))
+
+
+def test_carrier_classes_of_robots_that_keep_their_class_are_close_but_biased():
+    """The fit's hazard averages the classes (a pseudo-likelihood): pairs whose robots
+    keep their class through the pair give a settling rate somewhat too high."""
+    from reactions.partner_search import carrier_classes
+
+    rng = np.random.default_rng(5)
+    k, phi, beta, g = 0.02, 0.2, 1.0, 0.01
+    runs = []
+    for _ in range(10):
+        rows = []
+        for _ in range(400):
+            a0, b0, cap = rng.uniform(0, 100), rng.uniform(0, 100), rng.uniform(10, 300)
+            # each robot settles at its own time; both settled from tau on (pair time)
+            tau = max(rng.exponential(1 / k) - a0, rng.exponential(1 / k) - b0, 0.0)
+            h = beta * g
+            t = rng.exponential(1 / h)
+            if t > tau:  # the fresh stretch passed without a meeting: the settled rate
+                t = tau + rng.exponential(1 / (h * phi))
+            met = float(t < cap)
+            rows.append((min(t, cap), met, 1.0, 0.0, a0, b0))
+        runs.append(np.array(rows))
+    fit = carrier_classes(runs, [g] * 10, PLAN, bootstrap=2)
+    assert k <= fit.settle_rate <= 1.6 * k
+    assert 0.75 * phi <= fit.settled_factor <= 1.05 * phi
+    assert fit.bond_factors["1+2->5"] == pytest.approx(beta, rel=0.2)

@@ -54,6 +54,25 @@ def _conserved(pn) -> None:
     assert np.all(np.abs(net.stoichiometry @ base.T) < 1e-12)
 
 
+def test_settled_carriers_conserve_robots_and_pieces_also_for_a_same_species_bond():
+    import dataclasses
+
+    from reactions.phase_network import Geometry
+
+    twins = make_plan(["A", "B"], ["A + A -> C", "C + B -> D"])
+    params = dataclasses.replace(PARAMS, geometry=Geometry(settle_rate=0.02, settled_factor=0.2))
+    for plan in (report_plan(), LETTERS, twins):
+        pn = phase_network(plan, params, 6, plan.puzzles_worth(2), 2.0, "stochastic",
+                           detachment_rate=0.01)
+        _conserved(pn)
+        assert any(s.startswith("settled_") for s in pn.network.species)
+    pn = phase_network(twins, params, 6, twins.puzzles_worth(2), 2.0, "stochastic")
+    bonds = sorted(tuple(sorted(s for s, _ in r.reactants)) for r in pn.network.reactions
+                   if r.name == "A+A->C")
+    # fresh-fresh, settled-fresh, settled-settled: each unordered pair once
+    assert bonds == [("carrying_A",), ("carrying_A", "settled_A"), ("settled_A",)]
+
+
 @pytest.mark.parametrize("strategy", ["planned", "stochastic"])
 @pytest.mark.parametrize("plan", [report_plan(), LETTERS], ids=["report", "letters"])
 def test_network_conserves_robots_and_pieces(plan, strategy):
