@@ -526,11 +526,12 @@ def partner_search(train: SweepTables, out_dir: str | Path, bootstrap: int = BOO
             v = classes.get(key, math.nan)
             clo, chi = classes.get(f"{key}_ci95", [math.nan, math.nan])
             out.append(st.finding(
-                f"{strategy}: {label}, fitted to the meetings of co-searching pairs by maximum "
-                f"likelihood: {st.fmt(v)} (95% CI {st.fmt(clo)} to {st.fmt(chi)}; "
+                f"{strategy}: {label}, fitted to the meetings of co-searching pairs (marginal-"
+                f"hazard likelihood): {st.fmt(v)} (95% CI {st.fmt(clo)} to {st.fmt(chi)}; "
                 f"log-likelihood {st.fmt(gain)} above the bond factors alone; {used} the "
                 f"calibrated model; n={len(runs)} runs){tail}", v, clo, chi, len(runs),
-                "maximum likelihood of the meetings per 1 s slice of co-search time "
+                "maximum of the marginal-hazard likelihood of the meetings per 1 s slice of "
+                "co-search time "
                 "(reactions.partner_search.carrier_classes); run-bootstrap 95% interval, "
                 f"{classes.get('bootstrap', 0)} resamples, each a refit", why, quantity=key))
     table = table[table["bond"] == "all"]

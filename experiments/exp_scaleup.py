@@ -118,7 +118,11 @@ def prediction_job(model_file: str | None, robots: int, strategy: str, t_end: fl
 
 
 def _model_name(path: str | Path | None) -> str:
-    return "nominal (geometry only)" if path is None else f"calibrated ({Path(path).name})"
+    """``nominal (geometry only)`` or ``calibrated (<folder>/<file>)``."""
+    if path is None:
+        return "nominal (geometry only)"
+    path = Path(path)
+    return f"calibrated ({path.parent.name}/{path.name})"
 
 
 def _model(path: str | Path | None):
