@@ -9,6 +9,7 @@ status 130 (SIGINT) or 143 (SIGTERM), the shell's 128 + signal number.
 from __future__ import annotations
 
 import signal
+import sys
 from types import FrameType
 
 EXIT_SIGINT = 128 + signal.SIGINT
@@ -34,11 +35,34 @@ def _raise_interrupt(signum: int, frame: FrameType | None) -> None:
     raise KeyboardInterrupt()
 
 
+def quiet_unraisable(unraisable) -> None:
+    """``sys.unraisablehook`` that keeps a handler's swallowed exception off stderr.
+
+    A signal that arrives while C code calls back into Python (numba's
+    compiler notifies its cache through a ctypes callback) raises there,
+    where no exception can propagate: Python reports it as "Exception
+    ignored" with a traceback. The signal is recorded (:func:`pending`), so
+    the command still stops with its one line; only that report is
+    dropped. Every other unraisable exception goes to the hook it replaced.
+    """
+    if isinstance(unraisable.exc_value, KeyboardInterrupt) and _received:
+        return
+    _previous_hook[0](unraisable)
+
+
+_previous_hook = [sys.__unraisablehook__]
+"""The hook :func:`install` replaced (the one every other unraisable exception goes to)."""
+
+
 def install() -> None:
-    """Make SIGTERM raise :class:`Terminated` and SIGINT raise KeyboardInterrupt."""
+    """Make SIGTERM raise :class:`Terminated` and SIGINT raise KeyboardInterrupt
+    (and keep those exceptions off stderr where C code swallows them)."""
     _received.clear()
     signal.signal(signal.SIGTERM, _raise_terminated)
     signal.signal(signal.SIGINT, _raise_interrupt)
+    if sys.unraisablehook is not quiet_unraisable:
+        _previous_hook[0] = sys.unraisablehook
+        sys.unraisablehook = quiet_unraisable
 
 
 def pending() -> KeyboardInterrupt | None:

@@ -205,3 +205,42 @@ def test_a_swallowed_signal_still_stops_the_commit(tmp_path):
     finally:
         signal.signal(signal.SIGTERM, old[0])
         signal.signal(signal.SIGINT, old[1])
+
+
+def test_a_handlers_exception_swallowed_by_c_code_stays_off_stderr(monkeypatch):
+    """A signal raised inside a ctypes callback (numba's cache notification) is
+    reported by Python as "Exception ignored"; the command's one line must stay alone."""
+    import types
+
+    from experiments import signals
+
+    seen = []
+    monkeypatch.setattr(signals, "_received", [signal.SIGINT])
+    monkeypatch.setattr(signals, "_previous_hook", [seen.append])
+    ours = types.SimpleNamespace(exc_value=KeyboardInterrupt(), exc_type=KeyboardInterrupt)
+    other = types.SimpleNamespace(exc_value=ValueError("x"), exc_type=ValueError)
+    signals.quiet_unraisable(ours)
+    signals.quiet_unraisable(other)
+    assert seen == [other]  # only the unrelated one reaches the hook it replaced
+    monkeypatch.setattr(signals, "_received", [])
+    signals.quiet_unraisable(ours)  # no signal recorded: not ours to hide
+    assert seen == [other, ours]
+
+
+def test_install_chains_the_unraisable_hook_once(monkeypatch):
+    from experiments import signals
+
+    def before(unraisable):
+        return None
+
+    monkeypatch.setattr(sys, "unraisablehook", before)
+    monkeypatch.setattr(signals, "_previous_hook", [sys.__unraisablehook__])
+    old_int, old_term = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    try:
+        signals.install()
+        signals.install()
+        assert sys.unraisablehook is signals.quiet_unraisable
+        assert signals._previous_hook == [before]
+    finally:
+        signal.signal(signal.SIGINT, old_int)
+        signal.signal(signal.SIGTERM, old_term)
