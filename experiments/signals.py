@@ -3,13 +3,17 @@
 :func:`install` makes SIGTERM raise :class:`Terminated` (a
 :class:`KeyboardInterrupt`, so code that cleans up on Ctrl-C also cleans up
 on SIGTERM). The command line turns either into one line on stderr and exit
-status 130 (SIGINT) or 143 (SIGTERM), the shell's 128 + signal number.
+status 130 (SIGINT) or 143 (SIGTERM), the shell's 128 + signal number. A
+signal that arrives while numba compiles a kernel is taken once the
+compiler is done (:func:`in_compiler`).
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
+import threading
 from types import FrameType
 
 EXIT_SIGINT = 128 + signal.SIGINT
@@ -25,13 +29,50 @@ _received: list[int] = []
 exception a handler raises; the record survives it)."""
 
 
+COMPILER_PATHS = (f"{os.sep}numba{os.sep}", f"{os.sep}llvmlite{os.sep}")
+"""Code under these package folders is the JIT compiler (numba compiles the kernels
+at their first call: on a fresh machine, seconds into a command)."""
+DEFER_S = 0.05
+"""A signal that arrives while the compiler runs is sent again after this long (s)."""
+
+
+def in_compiler(frame: FrameType | None) -> bool:
+    """Whether ``frame`` or a caller of it is numba's or llvmlite's code."""
+    while frame is not None:
+        name = frame.f_code.co_filename
+        if any(part in name for part in COMPILER_PATHS):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _defer(signum: int) -> None:
+    """Send ``signum`` to this process again after :data:`DEFER_S`.
+
+    An exception raised inside the compiler can land in a ctypes callback
+    (llvmlite's object-cache notification), where it is swallowed and leaves
+    the half-compiled kernel behind ("no compiled object yet"): the command
+    would end in that error instead of its one line. So the handler lets the
+    compiler finish and takes the signal again when it has.
+    """
+    timer = threading.Timer(DEFER_S, os.kill, (os.getpid(), signum))
+    timer.daemon = True
+    timer.start()
+
+
 def _raise_terminated(signum: int, frame: FrameType | None) -> None:
     _received.append(signum)
+    if in_compiler(frame):
+        _defer(signum)
+        return
     raise Terminated()
 
 
 def _raise_interrupt(signum: int, frame: FrameType | None) -> None:
     _received.append(signum)
+    if in_compiler(frame):
+        _defer(signum)
+        return
     raise KeyboardInterrupt()
 
 

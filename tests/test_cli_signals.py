@@ -244,3 +244,42 @@ def test_install_chains_the_unraisable_hook_once(monkeypatch):
     finally:
         signal.signal(signal.SIGINT, old_int)
         signal.signal(signal.SIGTERM, old_term)
+
+
+def test_a_signal_inside_the_jit_compiler_is_taken_again_after_it(monkeypatch):
+    """Raised inside numba's compiler (a ctypes callback swallows it and leaves a
+    half-built kernel), the interruption would end in another error: it waits."""
+    import types
+
+    from experiments import signals
+
+    def frame(path, back=None):
+        return types.SimpleNamespace(f_code=types.SimpleNamespace(co_filename=path), f_back=back)
+
+    ours = frame("/x/experiments/cli.py")
+    compiling = frame("/v/site-packages/llvmlite/binding/executionengine.py",
+                      frame("/v/site-packages/numba/core/dispatcher.py", ours))
+    assert signals.in_compiler(compiling) and not signals.in_compiler(ours)
+    assert not signals.in_compiler(None)
+    sent = []
+
+    class Timer:
+        def __init__(self, delay, fn, args):
+            sent.append((delay, fn, args))
+            self.daemon = False
+
+        def start(self):
+            assert self.daemon
+
+    monkeypatch.setattr(signals.threading, "Timer", Timer)
+    monkeypatch.setattr(signals, "_received", [])
+    signals._raise_interrupt(signal.SIGINT, compiling)  # no exception: sent again later
+    signals._raise_terminated(signal.SIGTERM, compiling)
+    assert [(d, a[1]) for d, _, a in sent] == [(signals.DEFER_S, signal.SIGINT),
+                                               (signals.DEFER_S, signal.SIGTERM)]
+    assert all(fn is os.kill and a[0] == os.getpid() for _, fn, a in sent)
+    assert signals._received == [signal.SIGINT, signal.SIGTERM]
+    with pytest.raises(KeyboardInterrupt):
+        signals._raise_interrupt(signal.SIGINT, ours)
+    with pytest.raises(signals.Terminated):
+        signals._raise_terminated(signal.SIGTERM, ours)
