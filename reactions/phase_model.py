@@ -300,13 +300,14 @@ def partner_check(runs, plan: AssemblyPlan, geometry: Geometry, strategy: str = 
     rates = [rate(hexagon_area(r.arena_radius)) for r in runs]
     after = PARTNER_AFTER_S[strategy]
     f = pairing_factor(pairs, rates, after, bootstrap, seed)
-    out = _factor_entry(f)
-    out = {"constant": FACTOR_OF[strategy], **out, "after_s": after, "runs": f.runs}
+    out = {"constant": FACTOR_OF[strategy], **_factor_entry(f), "after_s": after,
+           "runs": f.runs}
     out["bonds"] = {name: _factor_entry(b)
                     for name, b in bond_factors(pairs, rates, plan, after, bootstrap,
                                                 seed).items()}
     if stochastic and f.meetings:
-        c = carrier_classes(pairs, rates, plan, min(bootstrap, CLASS_BOOTSTRAP), seed)
+        resamples = min(bootstrap, CLASS_BOOTSTRAP)
+        c = carrier_classes(pairs, rates, plan, resamples, seed)
         out["classes"] = {
             "settle_rate": c.settle_rate, "settle_rate_ci95": list(c.ci95["settle_rate"]),
             "settled_factor": c.settled_factor,
@@ -315,7 +316,7 @@ def partner_check(runs, plan: AssemblyPlan, geometry: Geometry, strategy: str = 
             "bond_factors_ci95": {b: list(c.ci95[f"bond:{b}"]) for b in c.bond_factors},
             "log_likelihood": c.log_likelihood,
             "log_likelihood_one_class": c.log_likelihood_one_class,
-            "bootstrap": min(bootstrap, CLASS_BOOTSTRAP)}
+            "bootstrap": resamples}
     return out
 
 
@@ -534,10 +535,10 @@ def load_model(path: str | Path) -> PhaseModel:
     scan = g.get("search_scan", False)  # files without the key predate the scan
     if not isinstance(scan, bool):
         raise ReactionsError(f"model file: geometry.search_scan = {scan!r}; valid: true, false")
-    margins = {k: _num(g, k, "geometry")
-               for k in ("robot_margin", "piece_margin", "pairing_factor", "contact_factor",
-                         "settle_rate", "settled_factor")
-               if k in g}
+    optional = {k: _num(g, k, "geometry")
+                for k in ("robot_margin", "piece_margin", "pairing_factor", "contact_factor",
+                          "settle_rate", "settled_factor")
+                if k in g}
     per_bond = g.get("bond_contact_factors", {})
     if not isinstance(per_bond, Mapping):
         raise ReactionsError(f"model file: geometry.bond_contact_factors = {per_bond!r}; "
@@ -546,11 +547,11 @@ def load_model(path: str | Path) -> PhaseModel:
     if unknown:
         raise ReactionsError(f"model file: geometry.bond_contact_factors names {unknown}; "
                              f"valid: {', '.join(b.name for b in plan.bonds)}")
-    margins["bond_contact_factors"] = tuple(
+    optional["bond_contact_factors"] = tuple(
         (b, _num(per_bond, b, "geometry.bond_contact_factors")) for b in per_bond)
     try:
         geo = Geometry(_num(g, "radio_range", "geometry"), _num(g, "speed", "geometry"),
-                       _num(g, "contact_range", "geometry"), scan, **margins)
+                       _num(g, "contact_range", "geometry"), scan, **optional)
     except NetworkError as err:
         raise ReactionsError(f"model file: geometry: {err}") from err
     phases, estimates = {}, {}

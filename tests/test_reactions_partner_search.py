@@ -214,15 +214,16 @@ def test_a_meeting_on_a_bin_edge_is_counted_where_its_exposure_is():
         pairing_factor([pairs], [1.0], bootstrap=0)
 
 
+def _stochastic_rates(geo: Geometry, key: str = "equation") -> dict:
+    """Rate of every reaction of the report's stochastic network (one puzzle, 4 robots,
+    the 0.9 m arena), by its equation or its name."""
+    net = phase_network(PLAN, PhaseParameters({}, geo), 4, PLAN.puzzles_worth(1),
+                        hexagon_area(0.9), strategy="stochastic").network
+    return {getattr(r, key): r.rate for r in net.reactions}
+
+
 def test_the_contact_factor_scales_the_stochastic_bonds_only():
-    area = hexagon_area(0.9)
-    counts = PLAN.puzzles_worth(1)
-
-    def rates(geo):
-        net = phase_network(PLAN, PhaseParameters({}, geo), 4, counts, area,
-                            strategy="stochastic").network
-        return {r.equation: r.rate for r in net.reactions}
-
+    rates = _stochastic_rates
     base, third = rates(Geometry()), rates(Geometry(contact_factor=1 / 3))
     bonds = [eq for eq in base if base[eq] != third[eq]]
     assert bonds and len(bonds) == len(PLAN.bonds)
@@ -313,16 +314,9 @@ def test_bond_factors_split_the_pairs_by_their_bond():
 
 def test_each_bond_gets_its_own_contact_factor():
     area = hexagon_area(0.9)
-    counts = PLAN.puzzles_worth(1)
-
-    def rates(geo):
-        net = phase_network(PLAN, PhaseParameters({}, geo), 4, counts, area,
-                            strategy="stochastic").network
-        return {r.name: r.rate for r in net.reactions}
-
-    base = rates(Geometry())
-    mixed = rates(Geometry(contact_factor=0.5, bond_contact_factors=(("1+2->5", 0.1),
-                                                                      ("7+2->8", 2.0))))
+    base = _stochastic_rates(Geometry(), "name")
+    mixed = _stochastic_rates(Geometry(contact_factor=0.5, bond_contact_factors=(
+        ("1+2->5", 0.1), ("7+2->8", 2.0))), "name")
     names = [b.name for b in PLAN.bonds]
     want = {"1+2->5": 0.1, "3+4->6": 0.5, "5+6->7": 0.5, "7+2->8": 2.0}
     for name in names:
