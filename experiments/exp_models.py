@@ -91,6 +91,8 @@ METHODS = ("ode", "ssa", "lna")
 SSA_TRAJECTORIES = 1000
 SMALL_TRAJECTORIES = 100
 BOOTSTRAP = 1000
+NRMSE_TARGET = 0.05
+"""The mean yield curve's NRMSE a prediction should reach (the models' acceptance target)."""
 
 
 @dataclass
@@ -151,7 +153,9 @@ def merit_with_intervals(sim: SimPopulation, mean: np.ndarray, sd: np.ndarray | 
 
     Intervals resample the simulation's replicates (the model's own SSA
     error, 1000 trajectories, is small beside 30 replicates and is not
-    resampled).
+    resampled). ``nrmse_floor`` (median, ``_lo``/``_hi`` the 2.5/97.5th
+    percentiles) is :func:`_sampling_nrmse` over the same resamples: the NRMSE
+    a perfect model would show at this n.
     """
     pop = sim.pop
     poss = max(pop.possible, 1)
@@ -176,14 +180,24 @@ def merit_with_intervals(sim: SimPopulation, mean: np.ndarray, sd: np.ndarray | 
         return nrmse, ratio, sd_ratio
 
     point = figures(sim.completed)
-    boots = np.array([figures(sim.completed[rng.integers(0, n, n)]) for _ in range(bootstrap)])
+    sim_mean = sim.completed.mean(axis=0) / poss
+    boots, floors = [], []
+    for _ in range(bootstrap):
+        resample = sim.completed[rng.integers(0, n, n)]
+        boots.append(figures(resample))
+        floors.append(_sampling_nrmse(resample.mean(axis=0) / poss, sim_mean))
+    boots = np.array(boots)
     out = {"replicates": n}
     for j, name in enumerate(("nrmse", "t_half_ratio", "sd_ratio_at_half")):
         col = boots[:, j][np.isfinite(boots[:, j])]
         out[name] = point[j]
         out[f"{name}_lo"] = float(np.quantile(col, 0.025)) if col.size else math.nan
         out[f"{name}_hi"] = float(np.quantile(col, 0.975)) if col.size else math.nan
-    sim_mean = sim.completed.mean(axis=0) / poss
+    floors = np.array(floors)
+    floors = floors[np.isfinite(floors)]
+    out["nrmse_floor"] = float(np.median(floors)) if floors.size else math.nan
+    out["nrmse_floor_lo"] = float(np.quantile(floors, 0.025)) if floors.size else math.nan
+    out["nrmse_floor_hi"] = float(np.quantile(floors, 0.975)) if floors.size else math.nan
     out["t_half_sim_s"] = _half_time(times, sim_mean, 0.5 * sim_mean[-1]) if sim_mean[-1] else None
     out["final_yield_sim"] = float(sim_mean[-1])
     out["final_yield_model"] = float(mean[-1] / poss)
@@ -197,6 +211,20 @@ def merit_with_intervals(sim: SimPopulation, mean: np.ndarray, sd: np.ndarray | 
         out["ks_p_min"] = min(ps)
         out["ks_p_each"] = ";".join(f"{p:.3g}" for p in ps)
     return out
+
+
+def _sampling_nrmse(resampled_mean: np.ndarray, sample_mean: np.ndarray) -> float:
+    """NRMSE of a resampled mean yield curve against the sample's own mean curve.
+
+    Over bootstrap resamples this is the NRMSE a model equal to the
+    simulation's true mean curve would show against ``n`` replicates (the
+    sampling error of the mean curve, normalised as the merit's NRMSE is): the
+    floor below which no model's NRMSE can be told apart from zero at this n.
+    """
+    final = float(resampled_mean[-1])
+    if final <= 0:
+        return math.nan
+    return float(np.sqrt(np.mean((sample_mean - resampled_mean) ** 2))) / final
 
 
 def _lumped_prediction(plan, sim: SimPopulation, method: str, seed: int, trajectories: int):
@@ -272,7 +300,7 @@ def prediction_job(model_file: str, model_name: str, method: str, pop: mc.Popula
                               trajectories)
 
 
-def _plot(sim: SimPopulation, curves: dict, path: Path) -> None:
+def _plot(sim: SimPopulation, curves: dict, path: Path, title: str) -> None:
     pop = sim.pop
     poss = max(pop.possible, 1)
     t = pop.times / 60
@@ -286,7 +314,7 @@ def _plot(sim: SimPopulation, curves: dict, path: Path) -> None:
         ax.plot(t, mean / poss, color=MODEL_COLOURS[model], label=f"{model} (SSA mean)")
         ax.fill_between(t, np.clip((mean - sd) / poss, 0, 1), np.clip((mean + sd) / poss, 0, 1),
                         color=MODEL_COLOURS[model], alpha=0.12)
-    ax.set_title(sim.label, fontsize=10)
+    ax.set_title(title, fontsize=10)
     ax.set_xlabel("simulated time (min)")
     ax.set_ylabel("yield (completed / possible)")
     ax.grid(alpha=0.3)
@@ -298,13 +326,18 @@ def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, fl
              out_dir: str | Path, t_end: float, trajectories: int = SSA_TRAJECTORIES,
              bootstrap: int = BOOTSTRAP, seed: int = 0,
              workers: int | None = None, model_names: Sequence[str] = MODELS,
-             methods: Sequence[str] = METHODS, strategy: str = "planned") -> pd.DataFrame:
+             methods: Sequence[str] = METHODS, strategy: str = "planned",
+             training: tuple[int, int, float | None] | None = None) -> pd.DataFrame:
     """Calibrate on ``train``, predict every test population, write merit.csv and curves.csv.
 
     The predictions (independent, seeded per population) run in ``workers``
     local processes; the results do not depend on their number.
     ``model_names`` and ``methods`` choose among :data:`MODELS` and :data:`METHODS`;
     ``strategy`` is the training runs' (the nominal model is built for it).
+    ``training`` (robots, puzzles, arena radius of ``train``) adds the training
+    runs themselves as a last population, role ``training`` in merit.csv: an
+    in-sample check of the calibration, not a prediction (every other row's
+    role is ``test``; the test rows do not change with it).
     """
     from reactions.phase_model import calibrate, save_model
     from reactions.plan import report_plan
@@ -315,35 +348,39 @@ def evaluate(train: SweepTables, tests: Sequence[tuple[SweepTables, int, int, fl
     model = calibrate([train.folder], plan, bootstrap=bootstrap, seed=seed)
     save_model(model, out / "model.toml")
     rng = np.random.default_rng(seed)
+    populations = list(tests) + ([(train, *training)] if training is not None else [])
     sims = [sim_population(tables, plan, robots, puzzles, radius, t_end)
-            for tables, robots, puzzles, radius in tests]
+            for tables, robots, puzzles, radius in populations]
+    roles = ["test"] * len(tests) + ["training"] * (training is not None)
     calls = [(str(out / "model.toml"), model_name, method, sim.pop, seed + 1000 + i,
               trajectories, strategy)
              for i, sim in enumerate(sims) for model_name in model_names for method in methods]
     predictions = iter(map_in_processes(prediction_job, calls, workers))
     merit_rows, curve_rows = [], []
-    for sim in sims:
+    for sim, role in zip(sims, roles, strict=True):
         robots, puzzles = sim.pop.robots, sim.pop.puzzles
+        label = sim.label if role == "test" else f"{sim.label} (training runs)"
         ssa_curves = {}
         for model_name in model_names:
             for method in methods:
                 mean, sd, comp = next(predictions)
                 row = merit_with_intervals(sim, mean, sd, comp if method == "ssa" else None,
                                            rng, bootstrap)
-                merit_rows.append({"population": sim.label, "robots": robots,
+                merit_rows.append({"population": label, "role": role, "robots": robots,
                                    "puzzles": puzzles, "arena_radius": sim.pop.circumradius,
                                    "model": model_name, "method": method, **row})
                 curve_rows.append(pd.DataFrame({
-                    "population": sim.label, "source": f"{model_name}/{method}",
+                    "population": label, "source": f"{model_name}/{method}",
                     "time_s": sim.pop.times, "mean_completed": mean,
                     "sd_completed": sd if sd is not None else 0.0}))
                 if method == "ssa":
                     ssa_curves[model_name] = (mean, sd)
         curve_rows.append(pd.DataFrame({
-            "population": sim.label, "source": "simulation", "time_s": sim.pop.times,
+            "population": label, "source": "simulation", "time_s": sim.pop.times,
             "mean_completed": sim.completed.mean(axis=0),
             "sd_completed": sim.completed.std(axis=0, ddof=1) if len(sim.completed) > 1 else 0.0}))
-        _plot(sim, ssa_curves, out / f"models_{sim.tag}.png")
+        suffix = "" if role == "test" else "_training"
+        _plot(sim, ssa_curves, out / f"models_{sim.tag}{suffix}.png", label)
     merit = pd.DataFrame(merit_rows)
     merit.to_csv(out / "merit.csv", index=False)
     pd.concat(curve_rows, ignore_index=True).to_csv(out / "curves.csv", index=False)
@@ -562,13 +599,18 @@ def merit_findings(merit: pd.DataFrame, small: bool, strategy: str = "planned") 
     method = (f"percentile bootstrap over the simulation's replicates, {BOOTSTRAP} resamples, "
               "seeded (the model's SSA error is not resampled)")
     for row in merit[merit["method"] == "ssa"].itertuples():
+        role = getattr(row, "role", "test")
+        if row.model == "phase":
+            out.append(_floor_finding(row, small, strategy, method))
         for name, words in MERIT_NAMES.items():
             claim = f"{strategy}, {row.population}, {row.model} model (SSA): {words}"
+            if role == "training":
+                claim += " (in-sample: the calibration's own runs, not a prediction)"
             v, lo, hi = (getattr(row, name), getattr(row, f"{name}_lo"),
                          getattr(row, f"{name}_hi"))
             n = int(row.replicates)
             extra = {"quantity": name, "population": row.population, "model": row.model,
-                     "strategy": strategy}
+                     "strategy": strategy, "role": role}
             if not math.isfinite(v):
                 why = "no completions" if row.final_yield_sim <= 0 else "undefined"
                 status = f"{why}: smoke run" if small else why
@@ -583,6 +625,27 @@ def merit_findings(merit: pd.DataFrame, small: bool, strategy: str = "planned") 
                                       f"{st.fmt(hi)}; n={n}).", v, lo, hi, n, method, st.OK,
                                       **extra))
     return out
+
+
+def _floor_finding(row, small: bool, strategy: str, method: str) -> dict:
+    """The NRMSE a model equal to the simulation's true mean would show at this n."""
+    claim = (f"{strategy}, {row.population}: NRMSE a perfect model would show against "
+             f"these replicates (sampling error of the simulation's mean curve)")
+    v, lo, hi = row.nrmse_floor, row.nrmse_floor_lo, row.nrmse_floor_hi
+    n = int(row.replicates)
+    extra = {"quantity": "nrmse_floor", "population": row.population,
+             "strategy": strategy, "role": getattr(row, "role", "test")}
+    how = "median and 2.5-97.5th percentiles over the same resamples; " + method
+    if not math.isfinite(v) or small or n < st.MIN_REPLICATES:
+        why = "smoke run" if small else ("no completions" if not math.isfinite(v)
+                                         else "too few replicates for an interval")
+        return st.finding(f"{claim}: {st.fmt(v)} (n={n}); {why}, not a result.", v, lo, hi,
+                          n, how, why, **extra)
+    needed = math.ceil(n * (hi / NRMSE_TARGET) ** 2)
+    return st.finding(f"{claim}: median {st.fmt(v)} (95% range {st.fmt(lo)} to {st.fmt(hi)}; "
+                      f"n={n}); a perfect model would score below {NRMSE_TARGET:g} in 97.5% of "
+                      f"samples of about {needed} replicates (the floor falls as 1/sqrt(n)).",
+                      v, lo, hi, n, how, st.OK, **extra)
 
 
 QUESTION = ("How well do rate equations calibrated on one population's event logs (no constant "
@@ -601,8 +664,9 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                            workers, scheduler)
     trajectories = SMALL_TRAJECTORIES if small else SSA_TRAJECTORIES
     bootstrap = 100 if small else BOOTSTRAP
+    training = (int(config["grid"]["robots"][0]), int(config["grid"]["puzzles"][0]), None)
     merit = evaluate(train, tests, out, t_end, trajectories=trajectories, bootstrap=bootstrap,
-                     workers=workers)
+                     workers=workers, training=training)
     findings = merit_findings(merit, small)
     other, labels = _second_population(config, tests)
     findings.append(locality(train, other[0], out, labels, bootstrap=bootstrap, small=small))
@@ -614,15 +678,17 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                                scheduler)
     s_merit = evaluate(s_train, s_tests, out / "stochastic", s_end, trajectories=trajectories,
                        bootstrap=bootstrap, workers=workers, model_names=STOCHASTIC_MODELS,
-                       methods=STOCHASTIC_METHODS, strategy="stochastic")
+                       methods=STOCHASTIC_METHODS, strategy="stochastic", training=training)
     findings += merit_findings(s_merit, small, "stochastic")
     findings += partner_search(s_train, out / "stochastic", bootstrap=bootstrap, small=small,
                                strategy="stochastic")
     s_other, s_labels = _second_population(config, s_tests, "stochastic, ")
     findings.append(locality(s_train, s_other[0], out / "stochastic", s_labels,
                              bootstrap=bootstrap, small=small, quantity="locality_stochastic"))
-    phase = merit[(merit["model"] == "phase") & (merit["method"] == "ssa")]
-    s_phase = s_merit[(s_merit["model"] == "phase") & (s_merit["method"] == "ssa")]
+    phase = merit[(merit["model"] == "phase") & (merit["method"] == "ssa")
+                  & (merit["role"] == "test")]
+    s_phase = s_merit[(s_merit["model"] == "phase") & (s_merit["method"] == "ssa")
+                      & (s_merit["role"] == "test")]
     metrics = {"duration_s": t_end, "test_populations": len(tests),
                "training": f"{config['grid']['robots'][0]} robots, "
                            f"{config['grid']['puzzles'][0]} puzzles, "

@@ -75,7 +75,11 @@ def test_exp_models_small(tmp_path):
     merit = pd.read_csv(tmp_path / "merit.csv")
     assert set(merit["model"]) == {"phase", "phase_nominal", "lumped"}
     assert set(merit["method"]) == {"ode", "ssa", "lna"}
-    assert {"nrmse", "nrmse_lo", "nrmse_hi", "t_half_ratio", "sd_ratio_at_half"} <= set(merit)
+    assert {"nrmse", "nrmse_lo", "nrmse_hi", "t_half_ratio", "sd_ratio_at_half",
+            "nrmse_floor", "nrmse_floor_lo", "nrmse_floor_hi", "role"} <= set(merit)
+    assert set(merit["role"]) == {"test", "training"}
+    assert merit[merit["role"] == "training"]["population"].str.endswith("(training runs)").all()
+    assert (tmp_path / "models_4r_1p_training.png").exists()
     assert (tmp_path / "model.toml").exists()
     assert (tmp_path / "models_3r_1p.png").exists()
     assert (tmp_path / "models_4r_1p_a1.2.png").exists()
@@ -94,7 +98,8 @@ def test_exp_models_small(tmp_path):
         assert set(hazard["bond"]) <= {"all", "1+2->5", "3+4->6", "5+6->7", "7+2->8"}
     quantities = {f.get("quantity") for f in json.loads(
         (tmp_path / "findings.json").read_text())["findings"]}
-    assert {"pairing_factor", "contact_factor", "locality", "locality_stochastic"} <= quantities
+    assert {"pairing_factor", "contact_factor", "locality", "locality_stochastic",
+            "nrmse_floor"} <= quantities
     assert (tmp_path / "stochastic" / "locality.csv").exists()
     _findings(tmp_path)
     _report(tmp_path)
