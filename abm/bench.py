@@ -13,7 +13,12 @@ with the same bodies (same scenario and seed, so the same placement):
 - ``world_ms_per_step``: ``World.step`` of the twin alone (every robot
   driving a fixed arc, nothing carried);
 - ``bare_ms_per_step``: bare Bullet, the same bodies driven by
-  ``resetBaseVelocity`` and ``stepSimulation`` only (as ``bench physics``).
+  ``resetBaseVelocity`` and ``stepSimulation`` only (as ``bench physics``);
+- ``bullet_ms_per_step``: the full run's own time inside Bullet's
+  ``stepSimulation`` (its carried pieces, bonds and contacts included, which
+  the bare twin lacks), and ``rtf_ceiling`` the real-time factor the run
+  would have if everything else cost nothing: the bound that the physics as
+  configured (time step, solver iterations) sets on this machine.
 
 Timings are process CPU time (``time.process_time``: the wall time on an idle
 core, and blind to other processes on a shared machine). Blocks of full,
@@ -36,6 +41,7 @@ from __future__ import annotations
 import json
 import resource
 import time
+from contextlib import contextmanager
 
 import numpy as np
 import pybullet as p
@@ -103,6 +109,30 @@ class _BareBullet:
         p.stepSimulation(physicsClientId=c)
 
 
+class _BulletMeter:
+    """Accumulates the CPU time spent in ``pybullet.stepSimulation`` while :meth:`on`."""
+
+    def __init__(self) -> None:
+        self.total = 0.0
+
+    @contextmanager
+    def on(self):
+        original, clock = p.stepSimulation, time.process_time
+
+        def timed(*args, **kwargs):
+            t0 = clock()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                self.total += clock() - t0
+
+        p.stepSimulation = timed
+        try:
+            yield
+        finally:
+            p.stepSimulation = original
+
+
 class _Meter:
     """Accumulates the CPU time spent in some methods of an object."""
 
@@ -152,6 +182,7 @@ def measure(
     twin = Simulation(scenario)
     per = max(1, steps // blocks)
     physics = _Meter(sim.world, ("step", "read_ir", "set_wheel_speeds"))
+    bullet = _BulletMeter()
     try:
         sim.clock.every_step(sim.step)
         sim.clock.run(warmup * CONTROL_STEP_MS)
@@ -168,15 +199,17 @@ def measure(
         with gc_tuned():
             for _ in range(blocks):
                 target += per
-                t0, c0 = time.perf_counter(), time.process_time()
-                sim.clock.run(target * CONTROL_STEP_MS)
-                cpu_full += time.process_time() - c0
-                wall_full += time.perf_counter() - t0
+                with bullet.on():
+                    t0, c0 = time.perf_counter(), time.process_time()
+                    sim.clock.run(target * CONTROL_STEP_MS)
+                    cpu_full += time.process_time() - c0
+                    wall_full += time.perf_counter() - t0
                 world_ms = min(world_ms, _block(world_step, per))
                 bare_ms = min(bare_ms, _block(bare.step, per))
         cpu_phys = physics.total
         done = sim.clock.steps_done - warmup
         full_ms, phys_ms = 1e3 * cpu_full / done, 1e3 * cpu_phys / done
+        bullet_ms = 1e3 * bullet.total / done
         pieces_stepped = sim.pieces.steps_taken
     finally:
         sim.close()
@@ -191,6 +224,8 @@ def measure(
         "abm_ms_per_step": round(full_ms - phys_ms, 4),
         "world_ms_per_step": round(world_ms, 4),
         "bare_ms_per_step": round(bare_ms, 4),
+        "bullet_ms_per_step": round(bullet_ms, 4),
+        "rtf_ceiling": round(step_ms / bullet_ms, 2) if bullet_ms > 0 else None,
         "ratio": round(full_ms / bare_ms, 3),
         "rtf": round(step_ms / full_ms, 2),
         "world_rtf": round(step_ms / world_ms, 2),
@@ -282,6 +317,7 @@ def main(as_json: bool = False, sizes: list[int] | None = None) -> list[dict]:
     print(
         f"{'scenario':>8} {'robots':>6} {'pieces':>6} {'ms/step':>8} {'physics':>8} "
         f"{'abm':>8} {'bare ms':>8} {'ratio':>6} {'RTF':>7} {'bare RTF':>8} "
+        f"{'Bullet ms':>9} {'RTF ceil':>8} "
         f"{'us/robot-step':>13} {'abm us/r-s':>10} {'peak MB':>8}"
     )
     for r in rows:
@@ -289,7 +325,8 @@ def main(as_json: bool = False, sizes: list[int] | None = None) -> list[dict]:
             f"{r['scenario']:>8} {r['n']:>6} {r['pieces']:>6} {r['ms_per_step']:>8.3f} "
             f"{r['physics_ms_per_step']:>8.3f} {r['abm_ms_per_step']:>8.3f} "
             f"{r['bare_ms_per_step']:>8.3f} {r['ratio']:>6.2f} {r['rtf']:>6.1f}x "
-            f"{r['bare_rtf']:>7.1f}x {r['us_per_robot_step']:>13.1f} "
+            f"{r['bare_rtf']:>7.1f}x {r['bullet_ms_per_step']:>9.3f} "
+            f"{r['rtf_ceiling'] or 0:>7.1f}x {r['us_per_robot_step']:>13.1f} "
             f"{r['abm_us_per_robot_step']:>10.1f} {r['peak_rss_mb']:>8.0f}"
         )
     return rows

@@ -23,6 +23,32 @@ def test_measure_gives_a_consistent_row():
     assert row["abm_us_per_robot_step"] == pytest.approx(1e3 * row["abm_ms_per_step"] / 4, rel=1e-2)
     assert 0.0 < row["physics_share"] < 1.0
     assert row["peak_rss_mb"] > 0
+    # Bullet's own time is inside the physics backend's, and bounds the real-time factor
+    assert 0.0 < row["bullet_ms_per_step"] < row["physics_ms_per_step"]
+    assert row["rtf_ceiling"] == pytest.approx(32.0 / row["bullet_ms_per_step"], rel=1e-2)
+    assert row["rtf_ceiling"] > row["rtf"]
+
+
+def test_bullet_meter_counts_only_while_on_and_restores_stepsimulation():
+    import pybullet as p
+
+    original = p.stepSimulation
+    meter = bench._BulletMeter()
+    c = p.connect(p.DIRECT)
+    try:
+        p.stepSimulation(physicsClientId=c)
+        assert meter.total == 0.0
+        with meter.on():
+            assert p.stepSimulation is not original
+            for _ in range(50):
+                p.stepSimulation(physicsClientId=c)
+        assert p.stepSimulation is original
+        counted = meter.total
+        assert counted > 0.0
+        p.stepSimulation(physicsClientId=c)
+        assert meter.total == counted
+    finally:
+        p.disconnect(c)
 
 
 def test_scaling_column_is_relative_to_the_n1000_row():
