@@ -641,10 +641,10 @@ def _floor_finding(row, small: bool, strategy: str, method: str) -> dict:
                                          else "too few replicates for an interval")
         return st.finding(f"{claim}: {st.fmt(v)} (n={n}); {why}, not a result.", v, lo, hi,
                           n, how, why, **extra)
-    needed = math.ceil(n * (hi / NRMSE_TARGET) ** 2)
+    typical, surely = (math.ceil(n * (x / NRMSE_TARGET) ** 2) for x in (v, hi))
     return st.finding(f"{claim}: median {st.fmt(v)} (95% range {st.fmt(lo)} to {st.fmt(hi)}; "
-                      f"n={n}); a perfect model would score below {NRMSE_TARGET:g} in 97.5% of "
-                      f"samples of about {needed} replicates (the floor falls as 1/sqrt(n)).",
+                      f"n={n}); it falls as 1/sqrt(n) and reaches {NRMSE_TARGET:g} with about "
+                      f"{typical} replicates at its median, {surely} at its 97.5th percentile.",
                       v, lo, hi, n, how, st.OK, **extra)
 
 
