@@ -117,6 +117,8 @@ class _BulletMeter:
 
     @contextmanager
     def on(self):
+        """Count while inside: ``pybullet.stepSimulation`` is wrapped, and put back on leaving
+        (an exception included)."""
         original, clock = p.stepSimulation, time.process_time
 
         def timed(*args, **kwargs):

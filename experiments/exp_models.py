@@ -220,6 +220,9 @@ def _sampling_nrmse(resampled_mean: np.ndarray, sample_mean: np.ndarray) -> floa
     simulation's true mean curve would show against ``n`` replicates (the
     sampling error of the mean curve, normalised as the merit's NRMSE is): the
     floor below which no model's NRMSE can be told apart from zero at this n.
+    The resampled mean's variance is (n - 1) / n of the sample mean's, so the
+    floor reads about 2% low at n = 30. A model's resampled NRMSE is about
+    ``sqrt(bias^2 + floor^2)``, which is why its interval leans high.
     """
     final = float(resampled_mean[-1])
     if final <= 0:
@@ -598,9 +601,11 @@ def merit_findings(merit: pd.DataFrame, small: bool, strategy: str = "planned") 
     out = []
     method = (f"percentile bootstrap over the simulation's replicates, {BOOTSTRAP} resamples, "
               "seeded (the model's SSA error is not resampled)")
+    floored = set()
     for row in merit[merit["method"] == "ssa"].itertuples():
         role = getattr(row, "role", "test")
-        if row.model == "phase":
+        if row.population not in floored:  # one floor per population (its first model's row)
+            floored.add(row.population)
             out.append(_floor_finding(row, small, strategy, method))
         for name, words in MERIT_NAMES.items():
             claim = f"{strategy}, {row.population}, {row.model} model (SSA): {words}"
@@ -641,10 +646,14 @@ def _floor_finding(row, small: bool, strategy: str, method: str) -> dict:
                                          else "too few replicates for an interval")
         return st.finding(f"{claim}: {st.fmt(v)} (n={n}); {why}, not a result.", v, lo, hi,
                           n, how, why, **extra)
-    typical, surely = (math.ceil(n * (x / NRMSE_TARGET) ** 2) for x in (v, hi))
+    def reach(x: float) -> str:
+        if x <= NRMSE_TARGET:
+            return f"already below {NRMSE_TARGET:g} at n={n}"
+        return f"about {math.ceil(n * (x / NRMSE_TARGET) ** 2)} replicates"
+
     return st.finding(f"{claim}: median {st.fmt(v)} (95% range {st.fmt(lo)} to {st.fmt(hi)}; "
-                      f"n={n}); it falls as 1/sqrt(n) and reaches {NRMSE_TARGET:g} with about "
-                      f"{typical} replicates at its median, {surely} at its 97.5th percentile.",
+                      f"n={n}). At {NRMSE_TARGET:g}: its median {reach(v)}, its 97.5th "
+                      f"percentile {reach(hi)} (extrapolated as 1/sqrt(n)).",
                       v, lo, hi, n, how, st.OK, **extra)
 
 
@@ -698,7 +707,8 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                "stochastic_test_populations": len(s_tests),
                "stochastic_phase_nrmse_max": (float(s_phase["nrmse"].max()) if len(s_phase)
                                               else None),
-               "merit_rows": len(merit)}
+               "merit_rows": int((merit["role"] == "test").sum()),
+               "merit_rows_training": int((merit["role"] == "training").sum())}
     s_pops = list(SMALL_STOCHASTIC_TESTS if small else STOCHASTIC_TESTS)
     figures = [*sorted(p.name for p in out.glob("models_*.png")),
                *sorted(f"stochastic/{p.name}" for p in (out / "stochastic").glob("models_*.png"))]

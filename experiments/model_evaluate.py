@@ -97,8 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError as err:
         print(f"error: {str(err).splitlines()[0]}", file=sys.stderr)
         return 2
-    cols = ["population", "model", "method", "replicates", "nrmse", "nrmse_lo", "nrmse_hi",
-            "nrmse_floor_hi",
+    cols = ["population", "role", "model", "method", "replicates", "nrmse", "nrmse_lo",
+            "nrmse_hi", "nrmse_floor", "nrmse_floor_hi",
             "t_half_ratio", "t_half_ratio_lo", "t_half_ratio_hi", "sd_ratio_at_half",
             "sd_ratio_at_half_lo", "sd_ratio_at_half_hi", "ks_p_min", "t_half_sim_s"]
     with pd.option_context("display.width", 250, "display.max_columns", 30):

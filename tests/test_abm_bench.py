@@ -47,6 +47,9 @@ def test_bullet_meter_counts_only_while_on_and_restores_stepsimulation():
         assert counted > 0.0
         p.stepSimulation(physicsClientId=c)
         assert meter.total == counted
+        with pytest.raises(RuntimeError), meter.on():
+            raise RuntimeError("a failing timed block")
+        assert p.stepSimulation is original
     finally:
         p.disconnect(c)
 

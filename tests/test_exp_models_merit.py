@@ -12,8 +12,9 @@ from experiments.exp_models import merit_with_intervals
 
 def _population(curves: np.ndarray, times: np.ndarray, possible: int):
     pop = SimpleNamespace(possible=possible, times=times)
-    return SimpleNamespace(pop=pop, completed=curves,
-                           completion_times=np.full((curves.shape[0], possible), np.nan))
+    return SimpleNamespace(
+        pop=pop, completed=curves, completion_times=np.full((curves.shape[0], possible), np.nan)
+    )
 
 
 def _binomial_curves(n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -28,8 +29,14 @@ def _binomial_curves(n: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndar
 
 def test_floor_is_the_sampling_error_of_the_mean_curve():
     curves, times, true_mean = _binomial_curves(30, 1)
-    row = merit_with_intervals(_population(curves, times, 10), true_mean, None, None,
-                               np.random.default_rng(2), bootstrap=400)
+    row = merit_with_intervals(
+        _population(curves, times, 10),
+        true_mean,
+        None,
+        None,
+        np.random.default_rng(2),
+        bootstrap=400,
+    )
     p = 1.0 - np.exp(-times / 100.0)
     final = p[-1]
     expected = math.sqrt(np.mean(p * (1 - p) / 10 / 30)) / final  # per-replicate var / n
@@ -41,21 +48,40 @@ def test_true_mean_scores_inside_the_floor_and_a_biased_model_outside():
     inside = 0
     for k in range(60):  # the floor's 97.5th percentile covers the true mean's NRMSE
         curves, times, true_mean = _binomial_curves(30, 100 + k)
-        row = merit_with_intervals(_population(curves, times, 10), true_mean, None, None,
-                                   np.random.default_rng(k), bootstrap=200)
+        row = merit_with_intervals(
+            _population(curves, times, 10),
+            true_mean,
+            None,
+            None,
+            np.random.default_rng(k),
+            bootstrap=200,
+        )
         inside += row["nrmse"] <= row["nrmse_floor_hi"]
     assert inside >= 50  # 58.5 expected; the bootstrap is a little narrow at n = 30
     slow = 10.0 * (1.0 - np.exp(-times / 160.0))
-    biased = merit_with_intervals(_population(curves, times, 10), slow, None, None,
-                                  np.random.default_rng(1), bootstrap=200)
+    biased = merit_with_intervals(
+        _population(curves, times, 10), slow, None, None, np.random.default_rng(1), bootstrap=200
+    )
     assert biased["nrmse"] > 3 * biased["nrmse_floor_hi"]
 
 
 def test_floor_falls_as_one_over_root_n():
     small, times, true_mean = _binomial_curves(20, 5)
     large, _, _ = _binomial_curves(320, 6)
-    a = merit_with_intervals(_population(small, times, 10), true_mean, None, None,
-                             np.random.default_rng(7), bootstrap=300)["nrmse_floor"]
-    b = merit_with_intervals(_population(large, times, 10), true_mean, None, None,
-                             np.random.default_rng(8), bootstrap=300)["nrmse_floor"]
+    a = merit_with_intervals(
+        _population(small, times, 10),
+        true_mean,
+        None,
+        None,
+        np.random.default_rng(7),
+        bootstrap=300,
+    )["nrmse_floor"]
+    b = merit_with_intervals(
+        _population(large, times, 10),
+        true_mean,
+        None,
+        None,
+        np.random.default_rng(8),
+        bootstrap=300,
+    )["nrmse_floor"]
     assert 2.5 < a / b < 6.0  # sqrt(16) = 4
