@@ -648,11 +648,11 @@ def _floor_finding(row, small: bool, strategy: str, method: str) -> dict:
                           n, how, why, **extra)
     def reach(x: float) -> str:
         if x <= NRMSE_TARGET:
-            return f"already below {NRMSE_TARGET:g} at n={n}"
-        return f"about {math.ceil(n * (x / NRMSE_TARGET) ** 2)} replicates"
+            return f"already at n={n}"
+        return f"at about {math.ceil(n * (x / NRMSE_TARGET) ** 2)} replicates"
 
     return st.finding(f"{claim}: median {st.fmt(v)} (95% range {st.fmt(lo)} to {st.fmt(hi)}; "
-                      f"n={n}). At {NRMSE_TARGET:g}: its median {reach(v)}, its 97.5th "
+                      f"n={n}). Down to {NRMSE_TARGET:g}: the median {reach(v)}, the 97.5th "
                       f"percentile {reach(hi)} (extrapolated as 1/sqrt(n)).",
                       v, lo, hi, n, how, st.OK, **extra)
 
