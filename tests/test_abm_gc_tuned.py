@@ -22,7 +22,7 @@ def test_gc_tuned_still_collects_cycles_made_inside():
 
     with gc_tuned():
         before = gc.get_stats()[0]["collections"]
-        for _ in range(3 * GC_GEN0_THRESHOLD):  # young-generation collections run by themselves
+        for _ in range(GC_GEN0_THRESHOLD):  # two containers each: a collection runs by itself
             a, b = Node(), Node()
             a.other, b.other = b, a
         assert gc.get_stats()[0]["collections"] > before

@@ -9,8 +9,13 @@ import gc
 import keyword
 from collections.abc import Callable
 
-GC_GEN0_THRESHOLD = 100_000
-"""Allocations between young-generation collections during a run (CPython default 700)."""
+GC_GEN0_THRESHOLD = 1_000_000
+"""Net allocations between young-generation collections during a run (CPython default 700).
+
+Above what one step's inboxes hold at 10,000 robots (about 29,000 packets as
+received a step, three container objects each, all alive when the next step's
+are built): at 100,000 a collection ran almost every step there, scanning
+and promoting every live packet, about a fifth of the step."""
 
 
 @contextlib.contextmanager
