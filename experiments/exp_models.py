@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -69,6 +69,14 @@ NAME = "models"
 TEST_POPULATIONS: tuple[tuple[int, int, float | None], ...] = (
     (4, 1, None), (16, 4, None), (32, 8, None), (64, 16, None), (8, 2, 1.6))
 """(robots, puzzles, arena radius or None for the simulation's rule) of the test populations."""
+TEST_REPLICATES: dict[tuple[int, int, float | None], int] = {
+    (16, 4, None): 90, (32, 8, None): 90, (8, 2, 1.6): 160}
+"""Replicates of the planned test populations that need more than the training sweep's
+to decide the NRMSE target: at 30 the 97.5th percentile of their NRMSE floor (what a
+perfect model shows against n replicates) reached 0.063 (16/4) and 0.115 (1.6 m), and
+0.05 needs about 48 and 159 (1/sqrt(n)); 32/8's floor was below, but its NRMSE interval
+was not. The others keep the training sweep's count; the first 30 runs of each are the
+same runs (a replicate's seed depends only on its index)."""
 SMALL = {"replicates": 2, "base.duration_s": 40.0, "base.sample_interval_s": 4.0,
          "grid": {"robots": [4], "puzzles": [1]}}
 SMALL_TESTS: tuple[tuple[int, int, float | None], ...] = ((3, 1, None), (4, 1, 1.2))
@@ -670,7 +678,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
         config = with_overrides(config, SMALL)
     t_end = float(config["base"]["duration_s"])
     train, tests = _sweeps(config, out, "", SMALL_TESTS if small else TEST_POPULATIONS,
-                           workers, scheduler)
+                           workers, scheduler, None if small else TEST_REPLICATES)
     trajectories = SMALL_TRAJECTORIES if small else SSA_TRAJECTORIES
     bootstrap = 100 if small else BOOTSTRAP
     training = (int(config["grid"]["robots"][0]), int(config["grid"]["puzzles"][0]), None)
@@ -714,7 +722,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                *sorted(f"stochastic/{p.name}" for p in (out / "stochastic").glob("models_*.png"))]
     write_findings(out, "Experiment 4: phase-resolved reaction models against the simulation",
                    f"train {config['grid']}, {config['replicates']} replicates of {t_end:.0f} s; "
-                   f"tests {list(SMALL_TESTS if small else TEST_POPULATIONS)}; stochastic: "
+                   f"tests {_tests_text(config, small)}; stochastic: "
                    f"{s_end:.0f} s, tests {s_pops}",
                    findings, metrics, question=QUESTION, small=small, figures=figures,
                    data=existing(out, ["merit.csv", "curves.csv", "locality.csv",
@@ -728,6 +736,14 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                                           *sorted(p.name for p in
                                                   out.glob("stochastic_test_*.toml"))]))
     return metrics
+
+
+def _tests_text(config: dict, small: bool) -> str:
+    """The planned test populations, each with its replicates: ``4r/1p x30, ...``."""
+    pops = SMALL_TESTS if small else TEST_POPULATIONS
+    counts = {} if small else TEST_REPLICATES
+    return ", ".join(f"{r}r/{k}p" + (f" arena {a:g} m" if a else "")
+                     + f" x{counts.get((r, k, a), config['replicates'])}" for r, k, a in pops)
 
 
 def _second_population(config: dict, tests: list, prefix: str = "") -> tuple[tuple, tuple]:
@@ -744,8 +760,11 @@ def _second_population(config: dict, tests: list, prefix: str = "") -> tuple[tup
 
 def _sweeps(config: dict, out: Path, prefix: str,
             populations: Sequence[tuple[int, int, float | None]], workers: int | None,
-            scheduler: str | None) -> tuple[SweepTables, list]:
-    """The training sweep (``config``) and one sweep per test population."""
+            scheduler: str | None,
+            replicates: Mapping[tuple[int, int, float | None], int] | None = None,
+            ) -> tuple[SweepTables, list]:
+    """The training sweep (``config``) and one sweep per test population (with the
+    replicates of ``replicates`` where it names the population, else the config's)."""
     train = run_experiment_sweep(config, out, f"{prefix}train", workers=workers,
                                  scheduler=scheduler)
     tests = []
@@ -753,6 +772,8 @@ def _sweeps(config: dict, out: Path, prefix: str,
         over = {"grid": {"robots": [robots], "puzzles": [puzzles]}}
         if radius is not None:
             over["base.arena_radius"] = radius
+        if replicates and (robots, puzzles, radius) in replicates:
+            over["replicates"] = replicates[(robots, puzzles, radius)]
         name = f"{prefix}test_{robots}r_{puzzles}p" + (f"_a{radius:g}" if radius else "")
         tables = run_experiment_sweep(with_overrides(config, over), out, name, workers=workers,
                                       scheduler=scheduler)
