@@ -35,7 +35,7 @@ from abm.controllers.stochastic import DEFAULT_BOND_PROB, DEFAULT_DETACH_RATE
 from abm.errors import ScenarioError
 from physics.puzzle import Puzzle, PuzzleError
 from reactions.errors import PlanError
-from reactions.plan import AssemblyPlan, load_plan, plan_from_dict, report_plan
+from reactions.plan import AssemblyPlan, load_plan, plan_from_table, report_plan
 
 STRATEGIES = STRATEGY_NAMES
 """Names of the assembly strategies (scenario key ``strategy``)."""
@@ -502,7 +502,7 @@ class Scenario:
 
         head = (
             "# The fully resolved scenario of a swarm-assembly run (every key, defaults\n"
-            "# included). `swarm-assembly run --config scenario.toml` repeats the run.\n"
+            "# included). `swarm-assembly run --config scenario.toml --out DIR` repeats the run.\n"
         )
         return head + tomli_w.dumps(self.to_dict())
 
@@ -579,8 +579,6 @@ SCENARIO_KEYS = frozenset({*SCENARIO_FIELDS, "puzzles"})
 """Every top-level key of the TOML layout."""
 
 
-_PLAN_DOC_KEYS = frozenset({"composition", "layout"})
-"""Top-level tables of a plan file that an inline ``[plan]`` table nests."""
 
 
 def plan_table(plan: AssemblyPlan) -> dict:
@@ -614,12 +612,8 @@ def _resolve_plan(value, base_dir: Path) -> AssemblyPlan:
     if isinstance(value, AssemblyPlan):
         return value
     if isinstance(value, Mapping):
-        table = dict(value)
-        outer = _PLAN_DOC_KEYS & set(table)  # e.g. composition, layout: the plan file's tables
-        doc = {"plan": {k: v for k, v in table.items() if k not in outer}}
-        doc.update({k: table[k] for k in outer})
         try:
-            return plan_from_dict(doc)
+            return plan_from_table(value)
         except PlanError as err:
             raise ScenarioError(f"inline [plan] table: {err}") from err
     if not isinstance(value, str | Path):

@@ -24,6 +24,7 @@ lost machine ends with one line and exit status 1 (rerun to resume).
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -32,7 +33,12 @@ from abm.errors import AbmError
 from experiments import signals
 from experiments.errors import ExperimentError, ResumableError
 from experiments.inputs import bounded_float, bounded_int, read_input_file
-from experiments.outputs import atomic_output_dir, check_output_target, kept_note
+from experiments.outputs import (
+    atomic_output_dir,
+    check_output_file,
+    check_output_target,
+    kept_note,
+)
 from physics.errors import PhysicsError
 from reactions.errors import ReactionsError
 
@@ -185,8 +191,8 @@ def build_parser() -> argparse.ArgumentParser:
                           "(the same file a robot run reads) (default: none)")
     crn.add_argument("--puzzles", type=bounded_int("--puzzles", 0, MAX_PIECES),
                      help="with --plan: puzzles' worth of base pieces (default: none)")
-    crn.add_argument("--robots", type=bounded_int("--robots", 0, MAX_ROBOTS), default=4,
-                     help="with --plan --model robot: number of robots (default: %(default)s)")
+    crn.add_argument("--robots", type=bounded_int("--robots", 1, MAX_ROBOTS),
+                     help="with --plan --model robot: number of robots (default: 4)")
     crn.add_argument("--model", default="planned",
                      help="with --plan: planned, stochastic or robot (default: %(default)s)")
     crn.add_argument("--arena-radius", type=bounded_float("--arena-radius", 0.0, 1000.0,
@@ -384,6 +390,10 @@ def _cmd_crn(args: argparse.Namespace) -> int:
     return 0
 
 
+DEFAULT_CRN_ROBOTS = 4
+"""Robots of ``crn --plan --model robot`` without ``--robots`` (the report's)."""
+
+
 def _crn_source(args: argparse.Namespace):
     """The network file (``--network``) or the network built from ``--plan``."""
     from reactions.commands import MODELS, network_from_plan
@@ -391,17 +401,25 @@ def _crn_source(args: argparse.Namespace):
     if (args.network is None) == (args.plan is None):
         raise UsageError("crn: give --network FILE or --plan FILE (one of them)")
     if args.network is not None:
-        stray = [f for f, v in (("--puzzles", args.puzzles),) if v is not None]
+        stray = [f for f, v in (("--puzzles", args.puzzles), ("--robots", args.robots),
+                                ("--arena-radius", args.arena_radius)) if v is not None]
         if stray:
-            raise UsageError(f"crn: {', '.join(stray)} only with --plan")
+            raise UsageError(f"crn: {', '.join(stray)} only with --plan (a network file "
+                             "has its own counts and rates); valid: --plan FILE, or --network "
+                             "without them")
         read_input_file(args.network, "--network", fmt="network")
         return args.network
     if args.model not in MODELS:
         raise UsageError(f"--model {args.model!r} is unknown; valid: {', '.join(MODELS)}")
     if args.puzzles is None:
         raise UsageError("crn --plan needs --puzzles K (puzzles' worth of base pieces)")
+    if args.robots is not None and args.model != "robot":
+        raise UsageError(f"crn: --robots {args.robots} only with --model robot (the "
+                         f"{args.model} network has no robots); valid: --model robot, or no "
+                         "--robots")
     read_input_file(args.plan, "--plan")
-    return network_from_plan(args.plan, args.puzzles, args.model, args.robots, args.arena_radius)
+    robots = DEFAULT_CRN_ROBOTS if args.robots is None else args.robots
+    return network_from_plan(args.plan, args.puzzles, args.model, robots, args.arena_radius)
 
 
 def _cmd_crn_export(args: argparse.Namespace) -> int:
@@ -415,8 +433,15 @@ def _cmd_crn_export(args: argparse.Namespace) -> int:
             f"swarm-assembly crn export: {', '.join(unused)} not used; export writes --sbml "
             "and/or --toml"
         )
-    read_input_file(args.network, "--network", fmt="network")
-    written = export_network(args.network, sbml=args.sbml, toml=args.toml)
+    targets = [(f"--{n}", getattr(args, n)) for n in ("sbml", "toml")
+               if getattr(args, n) is not None]
+    for option, path in targets:
+        check_output_file(path, option)
+    if len(targets) == 2 and os.path.abspath(args.sbml) == os.path.abspath(args.toml):
+        raise UsageError(f"--sbml and --toml are the same file {str(args.sbml)!r}; valid: two "
+                         "different files")
+    source = _crn_source(args)
+    written = export_network(source, sbml=args.sbml, toml=args.toml)
     print("export: wrote " + ", ".join(str(p) for p in written))
     return 0
 
@@ -542,7 +567,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     except PuzzleError as err:
         raise UsageError(f"plan cannot be assembled by robots: {err}") from err
     if args.picture is not None:
-        check_output_target(args.picture)
+        check_output_target(args.picture, "--picture")
     for bond in plan.bonds:
         print(bond.equation)
     for s in plan.species:
@@ -574,9 +599,6 @@ def _parse_pieces(text: str) -> dict[str, int]:
     return out
 
 
-def _model_file_target(path: Path) -> None:
-    if path.is_dir() or not path.parent.is_dir():
-        raise UsageError(f"--out {str(path)!r} must be a file in an existing folder")
 
 
 def _cmd_model(args: argparse.Namespace) -> int:
@@ -586,7 +608,7 @@ def _cmd_model(args: argparse.Namespace) -> int:
     if args.model_command is None:
         raise UsageError("swarm-assembly model: a command is required: calibrate, nominal, predict")
     if args.model_command in ("calibrate", "nominal"):
-        _model_file_target(args.out)
+        check_output_file(args.out, "--out")
         plan = load_plan(args.plan) if args.plan else None
         if args.model_command == "calibrate":
             model = pm.calibrate(args.runs, plan, bootstrap=args.bootstrap, seed=args.seed,

@@ -510,7 +510,7 @@ def partner_search(train: SweepTables, out_dir: str | Path, bootstrap: int = BOO
 
     plan = report_plan()
     stochastic = strategy == "stochastic"
-    runs = read_runs([str(train.folder)], arena_radius_for, plan)
+    runs = read_runs([str(train.folder)], arena_radius_for)
     pairs = run_co_searches(runs, plan)
     tables = [meeting_hazard(pairs, bootstrap=bootstrap, seed=seed).assign(bond="all")]
     for j, bond in enumerate(plan.bonds):  # each bond's own hazard by age

@@ -12,7 +12,12 @@ next command that writes to the same target.
 :func:`check_output_target` refuses, with one line and before any work, a
 target that cannot become an output folder: an empty path, an existing file,
 a path below a file, a read-only or virtual folder (``/proc``, ``/sys``).
+A missing folder is created with its missing parents.
 Created folders get the usual permissions (``0o777`` less the umask).
+:func:`check_output_file` does the same for a command that writes one file
+(a model file, an SBML or network TOML export): the file must be new or a
+regular file, in an existing, writable folder on a real disk; a device, a
+pipe or a socket is refused, never replaced.
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ import contextlib
 import os
 import re
 import shutil
+import stat
 import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -92,6 +98,59 @@ def check_output_target(out: Path | str, option: str = "--out") -> Path:
         where = probe if probe != resolved else resolved
         raise OutputTargetError(f"{option} {text!r}: {str(where)!r} is not writable; "
                                 "valid: a folder you can write in")
+    return out
+
+
+def check_output_file(path: Path | str, option: str = "--out") -> Path:
+    """Fail early, with one line, if ``path`` cannot be written as an output file.
+
+    Valid: a new file or an existing regular file (replaced whole), in an
+    existing folder you can write in, not on a virtual file system.
+
+    Args:
+        path: The file to write.
+        option: The option's name, for the message.
+
+    Returns:
+        ``path`` as a :class:`~pathlib.Path`.
+
+    Raises:
+        OutputTargetError: naming the path and what is valid.
+    """
+    text = str(path)
+    valid = "valid: a new or regular file in an existing folder"
+    if not text.strip():
+        raise OutputTargetError(f"{option} {text!r} is empty; valid: a file path")
+    if "\x00" in text:
+        raise OutputTargetError(f"{option} {text!r} holds a NUL byte; valid: a file path")
+    out = Path(text)
+    resolved = Path(os.path.abspath(out))
+    for root in PSEUDO_FILESYSTEMS:
+        if resolved == Path(root) or resolved.is_relative_to(root):
+            raise OutputTargetError(f"{option} {text!r} is on the virtual file system {root}; "
+                                    "valid: a file on a real disk")
+    try:
+        if os.path.lexists(out):
+            mode = os.stat(out).st_mode
+            if stat.S_ISDIR(mode):
+                raise OutputTargetError(f"{option} {text!r} is a folder; {valid}")
+            if not stat.S_ISREG(mode):
+                raise OutputTargetError(f"{option} {text!r} exists and is not a regular file "
+                                        f"(a device, pipe or socket); {valid}")
+        folder = resolved.parent
+        if not folder.exists():
+            raise OutputTargetError(f"{option} {text!r}: folder {str(folder)!r} does not "
+                                    f"exist; {valid}")
+        if not folder.is_dir():
+            raise OutputTargetError(f"{option} {text!r}: {str(folder)!r} is a file, not a "
+                                    f"folder; {valid}")
+        writable = os.access(folder, os.W_OK | os.X_OK)
+    except OSError as err:
+        raise OutputTargetError(f"{option} {text!r} cannot be used: {err.strerror or err}; "
+                                f"{valid}") from None
+    if not writable:
+        raise OutputTargetError(f"{option} {text!r}: folder {str(folder)!r} is not writable; "
+                                "valid: a file in a folder you can write in")
     return out
 
 

@@ -237,7 +237,7 @@ def export_network(network_path: Path, sbml: Path | None = None,
     each file is written atomically, so an error leaves nothing half-written.
 
     Args:
-        network_path: The network file to read.
+        network_path: The network file to read, or a network.
         sbml: SBML file to write (see :mod:`reactions.sbml`), or None.
         toml: Network TOML file to write, or None.
 
@@ -251,7 +251,7 @@ def export_network(network_path: Path, sbml: Path | None = None,
 
     if sbml is None and toml is None:
         raise ReactionsError("crn export needs --sbml OUT.xml and/or --toml OUT.toml")
-    net = load_network(network_path)
+    net = network_path if isinstance(network_path, ReactionNetwork) else load_network(network_path)
     texts: list[tuple[Path, str]] = []
     if sbml is not None:
         path = _output_file(sbml, "--sbml")

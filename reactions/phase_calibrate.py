@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from reactions.errors import ReactionsError
+from reactions.errors import PlanError, ReactionsError
 from reactions.phase_network import (
     PAIR_PHASES,
     PAIRING,
@@ -46,6 +46,7 @@ from reactions.phase_network import (
     SEPARATE_LEAVE,
     Phase,
 )
+from reactions.plan import AssemblyPlan, load_plan, plan_from_table, report_plan
 
 SEARCH_PIECE = "SEARCH_FOR_PIECE"
 SEARCH_ROBOT = "SEARCH_FOR_ROBOT"
@@ -251,6 +252,8 @@ class RunRecord:
             :meth:`end_s` then takes the last event).
         bond_probability: Stochastic strategy: the run's bond probability
             (one, or per bond name; the simulation's default 0.5 where not recorded).
+        plan: The assembly plan the run used, as its folder records it (None: not
+            recorded, as in run folders of earlier versions).
     """
 
     source: str
@@ -261,6 +264,7 @@ class RunRecord:
     strategy: str
     t_end: float = math.nan
     bond_probability: float | dict = 0.5
+    plan: AssemblyPlan | None = None
 
     def end_s(self) -> float:
         """When the run ended: :attr:`t_end`, else its last event's time (0 without events)."""
@@ -269,19 +273,22 @@ class RunRecord:
         return float(self.events["time_s"].max()) if len(self.events) else 0.0
 
 
-def read_runs(paths: Iterable[str], arena_rule, plan) -> list[RunRecord]:
+def read_runs(paths: Iterable[str], arena_rule) -> list[RunRecord]:
     """Runs of run folders (``events.csv`` + ``summary.json``) and sweep folders.
 
     A sweep folder (``sweep.json``) gives every finished replicate with
-    events (``parts/*/events.parquet`` and ``row.json``).
+    events (``parts/*/events.parquet`` and ``row.json``). Each run carries the
+    plan its folder records (a run's ``summary.json``, a sweep's ``base.plan``:
+    an inline table, a plan file relative to the sweep config, or none for the
+    report's).
 
     Args:
         paths: Folders.
         arena_rule: ``(robots, pieces) -> circumradius`` for sweeps without an arena radius.
-        plan: The plan (a sweep's ``puzzles`` are puzzles' worth of it).
 
     Raises:
-        ReactionsError: for a folder that is neither, or that has no events.
+        ReactionsError: for a folder that is neither, that has no events, or whose
+            recorded plan cannot be read.
     """
     import json
     from pathlib import Path
@@ -290,16 +297,19 @@ def read_runs(paths: Iterable[str], arena_rule, plan) -> list[RunRecord]:
     for raw in paths:
         path = Path(raw)
         if (path / "sweep.json").is_file():
-            runs += _sweep_runs(path, arena_rule, plan)
+            runs += _sweep_runs(path, arena_rule)
         elif (path / "events.csv").is_file() and (path / "summary.json").is_file():
             summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
+            table = summary.get("scenario", {}).get("plan")
+            run_plan = _recorded_plan(table, path, Path(path)) if table is not None else None
             events = pd.read_csv(path / "events.csv", dtype={"from_state": str, "to_state": str})
             runs.append(RunRecord(str(path), events, int(summary["robots"]),
                                   {str(k): int(v) for k, v in summary["pieces"].items()},
                                   float(summary["arena_radius"]),
                                   str(summary.get("strategy", "planned")),
                                   float(summary.get("sim_time_s", math.nan)),
-                                  summary.get("scenario", {}).get("bond_prob", 0.5)))
+                                  summary.get("scenario", {}).get("bond_prob", 0.5),
+                                  run_plan))
         else:
             raise ReactionsError(
                 f"{str(path)!r} is neither a run folder (events.csv, summary.json) nor a "
@@ -307,11 +317,34 @@ def read_runs(paths: Iterable[str], arena_rule, plan) -> list[RunRecord]:
     return runs
 
 
-def _sweep_runs(path, arena_rule, plan) -> list[RunRecord]:
-    import json
+def _recorded_plan(value, folder, base_dir) -> AssemblyPlan:
+    """The plan a run or sweep folder records: an inline table or a plan file path."""
+    from pathlib import Path
 
-    config = json.loads((path / "sweep.json").read_text(encoding="utf-8")).get("config", {})
+    try:
+        if isinstance(value, Mapping):
+            return plan_from_table(value)
+        if isinstance(value, str):
+            p = Path(value)
+            return load_plan(p if p.is_absolute() else Path(base_dir) / p)
+    except PlanError as err:
+        raise ReactionsError(f"{str(folder)!r}: the plan it records cannot be read: "
+                             f"{err}") from None
+    raise ReactionsError(f"{str(folder)!r}: its recorded plan {value!r} is invalid; valid: "
+                         "an inline [plan] table or a plan file path")
+
+
+def _sweep_runs(path, arena_rule) -> list[RunRecord]:
+    import json
+    from pathlib import Path
+
+    doc = json.loads((path / "sweep.json").read_text(encoding="utf-8"))
+    config = doc.get("config", {})
     base = config.get("base", {})
+    source = doc.get("source")
+    base_dir = Path(source).parent if source else Path(path)
+    plan = (report_plan() if base.get("plan") is None
+            else _recorded_plan(base["plan"], path, base_dir))
     out = []
     parts = sorted((path / "parts").glob("*/row.json")) if (path / "parts").is_dir() else []
     for row_path in parts:
@@ -329,7 +362,7 @@ def _sweep_runs(path, arena_rule, plan) -> list[RunRecord]:
                              robots, pieces, float(radius),
                              str(setting.get("strategy", "planned")),
                              float(row.get("sim_time_s") or math.nan),
-                             setting.get("bond_prob", 0.5)))
+                             setting.get("bond_prob", 0.5), plan))
     if not out:
         raise ReactionsError(f"sweep folder {str(path)!r} has no finished runs with events "
                              "(write it with events = true)")

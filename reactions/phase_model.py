@@ -19,6 +19,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -52,7 +53,7 @@ from reactions.phase_network import (
     PhaseParameters,
     phase_network,
 )
-from reactions.plan import AssemblyPlan, make_plan, per_bond, report_plan
+from reactions.plan import AssemblyPlan, make_plan, per_bond, report_plan, same_plan
 from reactions.rates import hexagon_area
 
 MODEL_KIND = "phase_network"
@@ -130,7 +131,9 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
     Args:
         paths: Run folders (``events.csv``, ``summary.json``) or sweep folders
             written with ``events = true``; together one training population.
-        plan: The plan the runs used (default: the report's).
+        plan: The plan the runs used: their folders record it, so this is a
+            check (a different plan is refused) and the plan of runs whose folder
+            records none (default there: the report's).
         bootstrap: Bootstrap resamples of the runs for the 95% intervals.
         seed: Seed of the bootstrap.
         geometry: Encounter geometry (default: the report's radio range and speed).
@@ -147,15 +150,16 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
             (:func:`bond_factors_to_use`), else the pooled ``contact_factor``.
 
     Raises:
-        ReactionsError: for missing folders or events, or runs of several strategies.
+        ReactionsError: for missing folders or events, runs of several strategies or
+            plans, or a ``plan`` that is not the runs'.
     """
-    plan = plan or report_plan()
     if not paths:
         raise ReactionsError("give at least one run or sweep folder to calibrate on")
-    runs = read_runs([str(p) for p in paths], arena_radius_for, plan)
+    runs = read_runs([str(p) for p in paths], arena_radius_for)
     strategies = sorted({r.strategy for r in runs})
     if len(strategies) != 1:
         raise ReactionsError(f"runs of several strategies {strategies}; calibrate on one")
+    plan = runs_plan(runs, plan)
     samples = [run_samples(robot_visits(r.events)) for r in runs]
     estimates = estimate_phases(samples, bootstrap, seed)
     geo = geometry or Geometry()
@@ -199,6 +203,29 @@ BOND_CHECK_KEYS = ("factor", "factor_ci95", "meetings", "exposure_pair_s", "expe
 CLASS_CHECK_KEYS = ("settle_rate", "settle_rate_ci95", "settled_factor", "settled_factor_ci95",
                     "bond_factors", "bond_factors_ci95", "log_likelihood",
                     "log_likelihood_one_class", "bootstrap", "used")
+def runs_plan(runs, plan: AssemblyPlan | None = None) -> AssemblyPlan:
+    """The one plan of a training population's runs (:func:`calibrate`'s ``plan``)."""
+    recorded = [r.plan for r in runs if r.plan is not None]
+    plans: list[AssemblyPlan] = []
+    for p in recorded:
+        if not any(same_plan(p, q) for q in plans):
+            plans.append(p)
+    if len(plans) > 1:
+        raise ReactionsError(
+            "runs of several plans (" + "; ".join(", ".join(b.equation for b in p.bonds)
+                                                  for p in plans) + "); calibrate on one")
+    if plans and plan is not None and not same_plan(plans[0], plan):
+        raise ReactionsError(
+            f"the given plan ({', '.join(b.equation for b in plan.bonds)}) is not the one "
+            f"the runs used ({', '.join(b.equation for b in plans[0].bonds)}); valid: the "
+            "runs' plan, or no plan (it is read from the runs)")
+    if plans and len(recorded) < len(runs) and plan is None and not same_plan(
+            plans[0], report_plan()):
+        raise ReactionsError("some runs record their plan and some do not (read as the "
+                             "report's); calibrate on runs of one plan")
+    return plans[0] if plans else (plan or report_plan())
+
+
 FACTOR_OF = {"planned": "pairing_factor", "stochastic": "contact_factor"}
 MEASURED_FACTOR = ("planned", "stochastic")
 """Strategies whose calibrated model uses the measured factor."""
@@ -494,11 +521,23 @@ def _inline(key: str, table: Mapping) -> str:
 
 
 def save_model(model: PhaseModel, path: str | Path) -> Path:
-    """Write the model file atomically (a temporary file renamed into place)."""
+    """Write the model file atomically (a temporary file renamed into place).
+
+    Raises:
+        ReactionsError: the file cannot be written (nothing is left half-written).
+    """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(model_to_toml(model), encoding="utf-8")
-    tmp.replace(path)
+    text = model_to_toml(model)
+    try:
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(path)
+    except OSError as err:
+        with contextlib.suppress(OSError):
+            tmp.unlink()
+        raise ReactionsError(f"cannot write the model file {str(path)!r}: "
+                             f"{err.strerror or err}; valid: a regular file in a folder you "
+                             "can write in") from None
     return path
 
 

@@ -282,9 +282,10 @@ def make_plan(
     for bond in parsed:
         for r in bond.reactants:
             if r not in known:
+                valid = sorted(known - {bond.product}, key=_species_key)
                 raise PlanError(
-                    f"bond {bond.name}: unknown species {r!r}; "
-                    f"valid: {sorted(known, key=_species_key)}"
+                    f"bond {bond.name}: unknown species {r!r}; valid: a base species or "
+                    f"another bond's product, {valid}"
                 )
 
     comp: dict[str, dict[str, int]] = {s: {s: 1} for s in base}
@@ -403,6 +404,32 @@ def plan_from_dict(data: Mapping) -> AssemblyPlan:
     if composition is not None and not isinstance(composition, Mapping):
         raise PlanError("[composition] must be a table of species -> {base: count}")
     return make_plan(table["base"], table["bonds"], composition, data.get("layout"))
+
+
+PLAN_FILE_TABLES = frozenset({"composition", "layout"})
+"""A plan file's tables beside ``[plan]``; an inline ``[plan]`` table nests them."""
+
+
+def plan_from_table(table: Mapping) -> AssemblyPlan:
+    """Build a plan from an inline ``[plan]`` table: ``base``, ``bonds`` and the plan
+    file's other tables (``composition``, ``layout``) nested in it, as a scenario file
+    and a run's ``summary.json`` hold it.
+
+    Raises:
+        PlanError: if the table is not one or the plan is invalid.
+    """
+    if not isinstance(table, Mapping):
+        raise PlanError(f"plan table {table!r} is invalid; valid: a table with base and bonds")
+    outer = PLAN_FILE_TABLES & set(table)
+    doc: dict = {"plan": {k: v for k, v in table.items() if k not in outer}}
+    doc.update({k: table[k] for k in outer})
+    return plan_from_dict(doc)
+
+
+def same_plan(a: AssemblyPlan, b: AssemblyPlan) -> bool:
+    """Two plans with the same base species and bonds (their layouts may differ)."""
+    return (tuple(a.base_species) == tuple(b.base_species)
+            and [x.equation for x in a.bonds] == [x.equation for x in b.bonds])
 
 
 def load_plan(path: str | Path) -> AssemblyPlan:

@@ -45,6 +45,7 @@ letters, digits and ``_``; otherwise from the ids.
 
 from __future__ import annotations
 
+import contextlib
 import keyword
 import math
 import os
@@ -227,13 +228,23 @@ def write_text_atomic(path: Path, text: str) -> None:
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
         raise NetworkError(f"output folder {str(folder)!r} does not exist")
+    tmp = None
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=folder)
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)  # a file's usual permissions, not mkstemp's 0600
         os.replace(tmp, path)
+        tmp = None
     except OSError as err:
-        raise NetworkError(f"cannot write {str(path)!r}: {err.strerror or err}") from err
+        raise NetworkError(f"cannot write {str(path)!r}: {err.strerror or err}; valid: a "
+                           "regular file in a folder you can write in") from err
+    finally:
+        if tmp is not None:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
 
 
 # ---------------------------------------------------------------------- import

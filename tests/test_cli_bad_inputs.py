@@ -9,7 +9,8 @@ were), within 30 s. The classes:
 * every numeric key of a scenario, sweep, crn job and network file x the same;
 * every file-taking option x {binary, latin-1, directory, missing, malformed,
   wrong types, unknown key};
-* every kind of bad ``--out`` for run, crn and sweep;
+* every kind of bad ``--out`` for run, crn and sweep, and of bad output file
+  for the commands that write one file (model files, exports);
 * malformed scheduler addresses.
 
 Most cases run in process through :func:`experiments.cli.main` (the installed
@@ -42,6 +43,7 @@ EXE = str(_BESIDE) if _BESIDE.exists() else shutil.which("swarm-assembly")
 
 NETWORK = '[initial]\nA = 10\n[[reactions]]\nequation = "A -> B"\nrate = 0.5\n'
 PLAN = 'base = ["1", "2"]\nbonds = ["1 + 2 -> 3"]\n'
+PLAN_FILE = "[plan]\n" + PLAN
 SWEEP = ('kind = "python"\nreplicates = 2\nseed = 1\n[base]\n'
          'target = "sweep_fixtures.toy_jobs:birth_curve"\n[grid]\nrate = [0.1]\nn = [3]\n')
 
@@ -307,6 +309,34 @@ def _out_cases() -> list[Case]:
     return cases
 
 
+def _file_out_cases() -> list[Case]:
+    """Every kind of bad output file, for the commands that write one file."""
+    prefixes = {
+        "model nominal": (["model", "nominal"], "--out"),
+        "export sbml": (["crn", "export", "--network", "{d}/net.toml"], "--sbml"),
+        "export toml": (["crn", "export", "--network", "{d}/net.toml"], "--toml"),
+    }
+    outs = {
+        "empty": ("", "''"),
+        "proc": ("/proc/m.toml", "/proc"),
+        "sys": ("/sys/m.toml", "/sys"),
+        "dev": ("/dev/null", "/dev"),
+        "a folder": ("{d}/out", "out"),
+        "below a file": ("{d}/afile/m.toml", "afile"),
+        "in a missing folder": ("{d}/nodir/m.toml", "nodir"),
+        "nul byte": ("{d}/a\x00b", "NUL"),
+    }
+    cases = []
+    for command, (prefix, option) in prefixes.items():
+        for kind, (out, fragment) in outs.items():
+            cases.append(Case(f"file out {kind} ({command})", [*prefix, option, out],
+                              {"net.toml": NETWORK, "afile": "keep\n"}, (option, fragment)))
+    cases.append(Case("export to one file twice", ["crn", "export", "--network", "{d}/net.toml",
+                                                   "--sbml", "{d}/x.xml", "--toml", "{d}/x.xml"],
+                      {"net.toml": NETWORK}, ("same file",)))
+    return cases
+
+
 def _scheduler_cases() -> list[Case]:
     cases = []
     for address in ("foo", "tcp://host", "tcp://host:99999", "http://127.0.0.1:8786",
@@ -327,6 +357,23 @@ def _other_cases() -> list[Case]:
         Case("bench target", ["bench", "nothing"], {}, ("nothing",)),
         Case("run strategy", ["run", "--strategy", "greedy", "--out", "{d}/out"], {},
              ("greedy", "planned")),
+        Case("plan picture a file", ["plan", "--plan", "{d}/plan.toml", "--picture",
+                                     "{d}/afile"], {"plan.toml": PLAN_FILE, "afile": "x"},
+             ("--picture", "afile")),
+        Case("crn robots without the robot model", ["crn", "ode", "--plan", "{d}/plan.toml",
+                                                    "--puzzles", "1", "--robots", "5",
+                                                    "--t-end", "1", "--points", "3", "--out",
+                                                    "{d}/o"], {"plan.toml": PLAN_FILE},
+             ("--robots", "--model robot")),
+        Case("crn robot model with no robots", ["crn", "ode", "--plan", "{d}/plan.toml",
+                                                "--puzzles", "1", "--model", "robot",
+                                                "--robots", "0", "--t-end", "1", "--points",
+                                                "3", "--out", "{d}/o"], {"plan.toml": PLAN_FILE},
+             ("--robots", "0")),
+        Case("crn arena radius with a network", ["crn", "ode", "--network", "{d}/net.toml",
+                                                 "--arena-radius", "1", "--t-end", "1",
+                                                 "--points", "3", "--out", "{d}/o"],
+             {"net.toml": NETWORK}, ("--arena-radius", "--plan")),
         Case("report missing folder", ["report", "{d}/nothing-here"], {}, ("nothing-here",)),
         Case("report a file", ["report", "{d}/afile"], {"afile": "x"}, ("afile",)),
         Case("sweep out of another sweep", ["sweep", "{d}/sweep.toml", "--out", "{d}/old"],
@@ -339,7 +386,7 @@ def _other_cases() -> list[Case]:
 
 
 CASES = [*_flag_cases(), *_scenario_cases(), *_sweep_key_cases(), *_network_cases(),
-         *_file_cases(), *_out_cases(), *_scheduler_cases(), *_other_cases()]
+         *_file_cases(), *_out_cases(), *_file_out_cases(), *_scheduler_cases(), *_other_cases()]
 
 
 def _setup(case: Case, root: Path) -> list[str]:
@@ -455,3 +502,32 @@ def test_rerun_into_a_used_folder_names_the_earlier_files(tmp_path, capsys):
     stdout = capsys.readouterr().out
     assert "note:" in stdout and "ode.png" in stdout
     assert (out / "ode.png").exists() and (out / "lna.png").exists()
+
+
+def test_an_existing_pipe_as_output_file_is_refused_and_kept(tmp_path, capsys):
+    import stat
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    for argv in (["model", "nominal", "--out", str(fifo)],
+                 ["crn", "export", "--network", str(tmp_path / "net.toml"), "--toml", str(fifo)]):
+        (tmp_path / "net.toml").write_text(NETWORK)
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert "not a regular file" in err and len(err.strip().splitlines()) == 1
+        assert stat.S_ISFIFO(fifo.stat().st_mode)
+
+
+@pytest.mark.skipif(EXE is None, reason="the swarm-assembly command is not installed")
+def test_ctrl_c_while_the_command_line_loads_is_one_line(tmp_path):
+    import signal
+
+    proc = subprocess.Popen([EXE, "run", "--quiet", "--out", str(tmp_path / "out")],
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(0.2)  # the interpreter is up; the imports take longer
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=LIMIT_S)
+    assert proc.returncode == 130, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert err.startswith("interrupted by SIGINT")
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
