@@ -263,7 +263,9 @@ def _add_model_parser(sub) -> None:
                      help="run folders or sweep folders with events (required)")
     cal.add_argument("--out", type=_path("--out"), required=True,
                      help="model file to write (TOML) (required)")
-    cal.add_argument("--plan", type=_path("--plan"), help="plan TOML file (default: the report's)")
+    cal.add_argument("--plan", type=_path("--plan"),
+                     help="plan TOML file, checked against the plan the runs record (default: "
+                          "the runs' plan)")
     cal.add_argument("--bootstrap", type=bounded_int("--bootstrap", 1, limits.MAX_TRAJECTORIES),
                      default=1000,
                      help="bootstrap resamples of the runs (default: %(default)s)")
