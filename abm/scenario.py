@@ -579,8 +579,6 @@ SCENARIO_KEYS = frozenset({*SCENARIO_FIELDS, "puzzles"})
 """Every top-level key of the TOML layout."""
 
 
-
-
 def plan_table(plan: AssemblyPlan) -> dict:
     """The plan as the scenario's inline ``[plan]`` table (``base``, ``bonds``, and the
     plan file's other tables, e.g. ``layout``, nested)."""

@@ -74,6 +74,20 @@ def _path(option: str) -> Callable[[str], Path]:
     return parse
 
 
+def _file_path(option: str) -> Callable[[str], Path]:
+    """An argparse type for an output file: :func:`_path`, and no trailing slash (which
+    ``Path`` drops: ``new.toml/`` would write the file ``new.toml``)."""
+    path = _path(option)
+
+    def parse(text: str) -> Path:
+        if text.endswith(("/", os.sep)):
+            raise argparse.ArgumentTypeError(f"{option} {text!r} ends in a slash (a folder); "
+                                             "valid: a file path")
+        return path(text)
+
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser (exposed for the docs and the tests)."""
     parser = _Parser(
@@ -193,8 +207,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="with --plan: puzzles' worth of base pieces (default: none)")
     crn.add_argument("--robots", type=bounded_int("--robots", 1, MAX_ROBOTS),
                      help="with --plan --model robot: number of robots (default: 4)")
-    crn.add_argument("--model", default="planned",
-                     help="with --plan: planned, stochastic or robot (default: %(default)s)")
+    crn.add_argument("--model",
+                     help="with --plan: planned, stochastic or robot (default: planned)")
     crn.add_argument("--arena-radius", type=bounded_float("--arena-radius", 0.0, 1000.0,
                                                           low_open=True, unit="m"),
                      help="with --plan: arena circumradius for the encounter rates "
@@ -212,9 +226,9 @@ def build_parser() -> argparse.ArgumentParser:
     crn.add_argument("--seed", type=seed, default=0, help="ssa: seed (default: %(default)s)")
     crn.add_argument("--out", type=_path("--out"),
                      help="output folder (required for ode, ssa, lna; default: none)")
-    crn.add_argument("--sbml", type=_path("--sbml"),
+    crn.add_argument("--sbml", type=_file_path("--sbml"),
                      help="export: SBML file to write (default: none)")
-    crn.add_argument("--toml", type=_path("--toml"),
+    crn.add_argument("--toml", type=_file_path("--toml"),
                      help="export: network TOML file to write (default: none)")
 
     sweep = sub.add_parser("sweep", help="a parameter grid crossed with replicates")
@@ -261,7 +275,7 @@ def _add_model_parser(sub) -> None:
     cal = msub.add_parser("calibrate", help="measure every phase from event logs")
     cal.add_argument("runs", type=Path, nargs="+",
                      help="run folders or sweep folders with events (required)")
-    cal.add_argument("--out", type=_path("--out"), required=True,
+    cal.add_argument("--out", type=_file_path("--out"), required=True,
                      help="model file to write (TOML) (required)")
     cal.add_argument("--plan", type=_path("--plan"),
                      help="plan TOML file, checked against the plan the runs record (default: "
@@ -276,7 +290,7 @@ def _add_model_parser(sub) -> None:
                           "contact (stochastic) constant instead of the ones measured from "
                           "the runs (default: off)")
     nom = msub.add_parser("nominal", help="geometry-only model (nominal controller phases)")
-    nom.add_argument("--out", type=_path("--out"), required=True,
+    nom.add_argument("--out", type=_file_path("--out"), required=True,
                      help="model file to write (TOML) (required)")
     nom.add_argument("--plan", type=_path("--plan"), help="plan TOML file (default: the report's)")
     nom.add_argument("--strategy", default="planned",
@@ -394,6 +408,8 @@ def _cmd_crn(args: argparse.Namespace) -> int:
 
 DEFAULT_CRN_ROBOTS = 4
 """Robots of ``crn --plan --model robot`` without ``--robots`` (the report's)."""
+DEFAULT_CRN_MODEL = "planned"
+"""The network ``crn --plan`` builds without ``--model``."""
 
 
 def _crn_source(args: argparse.Namespace):
@@ -403,25 +419,28 @@ def _crn_source(args: argparse.Namespace):
     if (args.network is None) == (args.plan is None):
         raise UsageError("crn: give --network FILE or --plan FILE (one of them)")
     if args.network is not None:
-        stray = [f for f, v in (("--puzzles", args.puzzles), ("--robots", args.robots),
-                                ("--arena-radius", args.arena_radius)) if v is not None]
+        stray = [f"{f} {v}" for f, v in (("--puzzles", args.puzzles), ("--robots", args.robots),
+                                         ("--model", args.model),
+                                         ("--arena-radius", args.arena_radius))
+                 if v is not None]  # fmt: skip
         if stray:
             raise UsageError(f"crn: {', '.join(stray)} only with --plan (a network file "
                              "has its own counts and rates); valid: --plan FILE, or --network "
                              "without them")
         read_input_file(args.network, "--network", fmt="network")
         return args.network
-    if args.model not in MODELS:
-        raise UsageError(f"--model {args.model!r} is unknown; valid: {', '.join(MODELS)}")
+    model = DEFAULT_CRN_MODEL if args.model is None else args.model
+    if model not in MODELS:
+        raise UsageError(f"--model {model!r} is unknown; valid: {', '.join(MODELS)}")
     if args.puzzles is None:
         raise UsageError("crn --plan needs --puzzles K (puzzles' worth of base pieces)")
-    if args.robots is not None and args.model != "robot":
+    if args.robots is not None and model != "robot":
         raise UsageError(f"crn: --robots {args.robots} only with --model robot (the "
-                         f"{args.model} network has no robots); valid: --model robot, or no "
+                         f"{model} network has no robots); valid: --model robot, or no "
                          "--robots")
     read_input_file(args.plan, "--plan")
     robots = DEFAULT_CRN_ROBOTS if args.robots is None else args.robots
-    return network_from_plan(args.plan, args.puzzles, args.model, robots, args.arena_radius)
+    return network_from_plan(args.plan, args.puzzles, model, robots, args.arena_radius)
 
 
 def _cmd_crn_export(args: argparse.Namespace) -> int:
@@ -599,8 +618,6 @@ def _parse_pieces(text: str) -> dict[str, int]:
             raise UsageError(f"--pieces must look like 1=2,2=4 (species=count >= 0), got {text!r}")
         out[name.strip()] = int(count)
     return out
-
-
 
 
 def _cmd_model(args: argparse.Namespace) -> int:

@@ -104,8 +104,9 @@ def check_output_target(out: Path | str, option: str = "--out") -> Path:
 def check_output_file(path: Path | str, option: str = "--out") -> Path:
     """Fail early, with one line, if ``path`` cannot be written as an output file.
 
-    Valid: a new file or an existing regular file (replaced whole), in an
-    existing folder you can write in, not on a virtual file system.
+    Valid: a new file or an existing regular file (replaced whole; not a
+    symbolic link, which the write would replace), in an existing folder you
+    can write in, not on a virtual file system.
 
     Args:
         path: The file to write.
@@ -123,6 +124,8 @@ def check_output_file(path: Path | str, option: str = "--out") -> Path:
         raise OutputTargetError(f"{option} {text!r} is empty; valid: a file path")
     if "\x00" in text:
         raise OutputTargetError(f"{option} {text!r} holds a NUL byte; valid: a file path")
+    if text.endswith(("/", os.sep)):
+        raise OutputTargetError(f"{option} {text!r} ends in a slash (a folder); {valid}")
     out = Path(text)
     resolved = Path(os.path.abspath(out))
     for root in PSEUDO_FILESYSTEMS:
@@ -130,6 +133,9 @@ def check_output_file(path: Path | str, option: str = "--out") -> Path:
             raise OutputTargetError(f"{option} {text!r} is on the virtual file system {root}; "
                                     "valid: a file on a real disk")
     try:
+        if out.is_symlink():  # the write would replace the link, not the file it names
+            raise OutputTargetError(f"{option} {text!r} is a symbolic link; {valid} (give "
+                                    "the file it points to)")
         if os.path.lexists(out):
             mode = os.stat(out).st_mode
             if stat.S_ISDIR(mode):

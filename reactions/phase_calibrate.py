@@ -273,22 +273,25 @@ class RunRecord:
         return float(self.events["time_s"].max()) if len(self.events) else 0.0
 
 
-def read_runs(paths: Iterable[str], arena_rule) -> list[RunRecord]:
+def read_runs(paths: Iterable[str], arena_rule,
+              plan: AssemblyPlan | None = None) -> list[RunRecord]:
     """Runs of run folders (``events.csv`` + ``summary.json``) and sweep folders.
 
     A sweep folder (``sweep.json``) gives every finished replicate with
     events (``parts/*/events.parquet`` and ``row.json``). Each run carries the
-    plan its folder records (a run's ``summary.json``, a sweep's ``base.plan``:
-    an inline table, a plan file relative to the sweep config, or none for the
-    report's).
+    plan its folder records: a run's ``summary.json``; a sweep's ``plan`` (a
+    grid key or ``base.plan``: an inline table, a plan file relative to the
+    sweep config, or none for the report's).
 
     Args:
         paths: Folders.
         arena_rule: ``(robots, pieces) -> circumradius`` for sweeps without an arena radius.
+        plan: Used where a sweep names a plan file that can no longer be read (moved
+            or deleted since); those runs then record no plan of their own.
 
     Raises:
         ReactionsError: for a folder that is neither, that has no events, or whose
-            recorded plan cannot be read.
+            recorded plan cannot be read (and no ``plan`` is given for it).
     """
     import json
     from pathlib import Path
@@ -297,11 +300,11 @@ def read_runs(paths: Iterable[str], arena_rule) -> list[RunRecord]:
     for raw in paths:
         path = Path(raw)
         if (path / "sweep.json").is_file():
-            runs += _sweep_runs(path, arena_rule)
+            runs += _sweep_runs(path, arena_rule, plan)
         elif (path / "events.csv").is_file() and (path / "summary.json").is_file():
             summary = json.loads((path / "summary.json").read_text(encoding="utf-8"))
             table = summary.get("scenario", {}).get("plan")
-            run_plan = _recorded_plan(table, path, Path(path)) if table is not None else None
+            run_plan = _recorded_plan(table, path, path) if table is not None else None
             events = pd.read_csv(path / "events.csv", dtype={"from_state": str, "to_state": str})
             runs.append(RunRecord(str(path), events, int(summary["robots"]),
                                   {str(k): int(v) for k, v in summary["pieces"].items()},
@@ -329,12 +332,12 @@ def _recorded_plan(value, folder, base_dir) -> AssemblyPlan:
             return load_plan(p if p.is_absolute() else Path(base_dir) / p)
     except PlanError as err:
         raise ReactionsError(f"{str(folder)!r}: the plan it records cannot be read: "
-                             f"{err}") from None
+                             f"{err}; valid: --plan FILE, the plan the runs used") from None
     raise ReactionsError(f"{str(folder)!r}: its recorded plan {value!r} is invalid; valid: "
                          "an inline [plan] table or a plan file path")
 
 
-def _sweep_runs(path, arena_rule) -> list[RunRecord]:
+def _sweep_runs(path, arena_rule, fallback: AssemblyPlan | None) -> list[RunRecord]:
     import json
     from pathlib import Path
 
@@ -343,8 +346,24 @@ def _sweep_runs(path, arena_rule) -> list[RunRecord]:
     base = config.get("base", {})
     source = doc.get("source")
     base_dir = Path(source).parent if source else Path(path)
-    plan = (report_plan() if base.get("plan") is None
-            else _recorded_plan(base["plan"], path, base_dir))
+    plans: dict[str, tuple[AssemblyPlan, AssemblyPlan | None]] = {}
+
+    def plan_of(value) -> tuple[AssemblyPlan, AssemblyPlan | None]:
+        """(the plan to read the run with, the plan the run records)."""
+        key = json.dumps(value, sort_keys=True, default=str)
+        if key not in plans:
+            if value is None:
+                plans[key] = (report_plan(), report_plan())
+            else:
+                try:
+                    recorded = _recorded_plan(value, path, base_dir)
+                    plans[key] = (recorded, recorded)
+                except ReactionsError:
+                    if fallback is None or not isinstance(value, str):
+                        raise
+                    plans[key] = (fallback, None)
+        return plans[key]
+
     out = []
     parts = sorted((path / "parts").glob("*/row.json")) if (path / "parts").is_dir() else []
     for row_path in parts:
@@ -353,6 +372,7 @@ def _sweep_runs(path, arena_rule) -> list[RunRecord]:
         if row.get("status") != "ok" or not ev_path.is_file():
             continue
         setting = {**base, **{k: v for k, v in row.items() if v is not None}}
+        plan, recorded = plan_of(setting.get("plan"))
         robots = int(setting["robots"])
         pieces = _sweep_pieces(setting, plan)
         radius = setting.get("arena_radius")
@@ -362,7 +382,7 @@ def _sweep_runs(path, arena_rule) -> list[RunRecord]:
                              robots, pieces, float(radius),
                              str(setting.get("strategy", "planned")),
                              float(row.get("sim_time_s") or math.nan),
-                             setting.get("bond_prob", 0.5), plan))
+                             setting.get("bond_prob", 0.5), recorded))
     if not out:
         raise ReactionsError(f"sweep folder {str(path)!r} has no finished runs with events "
                              "(write it with events = true)")

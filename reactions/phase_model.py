@@ -155,7 +155,7 @@ def calibrate(paths: Sequence[str | Path], plan: AssemblyPlan | None = None,
     """
     if not paths:
         raise ReactionsError("give at least one run or sweep folder to calibrate on")
-    runs = read_runs([str(p) for p in paths], arena_radius_for)
+    runs = read_runs([str(p) for p in paths], arena_radius_for, plan)
     strategies = sorted({r.strategy for r in runs})
     if len(strategies) != 1:
         raise ReactionsError(f"runs of several strategies {strategies}; calibrate on one")
@@ -203,8 +203,19 @@ BOND_CHECK_KEYS = ("factor", "factor_ci95", "meetings", "exposure_pair_s", "expe
 CLASS_CHECK_KEYS = ("settle_rate", "settle_rate_ci95", "settled_factor", "settled_factor_ci95",
                     "bond_factors", "bond_factors_ci95", "log_likelihood",
                     "log_likelihood_one_class", "bootstrap", "used")
+
+
 def runs_plan(runs, plan: AssemblyPlan | None = None) -> AssemblyPlan:
-    """The one plan of a training population's runs (:func:`calibrate`'s ``plan``)."""
+    """The one plan of a training population's runs (:func:`calibrate`'s ``plan``).
+
+    Runs record their plan; one that records none (a run folder of an earlier
+    version, or a sweep whose plan file has moved) is read with ``plan``, else
+    the report's, and its piece types must be that plan's base species.
+
+    Raises:
+        ReactionsError: runs of several plans, a ``plan`` that is not theirs, or
+            runs that record no plan and whose pieces are not the assumed plan's.
+    """
     recorded = [r.plan for r in runs if r.plan is not None]
     plans: list[AssemblyPlan] = []
     for p in recorded:
@@ -213,17 +224,21 @@ def runs_plan(runs, plan: AssemblyPlan | None = None) -> AssemblyPlan:
     if len(plans) > 1:
         raise ReactionsError(
             "runs of several plans (" + "; ".join(", ".join(b.equation for b in p.bonds)
-                                                  for p in plans) + "); calibrate on one")
+                                                  for p in plans) + "); valid: runs of one "
+            "plan")
     if plans and plan is not None and not same_plan(plans[0], plan):
         raise ReactionsError(
             f"the given plan ({', '.join(b.equation for b in plan.bonds)}) is not the one "
             f"the runs used ({', '.join(b.equation for b in plans[0].bonds)}); valid: the "
             "runs' plan, or no plan (it is read from the runs)")
-    if plans and len(recorded) < len(runs) and plan is None and not same_plan(
-            plans[0], report_plan()):
-        raise ReactionsError("some runs record their plan and some do not (read as the "
-                             "report's); calibrate on runs of one plan")
-    return plans[0] if plans else (plan or report_plan())
+    chosen = plans[0] if plans else (plan or report_plan())
+    for r in runs:
+        if r.plan is None and not set(r.pieces) <= set(chosen.base_species):
+            raise ReactionsError(
+                f"{r.source!r} records no plan and its pieces {sorted(r.pieces)} are not "
+                f"the base species of plan {', '.join(b.equation for b in chosen.bonds)}; "
+                "valid: --plan FILE, the plan the runs used")
+    return chosen
 
 
 FACTOR_OF = {"planned": "pairing_factor", "stochastic": "contact_factor"}
@@ -302,6 +317,8 @@ def bond_factors_to_use(bonds: Mapping[str, Mapping]) -> tuple[tuple[str, float]
             return ()
         out.append((name, float(f)))
     return tuple(out)
+
+
 MIN_PARTNER_MEETINGS = 20
 """Fewer meetings than this in the training runs: the measured factor is recorded
 but not used (its interval spans more than about -40%/+50%)."""
@@ -533,11 +550,12 @@ def save_model(model: PhaseModel, path: str | Path) -> Path:
         tmp.write_text(text, encoding="utf-8")
         tmp.replace(path)
     except OSError as err:
-        with contextlib.suppress(OSError):
-            tmp.unlink()
         raise ReactionsError(f"cannot write the model file {str(path)!r}: "
                              f"{err.strerror or err}; valid: a regular file in a folder you "
                              "can write in") from None
+    finally:  # an error or a signal: no temporary file is left
+        with contextlib.suppress(OSError):
+            tmp.unlink()
     return path
 
 

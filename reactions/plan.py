@@ -313,6 +313,11 @@ def make_plan(
         for s, stated in composition.items():
             if s not in comp:
                 raise PlanError(f"composition given for unknown species {s!r}")
+            if not isinstance(stated, Mapping) or not all(
+                    isinstance(n, int) and not isinstance(n, bool) and n >= 0
+                    for n in stated.values()):
+                raise PlanError(f"composition of {s!r} is {stated!r}; valid: a table of base "
+                                "species -> count (an integer >= 0)")
             stated_clean = {str(b): int(n) for b, n in stated.items() if int(n) != 0}
             if stated_clean != comp[s]:
                 raise PlanError(
@@ -427,7 +432,11 @@ def plan_from_table(table: Mapping) -> AssemblyPlan:
 
 
 def same_plan(a: AssemblyPlan, b: AssemblyPlan) -> bool:
-    """Two plans with the same base species and bonds (their layouts may differ)."""
+    """Two plans with the same base species and bonds.
+
+    Their layouts may differ: the reaction models read the bonds only (the
+    layout decides the pieces' faces, which the event logs already reflect).
+    """
     return (tuple(a.base_species) == tuple(b.base_species)
             and [x.equation for x in a.bonds] == [x.equation for x in b.bonds])
 

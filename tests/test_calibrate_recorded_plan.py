@@ -72,3 +72,63 @@ def test_a_sweep_gives_its_plan_file_relative_to_its_config(tmp_path):
     (run,) = read_runs([tmp_path / "out"], arena_radius_for)
     assert list(run.plan.base_species) == ["a", "b", "c"]
     assert run.pieces == {"a": 1, "b": 1, "c": 1}
+
+
+def _sweep(tmp_path, plan_lines, name="out"):
+    from experiments.sweep import run_sweep
+
+    config = tmp_path / f"{name}.toml"
+    config.write_text('kind = "abm"\nreplicates = 1\nseed = 3\nevents = true\n'
+                      '[base]\npuzzles = 1\nduration_s = 6.0\nsample_interval_s = 2.0\n'
+                      + plan_lines + '[grid]\nrobots = [4]\n')
+    run_sweep(config, tmp_path / name, workers=1, progress=False)
+    return tmp_path / name
+
+
+def test_a_grid_of_plans_is_read_per_run_and_refused_for_calibration(tmp_path):
+    import shutil
+
+    shutil.copy(CHAIN, tmp_path / "chain.toml")
+    shutil.copy(plans_dir() / "twins.toml", tmp_path / "twins.toml")
+    text = ('[grid]\nplan = ["chain.toml", "twins.toml"]\n')
+    config = tmp_path / "grid.toml"
+    config.write_text('kind = "abm"\nreplicates = 1\nseed = 3\nevents = true\n'
+                      '[base]\npuzzles = 1\nduration_s = 6.0\nsample_interval_s = 2.0\n'
+                      'robots = 4\n' + text)
+    from experiments.sweep import run_sweep
+
+    run_sweep(config, tmp_path / "grid", workers=1, progress=False)
+    runs = read_runs([tmp_path / "grid"], arena_radius_for)
+    assert sorted(tuple(r.plan.base_species) for r in runs) == sorted(
+        [tuple(load_plan(CHAIN).base_species),
+         tuple(load_plan(plans_dir() / "twins.toml").base_species)])
+    assert {tuple(sorted(r.pieces)) for r in runs} == {
+        tuple(sorted(r.plan.base_species)) for r in runs}
+    with pytest.raises(ReactionsError, match="several plans"):
+        calibrate([tmp_path / "grid"], bootstrap=5)
+
+
+def test_a_moved_plan_file_needs_the_plan_given(tmp_path):
+    import shutil
+
+    shutil.copy(CHAIN, tmp_path / "mine.toml")
+    out = _sweep(tmp_path, 'plan = "mine.toml"\n')
+    (tmp_path / "mine.toml").rename(tmp_path / "moved.toml")
+    with pytest.raises(ReactionsError, match="valid: --plan FILE"):
+        calibrate([out], bootstrap=5)
+    model = calibrate([out], load_plan(tmp_path / "moved.toml"), bootstrap=5)
+    assert list(model.plan.base_species) == ["a", "b", "c"]
+
+
+def test_a_run_that_records_no_plan_must_fit_the_assumed_one(folders, tmp_path):
+    import shutil
+
+    old = tmp_path / "old"
+    shutil.copytree(folders["chain"], old)
+    summary = json.loads((old / "summary.json").read_text())
+    del summary["scenario"]["plan"]  # as an earlier version wrote it
+    (old / "summary.json").write_text(json.dumps(summary))
+    with pytest.raises(ReactionsError, match="records no plan"):
+        calibrate([old], bootstrap=5)  # read as the report's plan: pieces a, b, c do not fit
+    assert list(calibrate([old], load_plan(CHAIN), bootstrap=5).plan.base_species) == [
+        "a", "b", "c"]

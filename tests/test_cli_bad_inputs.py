@@ -325,6 +325,7 @@ def _file_out_cases() -> list[Case]:
         "below a file": ("{d}/afile/m.toml", "afile"),
         "in a missing folder": ("{d}/nodir/m.toml", "nodir"),
         "nul byte": ("{d}/a\x00b", "NUL"),
+        "trailing slash": ("{d}/new.toml/", "slash"),
     }
     cases = []
     for command, (prefix, option) in prefixes.items():
@@ -370,6 +371,10 @@ def _other_cases() -> list[Case]:
                                                 "--robots", "0", "--t-end", "1", "--points",
                                                 "3", "--out", "{d}/o"], {"plan.toml": PLAN_FILE},
              ("--robots", "0")),
+        Case("crn model with a network", ["crn", "ode", "--network", "{d}/net.toml",
+                                          "--model", "robot", "--t-end", "1", "--points", "3",
+                                          "--out", "{d}/o"],
+             {"net.toml": NETWORK}, ("--model robot", "--plan")),
         Case("crn arena radius with a network", ["crn", "ode", "--network", "{d}/net.toml",
                                                  "--arena-radius", "1", "--t-end", "1",
                                                  "--points", "3", "--out", "{d}/o"],
@@ -518,16 +523,40 @@ def test_an_existing_pipe_as_output_file_is_refused_and_kept(tmp_path, capsys):
         assert stat.S_ISFIFO(fifo.stat().st_mode)
 
 
+def test_ctrl_c_while_the_command_line_loads_is_one_line(monkeypatch, capsys):
+    from experiments import console
+
+    class Loading:  # the command line's module, interrupted while it is imported
+        def __getattr__(self, name):
+            raise KeyboardInterrupt
+
+    monkeypatch.setitem(sys.modules, "experiments.cli", Loading())
+    assert console.main() == 130
+    err = capsys.readouterr().err
+    assert err.startswith("interrupted by SIGINT before the command started")
+    assert len(err.strip().splitlines()) == 1
+
+
 @pytest.mark.skipif(EXE is None, reason="the swarm-assembly command is not installed")
-def test_ctrl_c_while_the_command_line_loads_is_one_line(tmp_path):
+def test_ctrl_c_soon_after_start_is_one_line(tmp_path):
     import signal
 
     proc = subprocess.Popen([EXE, "run", "--quiet", "--out", str(tmp_path / "out")],
                             stderr=subprocess.PIPE, text=True)
-    time.sleep(0.2)  # the interpreter is up; the imports take longer
+    time.sleep(0.2)  # while the command line loads, or just after: one line either way
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=LIMIT_S)
     assert proc.returncode == 130, err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     assert err.startswith("interrupted by SIGINT")
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_a_symbolic_link_as_output_file_is_refused_and_kept(tmp_path, capsys):
+    target = tmp_path / "real.toml"
+    target.write_text("keep\n")
+    link = tmp_path / "link.toml"
+    link.symlink_to(target)
+    assert main(["model", "nominal", "--out", str(link)]) == 2
+    assert "symbolic link" in capsys.readouterr().err
+    assert link.is_symlink() and target.read_text() == "keep\n"

@@ -111,3 +111,13 @@ def test_per_bond_values():
         per_bond(plan, "x", "p")
     with pytest.raises(PlanError, match=r"p\['1\+2->5'\]='x' is invalid"):
         per_bond(plan, {**table, "1+2->5": "x"}, "p")
+
+
+@pytest.mark.parametrize("stated", ['{ a = "x", b = 1 }', "3", "{ a = 1.5, b = 1 }",
+                                    "{ a = -1, b = 1 }", "{ a = true, b = 1 }"])
+def test_a_composition_of_the_wrong_type_is_a_plan_error(tmp_path, stated):
+    path = tmp_path / "plan.toml"
+    path.write_text('[plan]\nbase = ["a", "b"]\nbonds = ["a + b -> ab"]\n'
+                    f"[composition]\nab = {stated}\n")
+    with pytest.raises(PlanError, match=r"composition of 'ab'.*valid"):
+        load_plan(path)
