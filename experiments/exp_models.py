@@ -75,8 +75,11 @@ TEST_REPLICATES: dict[tuple[int, int, float | None], int] = {
 to decide the NRMSE target: at 30 the 97.5th percentile of their NRMSE floor (what a
 perfect model shows against n replicates) reached 0.063 (16/4) and 0.115 (1.6 m), and
 0.05 needs about 48 and 159 (1/sqrt(n)); 32/8's floor was below, but its NRMSE interval
-was not. The others keep the training sweep's count; the first 30 runs of each are the
-same runs (a replicate's seed depends only on its index)."""
+was not. The others keep the training sweep's count. The first 30 runs of each are the
+runs a 30-replicate sweep makes (a replicate's seed depends only on its index), but the
+sweep's fingerprint holds its replicates, so a folder written with 30 is not resumed
+(use a new output folder). The locality check calibrates on the 16/4 population's 90
+runs, so its intervals there are narrower than the training population's 30 runs'."""
 SMALL = {"replicates": 2, "base.duration_s": 40.0, "base.sample_interval_s": 4.0,
          "grid": {"robots": [4], "puzzles": [1]}}
 SMALL_TESTS: tuple[tuple[int, int, float | None], ...] = ((3, 1, None), (4, 1, 1.2))
