@@ -330,7 +330,7 @@ class Scenario:
 
     def __post_init__(self, puzzles: int | None) -> None:
         set_ = object.__setattr__
-        set_(self, "plan", _resolve_plan(self.plan, Path.cwd()))
+        set_(self, "plan", resolve_plan(self.plan, Path.cwd()))
         plan = self.plan
         check_number("robots", self.robots)
         if puzzles is not None:
@@ -569,7 +569,7 @@ class Scenario:
             )
         kw = dict(data)
         if "plan" in kw:
-            kw["plan"] = _resolve_plan(kw["plan"], base_dir or Path.cwd())
+            kw["plan"] = resolve_plan(kw["plan"], base_dir or Path.cwd())
         return cls(**kw)
 
 
@@ -603,7 +603,7 @@ def _puzzle_of(plan: AssemblyPlan) -> Puzzle:
     return puzzle
 
 
-def _resolve_plan(value, base_dir: Path) -> AssemblyPlan:
+def resolve_plan(value, base_dir: Path) -> AssemblyPlan:
     """A plan from a plan, ``None`` (the report's), a TOML path or an inline table."""
     if value is None:
         return report_plan()

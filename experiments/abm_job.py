@@ -37,6 +37,28 @@ def validate_abm_job(job: Mapping[str, Any], base_dir: Path) -> None:
         require_stochastic()
 
 
+def plan_key(value: Any) -> str:
+    """The key of a sweep's ``plan`` value (a path string or an inline table) in
+    ``sweep.json``'s ``plans``: the value as canonical JSON (``reactions.phase_calibrate``
+    reads the record with the same key)."""
+    import json
+
+    return json.dumps(value, sort_keys=True, default=str)
+
+
+def recorded_plans(base: Mapping[str, Any], grid: Mapping[str, Any],
+                   base_dir: Path) -> dict[str, dict]:
+    """Every plan a sweep's runs use, resolved and inlined, by :func:`plan_key`.
+
+    ``sweep.json`` keeps them, so a plan file moved or edited after the sweep
+    does not change what the folder says its runs used.
+    """
+    from abm.scenario import plan_table, resolve_plan
+
+    values = [base.get("plan"), *grid.get("plan", [])]
+    return {plan_key(v): plan_table(resolve_plan(v, base_dir)) for v in values if v is not None}
+
+
 def stochastic_available() -> bool:
     """Whether this build of ``abm`` can run the stochastic strategy.
 

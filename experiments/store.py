@@ -2,7 +2,8 @@
 
 Layout of a sweep's output folder::
 
-    sweep.json            the config (plain data) and its fingerprint
+    sweep.json            the config (plain data), its fingerprint and (abm) every
+                          plan its runs use, inlined
     parts/r0000012/       one folder per finished replicate, renamed into place
         row.json          its row of replicates.parquet
         species.parquet   its long species table
@@ -111,9 +112,15 @@ class SweepStore:
         fingerprint = self.config.fingerprint()
         self.parts.mkdir(parents=True, exist_ok=True)
         if not meta_path.exists():
-            _write_json({"fingerprint": fingerprint, "config": self.config.to_dict(),
-                         "source": str(self.config.source) if self.config.source else None},
-                        meta_path)
+            meta = {"fingerprint": fingerprint, "config": self.config.to_dict(),
+                    "source": str(self.config.source) if self.config.source else None}
+            if self.config.kind == "abm":
+                from experiments.abm_job import recorded_plans
+
+                base_dir = (self.config.source.parent if self.config.source is not None
+                            else Path.cwd())
+                meta["plans"] = recorded_plans(self.config.base, self.config.grid, base_dir)
+            _write_json(meta, meta_path)
         for stale in self.parts.glob(".tmp-*"):
             shutil.rmtree(stale, ignore_errors=True)
         for stale in self.out_dir.glob(".*.tmp"):  # of a consolidation killed outright

@@ -280,8 +280,9 @@ def read_runs(paths: Iterable[str], arena_rule,
     A sweep folder (``sweep.json``) gives every finished replicate with
     events (``parts/*/events.parquet`` and ``row.json``). Each run carries the
     plan its folder records: a run's ``summary.json``; a sweep's ``plan`` (a
-    grid key or ``base.plan``: an inline table, a plan file relative to the
-    sweep config, or none for the report's).
+    grid key or ``base.plan``), inlined in ``sweep.json``'s ``plans`` as the
+    sweep resolved it (sweeps of earlier versions: an inline table, or a plan
+    file read again relative to the sweep config; none: the report's).
 
     Args:
         paths: Folders.
@@ -346,6 +347,7 @@ def _sweep_runs(path, arena_rule, fallback: AssemblyPlan | None) -> list[RunReco
     base = config.get("base", {})
     source = doc.get("source")
     base_dir = Path(source).parent if source else Path(path)
+    inlined = doc.get("plans") if isinstance(doc.get("plans"), Mapping) else {}
     plans: dict[str, tuple[AssemblyPlan, AssemblyPlan | None]] = {}
 
     def plan_of(value) -> tuple[AssemblyPlan, AssemblyPlan | None]:
@@ -354,6 +356,9 @@ def _sweep_runs(path, arena_rule, fallback: AssemblyPlan | None) -> list[RunReco
         if key not in plans:
             if value is None:
                 plans[key] = (report_plan(), report_plan())
+            elif key in inlined:  # as the sweep resolved it when it ran
+                recorded = _recorded_plan(inlined[key], path, base_dir)
+                plans[key] = (recorded, recorded)
             else:
                 try:
                     recorded = _recorded_plan(value, path, base_dir)

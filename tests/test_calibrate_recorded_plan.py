@@ -108,11 +108,24 @@ def test_a_grid_of_plans_is_read_per_run_and_refused_for_calibration(tmp_path):
         calibrate([tmp_path / "grid"], bootstrap=5)
 
 
-def test_a_moved_plan_file_needs_the_plan_given(tmp_path):
+def test_a_sweep_keeps_its_plans_inlined_so_moving_the_file_changes_nothing(tmp_path):
     import shutil
 
     shutil.copy(CHAIN, tmp_path / "mine.toml")
     out = _sweep(tmp_path, 'plan = "mine.toml"\n')
+    (tmp_path / "mine.toml").rename(tmp_path / "moved.toml")
+    model = calibrate([out], bootstrap=5)  # read from sweep.json, not from the file
+    assert list(model.plan.base_species) == ["a", "b", "c"]
+
+
+def test_an_earlier_sweep_with_a_moved_plan_file_needs_the_plan_given(tmp_path):
+    import shutil
+
+    shutil.copy(CHAIN, tmp_path / "mine.toml")
+    out = _sweep(tmp_path, 'plan = "mine.toml"\n')
+    meta = json.loads((out / "sweep.json").read_text())
+    del meta["plans"]  # as an earlier version wrote it
+    (out / "sweep.json").write_text(json.dumps(meta))
     (tmp_path / "mine.toml").rename(tmp_path / "moved.toml")
     with pytest.raises(ReactionsError, match="valid: --plan FILE"):
         calibrate([out], bootstrap=5)
