@@ -116,9 +116,10 @@ def test_scenario_refuses_pieces_that_make_nothing_and_lone_planned_robots():
 @pytest.mark.parametrize("model", ["planned", "stochastic", "robot"])
 def test_crn_from_the_plan_file(tmp_path, model):
     out = tmp_path / model
+    robots = ["--robots", "6"] if model == "robot" else []  # the others have no robots
     r = subprocess.run(
         [sys.executable, "-m", "experiments.cli", "crn", "ode", "--plan",
-         str(plans_dir() / "ell.toml"), "--puzzles", "2", "--model", model, "--robots", "6",
+         str(plans_dir() / "ell.toml"), "--puzzles", "2", "--model", model, *robots,
          "--t-end", "600", "--points", "11", "--out", str(out)],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
