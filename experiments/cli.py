@@ -474,6 +474,9 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     check_output_target(args.out)
     if args.scheduler is not None:
         check_scheduler_address(args.scheduler)
+        if args.workers is not None:
+            raise UsageError(f"--workers {args.workers} is not used with --scheduler (the "
+                             "scheduler's workers run the replicates); valid: one of them")
     summary = run_sweep(
         args.config,
         args.out,

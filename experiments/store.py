@@ -2,8 +2,9 @@
 
 Layout of a sweep's output folder::
 
-    sweep.json            the config (plain data), its fingerprint and (abm) every
-                          plan its runs use, inlined
+    sweep.json            the config (plain data), its fingerprint, the digests of the
+                          files it names (plan, network) and (abm) every plan its runs
+                          use, inlined
     parts/r0000012/       one folder per finished replicate, renamed into place
         row.json          its row of replicates.parquet
         species.parquet   its long species table
@@ -38,6 +39,62 @@ PART_RE = re.compile(r"^r(\d{7})$")
 RESULT_COLUMNS = ("seed", "completed", "yield", "possible", "completion_time_s",
                   "sim_time_s", "wall_time_s", "status", "error")
 KEY_COLUMNS = ("run", "point", "replicate")
+
+
+INPUT_FILE_KEYS = ("plan", "network")
+"""Job keys whose string values name files (plan files, network files) the runs read."""
+
+
+def input_file_digests(config: SweepConfig) -> dict[str, str]:
+    """SHA-256 of every file the config's jobs name (``plan``, ``network`` paths in
+    ``[base]`` or the grid), by the value as written; relative paths are the config's.
+
+    The fingerprint covers the config's text only: these digests let a rerun see that
+    a file it names changed since the sweep ran. Values that are not files (the crn
+    kind's ``network = "planned"``, inline tables) are skipped.
+    """
+    import hashlib
+
+    base_dir = config.source.parent if config.source is not None else Path.cwd()
+    values = []
+    for key in INPUT_FILE_KEYS:
+        values.append(config.base.get(key))
+        values.extend(config.grid.get(key, ()))
+    out = {}
+    for v in values:
+        if not isinstance(v, str):
+            continue
+        path = Path(v) if Path(v).is_absolute() else base_dir / v
+        if path.is_file():
+            out[v] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return out
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+_ROW_TYPES = {
+    **{c: ("an integer", _is_int) for c in (*KEY_COLUMNS, "seed")},
+    **{c: ("an integer or null", lambda v: v is None or _is_int(v))
+       for c in ("completed", "possible")},
+    **{c: ("a number or null", lambda v: v is None or _is_number(v))
+       for c in ("yield", "completion_time_s", "sim_time_s", "wall_time_s")},
+    "error": ("a string or null", lambda v: v is None or isinstance(v, str)),
+}
+"""What each stored column of ``row.json`` must hold for the consolidated tables."""
+
+
+def _row_type_problem(row: dict[str, Any]) -> str | None:
+    """The first column of a stored row whose value the tables cannot hold, or None."""
+    for column, (valid, ok) in _ROW_TYPES.items():
+        if not ok(row.get(column)):
+            return f"{column} = {row.get(column)!r} is not {valid}"
+    return None
 
 
 def part_name(run: int) -> str:
@@ -100,6 +157,14 @@ class SweepStore:
         if old != fingerprint:
             raise ConfigError(f"{str(self.out_dir)!r} holds a sweep of another config "
                               f"(fingerprint {old} != {fingerprint}); use a new output folder")
+        recorded = meta.get("input_files") if isinstance(meta, dict) else None
+        if isinstance(recorded, dict):  # sweeps of earlier versions record none
+            now = input_file_digests(self.config)
+            changed = sorted(k for k in set(recorded) | set(now) if recorded.get(k) != now.get(k))
+            if changed:
+                raise ConfigError(f"{str(self.out_dir)!r} holds this sweep run with another "
+                                  f"content of {changed[0]!r} (a file the config names changed "
+                                  "since); valid: a new output folder, or the file as it was")
 
     def open(self) -> None:
         """Create the folder, or check that it holds this same sweep.
@@ -113,7 +178,8 @@ class SweepStore:
         self.parts.mkdir(parents=True, exist_ok=True)
         if not meta_path.exists():
             meta = {"fingerprint": fingerprint, "config": self.config.to_dict(),
-                    "source": str(self.config.source) if self.config.source else None}
+                    "source": str(self.config.source) if self.config.source else None,
+                    "input_files": input_file_digests(self.config)}
             if self.config.kind == "abm":
                 from experiments.abm_job import recorded_plans
 
@@ -144,6 +210,9 @@ class SweepStore:
             return f"row.json lacks {missing[0]!r}"
         if row.get("run") != run or row.get("status") not in ("ok", "error"):
             return "row.json names another run or no valid status"
+        wrong = _row_type_problem(row)
+        if wrong is not None:
+            return f"row.json: {wrong}"
         tables = ["species.parquet"]
         if self.config.events and row["status"] == "ok":
             tables.append("events.parquet")

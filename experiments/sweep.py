@@ -35,6 +35,8 @@ from experiments.store import SweepStore
 from experiments.sweep_config import SweepConfig, load_sweep_config
 
 CONNECT_TIMEOUT_S = 5.0
+HANDSHAKE_GRACE_S = 5.0
+"""Beyond the connect timeout, how long the Dask handshake may take."""
 NO_WORKERS_TIMEOUT_S = 30.0
 """A Dask sweep stops (rerun to resume) after this long with no worker connected."""
 POLL_S = 0.05
@@ -45,7 +47,7 @@ MAX_RUNS = 200_000
 """Most replicates of one sweep (grid points x replicates)."""
 MAX_POINTS = 10_000
 """Most grid points of one sweep (each is validated before anything runs)."""
-_ADDRESS_RE = re.compile(r"^(?P<scheme>tcp|tls)://(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+)"
+_ADDRESS_RE = re.compile(r"^(?P<scheme>tcp)://(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+)"
                          r":(?P<port>[0-9]{1,5})$")
 
 
@@ -160,7 +162,10 @@ def _run_pool(tasks: list[ReplicateTask], workers: int) -> Iterator[ReplicateRes
 
 
 def check_scheduler_address(address: str) -> str:
-    """Check that ``address`` reads ``tcp://host:port`` (or ``tls://``).
+    """Check that ``address`` reads ``tcp://host:port``.
+
+    ``tls://`` is refused: a TLS scheduler needs security settings (certificates)
+    that the command line does not take.
 
     Raises:
         ConfigError: naming the address and the valid form.
@@ -172,7 +177,8 @@ def check_scheduler_address(address: str) -> str:
     return str(address)
 
 
-def connect_scheduler(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Any:
+def connect_scheduler(address: str, timeout_s: float = CONNECT_TIMEOUT_S,
+                      grace_s: float = HANDSHAKE_GRACE_S) -> Any:
     """Connect a ``distributed.Client`` to a running scheduler.
 
     Raises:
@@ -186,12 +192,52 @@ def connect_scheduler(address: str, timeout_s: float = CONNECT_TIMEOUT_S) -> Any
         raise ConfigError("--scheduler needs dask[distributed]: pip install "
                           "'swarm-assembly[dask]'") from None
     _quiet_dask_logs()
+    import threading
+
+    # Client's timeout bounds the TCP connect only; a listener that accepts and then
+    # never answers (or answers with something that is not Dask) would hang or fail
+    # in the handshake, so the whole connection gets the deadline, in a daemon thread
+    # (one that never returns does not hold the process at exit).
+    outcome: dict[str, Any] = {}
+
+    def attempt() -> None:
+        outcome["client"], outcome["error"] = _new_client(Client, address, timeout_s)
+
+    thread = threading.Thread(target=attempt, name="dask-connect", daemon=True)
+    thread.start()
+    thread.join(timeout_s + grace_s)
+    if outcome.get("client") is not None:
+        return outcome["client"]
+    reason = outcome.get("error") or (f"no Dask handshake within {timeout_s + grace_s:g}"
+                                      " s (is it a Dask scheduler?)")
+    raise ConfigError(f"scheduler {address!r} is unreachable: {reason}; valid: the address "
+                      "of a running Dask scheduler") from None
+
+
+def _new_client(client_cls, address: str, timeout_s: float) -> tuple[Any, str | None]:
+    """``(client, None)``, or ``(None, why)``: a peer that is not a Dask scheduler can
+    raise anything, and leaves a half-built client whose ``__del__`` raises again;
+    that one is collected here, with its noise silenced."""
+    import gc
+
+    previous = sys.unraisablehook
+
+    def quiet(unraisable) -> None:
+        if "Client" not in repr(getattr(unraisable, "object", "")):
+            previous(unraisable)
+
+    sys.unraisablehook = quiet
     try:
-        return Client(address, timeout=timeout_s, set_as_default=False)
-    except (OSError, TimeoutError, ValueError) as err:
-        reason = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise ConfigError(f"scheduler {address!r} is unreachable within {timeout_s:g} s: "
-                          f"{reason}") from None
+        try:
+            return client_cls(address, timeout=timeout_s, set_as_default=False), None
+        except BaseException as err:  # reported as one line by the caller
+            why = str(err).splitlines()[0][:200] if str(err) else type(err).__name__
+            if not isinstance(err, OSError | TimeoutError | ValueError):
+                why = f"it answered, but not as a Dask scheduler ({why})"
+        gc.collect()  # the failed client and its traceback, while the hook is quiet
+        return None, why
+    finally:
+        sys.unraisablehook = previous
 
 
 def _quiet_dask_logs() -> None:

@@ -140,12 +140,42 @@ def _check_int(name: str, value: Any, low: int, high: int | None = None) -> int:
     return value
 
 
+INT64_MAX = 2**63 - 1
+"""Grid integers are stored in int64 columns (``replicates.parquet``)."""
+
+
 def _check_value(key: str, value: Any) -> None:
     if isinstance(value, float) and not math.isfinite(value):
         raise ConfigError(f"grid key {key!r}: value {value!r} is not finite; valid: a finite "
                           "number, a string or a bool")
     if isinstance(value, list | dict):
         raise ConfigError(f"grid key {key!r}: value {value!r} must be a number, string or bool")
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > INT64_MAX:
+        raise ConfigError(f"grid key {key!r}: value {value!r} is beyond 64-bit integers; valid: "
+                          f"an integer in [-{INT64_MAX}, {INT64_MAX}], or a float")
+
+
+def _value_kind(value: Any) -> str:
+    """The column type a grid value needs: bool, number (int and float share one), string."""
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, int | float):
+        return "number"
+    return "string"
+
+
+def _check_axis(key: str, values: list) -> None:
+    """One column type per axis, and no value twice (``3`` and ``3.0`` are one value)."""
+    kinds = sorted({_value_kind(v) for v in values})
+    if len(kinds) > 1:
+        raise ConfigError(f"grid key {key!r} = {values!r} mixes {' and '.join(kinds)} values; "
+                          "valid: values of one kind (numbers, strings or bools)")
+    seen: list = []
+    for v in values:
+        if any(v == w and _value_kind(v) == _value_kind(w) for w in seen):
+            raise ConfigError(f"grid key {key!r} repeats a value: {values!r} ({v!r}); valid: "
+                              "each value once")
+        seen.append(v)
 
 
 def config_from_dict(data: Mapping[str, Any], source: Path | None = None) -> SweepConfig:
@@ -197,8 +227,10 @@ def config_from_dict(data: Mapping[str, Any], source: Path | None = None) -> Swe
                 _check_value(key, value)
             except ConfigError as err:
                 raise ConfigError(f"{where}{err}") from None
-        if len(set(map(repr, values))) != len(values):
-            raise ConfigError(f"{where}grid key {key!r} repeats a value: {values!r}")
+        try:
+            _check_axis(key, values)
+        except ConfigError as err:
+            raise ConfigError(f"{where}{err}") from None
         grid[key] = tuple(values)
     if "grid" in data and not grid:
         raise ConfigError(f"{where}grid is empty: give at least one key with values, "
