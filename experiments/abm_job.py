@@ -23,10 +23,14 @@ def build_scenario(job: Mapping[str, Any], seed: int, base_dir: Path):
     Raises:
         ConfigError: If the job sets ``seed``; scenario errors pass through.
     """
-    from abm.scenario import Scenario
+    from abm.scenario import SCENARIO_KEYS, Scenario
 
     if "seed" in job:
         raise ConfigError("base.seed is set per replicate from the sweep's root seed; remove it")
+    unknown = sorted(set(job) - SCENARIO_KEYS)
+    if unknown:  # the scenario's own message would list seed, which a sweep sets itself
+        raise ConfigError(f"unknown scenario keys {unknown}; valid: "
+                          f"{sorted(SCENARIO_KEYS - {'seed'})}")
     return Scenario.from_dict({**job, "seed": int(seed)}, base_dir=base_dir)
 
 
