@@ -1,117 +1,113 @@
-"""Sweep edges: grid values the tables cannot hold, stored rows of the wrong type,
-files that changed since a sweep ran, and Dask addresses that are not schedulers."""
+"""Sweep edges through the command line: the closing line, --retry-errors,
+damaged parts found on resume, malformed scheduler addresses."""
 
 from __future__ import annotations
 
-import json
-import socket
-import threading
+import subprocess
+import sys
 import time
+from pathlib import Path
 
+import pandas as pd
 import pytest
 
-from experiments.errors import ConfigError
-from experiments.sweep import connect_scheduler, run_sweep
-from experiments.sweep_config import config_from_dict
+from experiments.cli import main
+from experiments.store import SweepStore
+from experiments.sweep_config import load_sweep_config
 
-TOY = {"kind": "python", "replicates": 1, "seed": 1,
-       "base": {"target": "sweep_fixtures.toy_jobs:birth_curve", "rate": 0.1, "n": 3}}
-
-
-@pytest.mark.parametrize(("values", "needle"), [
-    ([True, 1], "mixes bool and number"),
-    ([1, "a"], "mixes number and string"),
-    ([10**21], "beyond 64-bit integers"),
-    ([3, 3.0], "repeats a value"),
-    ([1, 2, 1], "repeats a value"),
-])
-def test_grid_axes_the_tables_cannot_hold_are_refused(values, needle):
-    with pytest.raises(ConfigError, match=needle) as info:
-        config_from_dict({**TOY, "grid": {"x": values}})
-    assert "\n" not in str(info.value) and "valid" in str(info.value)
+TOY = """
+name = "edges"
+kind = "python"
+replicates = 3
+seed = 11
+[base]
+target = "sweep_fixtures.toy_jobs:birth_curve"
+fail_above = 0.3
+[grid]
+rate = [0.05, 0.2, 0.5]
+n = [4, 9]
+"""
 
 
-def test_numbers_of_both_kinds_share_an_axis():
-    assert config_from_dict({**TOY, "grid": {"x": [1, 2.5]}}).grid["x"] == (1, 2.5)
+def _sweep(capsys, *argv: str) -> tuple[int, str, str]:
+    status = main(["sweep", *argv, "--workers", "1", "--quiet"])
+    captured = capsys.readouterr()
+    return status, captured.out, captured.err
 
 
-def _sweep(tmp_path, extra_base=""):
+def _table(out) -> pd.DataFrame:
+    return pd.read_parquet(out / "replicates.parquet").drop(columns="wall_time_s")
+
+
+def test_closing_line_and_retry_errors(tmp_path, capsys):
     config = tmp_path / "toy.toml"
-    config.write_text('kind = "python"\nreplicates = 2\nseed = 1\n[base]\n'
-                      'target = "sweep_fixtures.toy_jobs:birth_curve"\nn = 3\n' + extra_base
-                      + '[grid]\nrate = [0.1, 0.2]\n')
-    return config
-
-
-def test_a_stored_row_of_the_wrong_type_is_recomputed(tmp_path):
-    config, out = _sweep(tmp_path), tmp_path / "out"
-    run_sweep(config, out, workers=1, progress=False)
-    row_path = out / "parts" / "r0000001" / "row.json"
-    good = row_path.read_text()
-    row = json.loads(good)
-    row["yield"] = "lots"
-    row_path.write_text(json.dumps(row))
-    summary = run_sweep(config, out, workers=1, progress=False)
-    assert summary["ran"] == 1 and summary["corrupted"]
-    assert json.loads(row_path.read_text())["yield"] == json.loads(good)["yield"]
-
-
-def test_a_changed_plan_file_is_not_resumed_as_the_same_sweep(tmp_path):
-    from experiments import plans_dir
-
-    plan = tmp_path / "p.toml"
-    plan.write_text((plans_dir() / "chain3.toml").read_text())
-    config = tmp_path / "abm.toml"
-    config.write_text('kind = "abm"\nreplicates = 1\nseed = 2\n[base]\nplan = "p.toml"\n'
-                      'puzzles = 1\nduration_s = 2.0\nsample_interval_s = 1.0\nrobots = 4\n')
+    config.write_text(TOY)
     out = tmp_path / "out"
-    run_sweep(config, out, workers=1, progress=False)
-    meta = json.loads((out / "sweep.json").read_text())
-    assert set(meta["input_files"]) == {"p.toml"}
-    assert run_sweep(config, out, workers=1, progress=False)["ran"] == 0  # unchanged: resumed
-    plan.write_text((plans_dir() / "twins.toml").read_text())
-    with pytest.raises(ConfigError, match=r"p\.toml") as info:
-        run_sweep(config, out, workers=1, progress=False)
-    assert "another content" in str(info.value) and "\n" not in str(info.value)
+    status, stdout, err = _sweep(capsys, str(config), "--out", str(out))
+    assert status == 0 and err == ""
+    assert "sweep edges: 18 runs, 12 ok, 6 failed (18 run now, 0 already done)" in stdout
+    status, stdout, _ = _sweep(capsys, str(config), "--out", str(out))
+    assert "18 runs, 12 ok, 6 failed (0 run now, 18 already done)" in stdout
+    status, stdout, _ = _sweep(capsys, str(config), "--out", str(out), "--retry-errors")
+    assert status == 0
+    assert "18 runs, 12 ok, 6 failed (6 run now, 12 already done)" in stdout
 
 
-def _listener(answer: bytes | None):
-    """A local TCP listener that never answers (None) or answers with ``answer``."""
-    server = socket.socket()
-    server.bind(("127.0.0.1", 0))
-    server.listen(4)
-    held = []
-
-    def serve():
-        while True:
-            try:
-                conn, _ = server.accept()
-            except OSError:
-                return
-            held.append(conn)
-            if answer is not None:
-                conn.sendall(answer)
-
-    threading.Thread(target=serve, daemon=True).start()
-    return server, f"tcp://127.0.0.1:{server.getsockname()[1]}"
-
-
-@pytest.mark.parametrize("answer", [None, b"HTTP/1.0 200 OK\r\n\r\nnot dask\n" * 20])
-def test_a_listener_that_is_not_a_scheduler_is_one_line_within_the_deadline(answer, capsys):
-    pytest.importorskip("distributed")
-    server, address = _listener(answer)
-    try:
-        start = time.monotonic()
-        with pytest.raises(ConfigError, match="unreachable") as info:
-            connect_scheduler(address, timeout_s=1.0, grace_s=1.0)
-        assert time.monotonic() - start < 10
-        assert "\n" not in str(info.value) and "valid" in str(info.value)
-    finally:
-        server.close()
-    assert "Traceback" not in capsys.readouterr().err
+def test_damaged_parts_are_reported_and_recomputed(tmp_path, capsys):
+    config = tmp_path / "toy.toml"
+    config.write_text(TOY)
+    out = tmp_path / "out"
+    assert _sweep(capsys, str(config), "--out", str(out))[0] == 0
+    reference = _table(out)
+    reference_species = pd.read_parquet(out / "species.parquet")
+    parts = out / "parts"
+    (parts / "r0000001" / "row.json").write_bytes(b"\x00\xffnot json")
+    species = parts / "r0000002" / "species.parquet"
+    species.write_bytes(species.read_bytes()[:40])
+    (parts / "r0000003" / "species.parquet").unlink()
+    (parts / "r0000004" / "row.json").write_text('{"run": 4}')
+    store = SweepStore(out, load_sweep_config(config))
+    assert store.part_problem(0) is None
+    assert "row.json" in store.part_problem(1)
+    assert "species.parquet" in store.part_problem(2)
+    status, stdout, err = _sweep(capsys, str(config), "--out", str(out))
+    assert status == 0, err
+    assert "4 corrupted part(s) recomputed" in stdout and "r0000002" in stdout
+    assert "(4 run now, 14 already done" in stdout
+    pd.testing.assert_frame_equal(_table(out), reference)
+    pd.testing.assert_frame_equal(pd.read_parquet(out / "species.parquet"), reference_species)
 
 
-def test_a_tls_address_is_refused_at_once(tmp_path):
-    with pytest.raises(ConfigError, match="tcp://HOST:PORT"):
-        run_sweep(_sweep(tmp_path), tmp_path / "out", scheduler="tls://127.0.0.1:8786",
-                  progress=False)
+@pytest.mark.parametrize("address", ["127.0.0.1:8786", "tcp://127.0.0.1", "tcp//x:1",
+                                     "tcp://127.0.0.1:0", "inproc://x", "tcp://a b:1"])
+def test_malformed_scheduler_address_is_one_line_within_a_second(tmp_path, capsys, address):
+    config = tmp_path / "toy.toml"
+    config.write_text(TOY)
+    start = time.monotonic()
+    status, _, err = _sweep(capsys, str(config), "--out", str(tmp_path / "out"),
+                            "--scheduler", address)
+    assert time.monotonic() - start < 1.0
+    assert status == 2
+    assert err.count("\n") == 1 and address in err and "tcp://HOST:PORT" in err
+    assert not (tmp_path / "out").exists()
+
+
+EXE = str(Path(sys.executable).with_name("swarm-assembly"))
+
+
+def test_stderr_of_a_run_holds_nothing_from_pybullet(tmp_path):
+    run = subprocess.run([EXE, "run", "--duration", "1", "--quiet", "--no-plot", "--out",
+                          str(tmp_path / "run")], capture_output=True, text=True, timeout=120,
+                         check=False)
+    assert run.returncode == 0 and run.stderr == "", run.stderr
+
+
+@pytest.mark.slow
+def test_stderr_of_an_abm_sweep_on_a_pool_holds_nothing(tmp_path):
+    config = tmp_path / "abm.toml"
+    config.write_text('kind = "abm"\nreplicates = 2\n[base]\nduration_s = 1.0\n')
+    sweep = subprocess.run([EXE, "sweep", str(config), "--out", str(tmp_path / "sweep"),
+                            "--workers", "2", "--quiet"], capture_output=True, text=True,
+                           timeout=300, check=False)
+    assert sweep.returncode == 0 and sweep.stderr == "", sweep.stderr
+    assert "2 runs, 2 ok, 0 failed" in sweep.stdout
