@@ -24,7 +24,9 @@ parameter). For a network file, the rates and initial counts are the file's
 (``initial`` still overrides) and the yield counts the plan's final species.
 
 A replicate reports ``completed`` (final products at ``t_end``), ``yield``
-(completed over the finals the base pieces allow), ``completion_time_s``
+(completed over the finals the base pieces allow; null, NaN in the tables,
+when they allow none: a network file without the plan's base pieces),
+``completion_time_s``
 (with ``completion_time = "exact"`` the time of the last reaction that made a
 final product, from the event log; with ``"grid"`` the first sample at the
 final count, which avoids recording every event of a long reversible run)
@@ -208,7 +210,7 @@ def run_crn_job(job: Mapping[str, Any], seed: int, base_dir: Path,
         "count": np.stack([columns[s] for s in names], axis=1).reshape(-1),
     })
     out: dict[str, Any] = {
-        "completed": completed, "yield": completed / possible if possible else 0.0,
+        "completed": completed, "yield": completed / possible if possible else None,
         "possible": possible,
         "completion_time_s": completion, "sim_time_s": float(times[-1]),
         "species_table": species_table}

@@ -72,3 +72,11 @@ def test_bad_crn_jobs_are_config_errors(tmp_path, extra, needle):
     with pytest.raises(ConfigError, match=needle) as info:
         build_tasks(load_sweep_config(config))
     assert "\n" not in str(info.value)
+
+
+def test_a_network_whose_pieces_allow_no_product_has_no_yield(tmp_path):
+    net = tmp_path / "net.toml"
+    net.write_text('[initial]\nA = 10\n[[reactions]]\nequation = "A -> B"\nrate = 0.5\n')
+    row = run_crn_job({"network": str(net), "t_end": 10.0, "points": 3}, 1, tmp_path)
+    assert row["possible"] == 0 and row["completed"] == 0
+    assert row["yield"] is None  # 0 of 0: not a yield of 0
