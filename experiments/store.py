@@ -305,7 +305,8 @@ class SweepStore:
         for col in ("yield", "completion_time_s", "sim_time_s", "wall_time_s"):
             table[col] = table[col].astype("float64")
         table["status"] = table["status"].astype(str)
-        table["error"] = table["error"].astype(object).where(table["error"].notna(), None)
+        # one string column whether or not a replicate failed (all-null would be typeless)
+        table["error"] = table["error"].astype("string")
         written = {"replicates": self.out_dir / "replicates.parquet"}
         _write_parquet(table, written["replicates"])
         written["species"] = self.out_dir / "species.parquet"

@@ -115,3 +115,12 @@ def test_a_tls_address_is_refused_at_once(tmp_path):
     with pytest.raises(ConfigError, match="tcp://HOST:PORT"):
         run_sweep(_sweep(tmp_path), tmp_path / "out", scheduler="tls://127.0.0.1:8786",
                   progress=False)
+
+
+def test_the_error_column_is_a_string_column_when_nothing_failed(tmp_path):
+    import pyarrow.parquet as pq
+
+    out = tmp_path / "out"
+    run_sweep(_sweep(tmp_path), out, workers=1, progress=False)
+    assert str(pq.read_schema(out / "replicates.parquet").field("error").type) in (
+        "string", "large_string")
