@@ -51,6 +51,22 @@ def _umask() -> int:
     return mask
 
 
+def _real_disk_path(text: str, option: str, what: str) -> tuple[Path, Path]:
+    """``(path, absolute path)`` of an output path, or one line if it is empty, holds a
+    NUL byte or lies on a virtual file system (``what``: "folder" or "file")."""
+    if not text.strip():
+        raise OutputTargetError(f"{option} {text!r} is empty; valid: a {what} path")
+    if "\x00" in text:
+        raise OutputTargetError(f"{option} {text!r} holds a NUL byte; valid: a {what} path")
+    out = Path(text)
+    resolved = Path(os.path.abspath(out))
+    for root in PSEUDO_FILESYSTEMS:
+        if resolved == Path(root) or resolved.is_relative_to(root):
+            raise OutputTargetError(f"{option} {text!r} is on the virtual file system {root}; "
+                                    f"valid: a {what} on a real disk")
+    return out, resolved
+
+
 def check_output_target(out: Path | str, option: str = "--out") -> Path:
     """Fail early, with one line, if ``out`` cannot be an output folder.
 
@@ -65,16 +81,7 @@ def check_output_target(out: Path | str, option: str = "--out") -> Path:
         OutputTargetError: naming the path and what is valid.
     """
     text = str(out)
-    if not text.strip():
-        raise OutputTargetError(f"{option} {text!r} is empty; valid: a folder path")
-    if "\x00" in text:
-        raise OutputTargetError(f"{option} {text!r} holds a NUL byte; valid: a folder path")
-    out = Path(text)
-    resolved = Path(os.path.abspath(out))
-    for root in PSEUDO_FILESYSTEMS:
-        if resolved == Path(root) or resolved.is_relative_to(root):
-            raise OutputTargetError(f"{option} {text!r} is on the virtual file system {root}; "
-                                    "valid: a folder on a real disk")
+    out, resolved = _real_disk_path(text, option, "folder")
     try:
         if out.exists() and not out.is_dir():
             raise OutputTargetError(f"{option} {text!r} exists and is not a folder; "
@@ -120,23 +127,14 @@ def check_output_file(path: Path | str, option: str = "--out") -> Path:
     """
     text = str(path)
     valid = "valid: a new or regular file in an existing folder"
-    if not text.strip():
-        raise OutputTargetError(f"{option} {text!r} is empty; valid: a file path")
-    if "\x00" in text:
-        raise OutputTargetError(f"{option} {text!r} holds a NUL byte; valid: a file path")
+    out, resolved = _real_disk_path(text, option, "file")
     if text.endswith(("/", os.sep)):
         raise OutputTargetError(f"{option} {text!r} ends in a slash (a folder); {valid}")
-    out = Path(text)
-    resolved = Path(os.path.abspath(out))
-    for root in PSEUDO_FILESYSTEMS:
-        if resolved == Path(root) or resolved.is_relative_to(root):
-            raise OutputTargetError(f"{option} {text!r} is on the virtual file system {root}; "
-                                    "valid: a file on a real disk")
     try:
         if out.is_symlink():  # the write would replace the link, not the file it names
             raise OutputTargetError(f"{option} {text!r} is a symbolic link; {valid} (give "
                                     "the file it points to)")
-        if os.path.lexists(out):
+        if out.exists():
             mode = os.stat(out).st_mode
             if stat.S_ISDIR(mode):
                 raise OutputTargetError(f"{option} {text!r} is a folder; {valid}")

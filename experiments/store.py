@@ -55,7 +55,7 @@ def input_file_digests(config: SweepConfig) -> dict[str, str]:
     """
     import hashlib
 
-    base_dir = config.source.parent if config.source is not None else Path.cwd()
+    base_dir = config.base_dir
     values = []
     for key in INPUT_FILE_KEYS:
         values.append(config.base.get(key))
@@ -183,9 +183,8 @@ class SweepStore:
             if self.config.kind == "abm":
                 from experiments.abm_job import recorded_plans
 
-                base_dir = (self.config.source.parent if self.config.source is not None
-                            else Path.cwd())
-                meta["plans"] = recorded_plans(self.config.base, self.config.grid, base_dir)
+                meta["plans"] = recorded_plans(self.config.base, self.config.grid,
+                                               self.config.base_dir)
             _write_json(meta, meta_path)
         for stale in self.parts.glob(".tmp-*"):
             shutil.rmtree(stale, ignore_errors=True)

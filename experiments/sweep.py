@@ -67,7 +67,7 @@ def build_tasks(config: SweepConfig) -> list[ReplicateTask]:
     if n_points * config.replicates > MAX_RUNS:
         raise ConfigError(f"{n_points} grid points x {config.replicates} replicates = "
                           f"{n_points * config.replicates} runs; valid: at most {MAX_RUNS}")
-    base_dir = str(config.source.parent) if config.source is not None else os.getcwd()
+    base_dir = str(config.base_dir)
     seeds = config.seeds()
     tasks = []
     for p, point in enumerate(config.points):

@@ -82,6 +82,12 @@ class SweepConfig:
                 for values in itertools.product(*(self.grid[k] for k in keys))]
 
     @property
+    def base_dir(self) -> Path:
+        """The folder relative paths of the config resolve against: the config file's,
+        else the working directory."""
+        return self.source.parent if self.source is not None else Path.cwd()
+
+    @property
     def n_runs(self) -> int:
         """Total number of replicates of the sweep."""
         return len(self.points) * self.replicates
@@ -172,7 +178,7 @@ def _check_axis(key: str, values: list) -> None:
                           "valid: values of one kind (numbers, strings or bools)")
     seen: list = []
     for v in values:
-        if any(v == w and _value_kind(v) == _value_kind(w) for w in seen):
+        if v in seen:  # one kind per axis (above), so == compares like with like
             raise ConfigError(f"grid key {key!r} repeats a value: {values!r} ({v!r}); valid: "
                               "each value once")
         seen.append(v)

@@ -356,17 +356,14 @@ def _sweep_runs(path, arena_rule, fallback: AssemblyPlan | None) -> list[RunReco
         if key not in plans:
             if value is None:
                 plans[key] = (report_plan(), report_plan())
-            elif key in inlined:  # as the sweep resolved it when it ran
-                recorded = _recorded_plan(inlined[key], path, base_dir)
+                return plans[key]
+            try:  # as the sweep resolved it when it ran, else the value read again
+                recorded = _recorded_plan(inlined.get(key, value), path, base_dir)
                 plans[key] = (recorded, recorded)
-            else:
-                try:
-                    recorded = _recorded_plan(value, path, base_dir)
-                    plans[key] = (recorded, recorded)
-                except ReactionsError:
-                    if fallback is None or not isinstance(value, str):
-                        raise
-                    plans[key] = (fallback, None)
+            except ReactionsError:
+                if fallback is None or key in inlined or not isinstance(value, str):
+                    raise
+                plans[key] = (fallback, None)
         return plans[key]
 
     out = []

@@ -19,7 +19,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import math
@@ -223,22 +222,25 @@ def runs_plan(runs, plan: AssemblyPlan | None = None) -> AssemblyPlan:
             plans.append(p)
     if len(plans) > 1:
         raise ReactionsError(
-            "runs of several plans (" + "; ".join(", ".join(b.equation for b in p.bonds)
-                                                  for p in plans) + "); valid: runs of one "
-            "plan")
+            f"runs of several plans ({'; '.join(map(_bonds_text, plans))}); valid: runs of "
+            "one plan")
     if plans and plan is not None and not same_plan(plans[0], plan):
         raise ReactionsError(
-            f"the given plan ({', '.join(b.equation for b in plan.bonds)}) is not the one "
-            f"the runs used ({', '.join(b.equation for b in plans[0].bonds)}); valid: the "
+            f"the given plan ({_bonds_text(plan)}) is not the one "
+            f"the runs used ({_bonds_text(plans[0])}); valid: the "
             "runs' plan, or no plan (it is read from the runs)")
     chosen = plans[0] if plans else (plan or report_plan())
     for r in runs:
         if r.plan is None and not set(r.pieces) <= set(chosen.base_species):
             raise ReactionsError(
                 f"{r.source!r} records no plan and its pieces {sorted(r.pieces)} are not "
-                f"the base species of plan {', '.join(b.equation for b in chosen.bonds)}; "
+                f"the base species of plan {_bonds_text(chosen)}; "
                 "valid: --plan FILE, the plan the runs used")
     return chosen
+
+
+def _bonds_text(plan: AssemblyPlan) -> str:
+    return ", ".join(b.equation for b in plan.bonds)
 
 
 FACTOR_OF = {"planned": "pairing_factor", "stochastic": "contact_factor"}
@@ -538,24 +540,15 @@ def _inline(key: str, table: Mapping) -> str:
 
 
 def save_model(model: PhaseModel, path: str | Path) -> Path:
-    """Write the model file atomically (a temporary file renamed into place).
+    """Write the model file atomically (:func:`reactions.sbml.write_text_atomic`).
 
     Raises:
         ReactionsError: the file cannot be written (nothing is left half-written).
     """
+    from reactions.sbml import write_text_atomic
+
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    text = model_to_toml(model)
-    try:
-        tmp.write_text(text, encoding="utf-8")
-        tmp.replace(path)
-    except OSError as err:
-        raise ReactionsError(f"cannot write the model file {str(path)!r}: "
-                             f"{err.strerror or err}; valid: a regular file in a folder you "
-                             "can write in") from None
-    finally:  # an error or a signal: no temporary file is left
-        with contextlib.suppress(OSError):
-            tmp.unlink()
+    write_text_atomic(path, model_to_toml(model))
     return path
 
 

@@ -223,11 +223,13 @@ def write_text_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file in the same folder.
 
     Raises:
-        NetworkError: if the folder is missing or not writable.
+        NetworkError: if the folder is missing or not writable (a ``ReactionsError``;
+            nothing is left half-written, on a signal either).
     """
     folder = path.parent if str(path.parent) else Path(".")
     if not folder.is_dir():
-        raise NetworkError(f"output folder {str(folder)!r} does not exist")
+        raise NetworkError(f"output folder {str(folder)!r} does not exist; valid: a file in "
+                           "an existing folder")
     tmp = None
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=folder)
