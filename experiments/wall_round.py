@@ -1,0 +1,423 @@
+"""The searching robots' round along the walls, measured from pose samples.
+
+Robots that search for a partner (SEARCH_FOR_ROBOT) cruise along the walls
+and turn the same way at them, so two of them on the same round rarely
+meet. This module measures that round, and what breaks it, from runs
+written with ``swarm-assembly run --poses-every S`` (``poses.csv``,
+``events.parquet`` or ``events.csv``, ``summary.json``):
+
+- *on the ring*: a robot whose centre is within :data:`RING_ENTER_M` of the
+  nearest wall; it leaves the ring when it is more than :data:`RING_LEAVE_M`
+  from every wall (hysteresis, so the band's edge does not count as
+  traffic);
+- *direction*: the sign of the change of the robot's polar angle about the
+  arena's centre between two samples (counter-clockwise positive);
+- *traffic*: another robot, in any state, within :data:`TRAFFIC_RADIUS_M`
+  (centre to centre) at the sample;
+- the ring's *leaving rate*: ring-to-interior moves of searching robots
+  over their search seconds on the ring, apart for samples with and
+  without traffic; the *entering rate* likewise off the ring;
+- *meetings by class*: two robots whose loads a plan bond joins and that
+  are both in SEARCH_FOR_ROBOT are co-searching; they meet when both leave
+  for ALIGN_WITH_ROBOT within :data:`MEET_WINDOW_S` (as
+  :mod:`reactions.partner_search` counts them). Their pair-seconds and
+  meetings are split by how many of the two were on the ring at the last
+  sample (``ring_ring``, ``ring_interior``, ``interior_interior``), after
+  the first :data:`PAIR_SCAN_S` of co-search (the scan that begins a
+  pairing at once), and divided by the geometric constant ``2 R (4 v / pi)
+  / A`` (:meth:`reactions.phase_network.Geometry.geometric_pairing_rate`):
+  the pairing factor of each class.
+
+Each figure of a population pools its runs (sums of counts over sums of
+exposure), with a 95% interval from resampling whole runs.
+
+Run: ``python -m experiments.wall_round OUT.csv POPULATION=RUN_DIR[,RUN_DIR...] ...``
+(a RUN_DIR may be a folder of run folders).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from experiments.errors import ExperimentError
+from experiments.outputs import check_output_file
+from physics.arena import HexArena
+from reactions.phase_network import Geometry
+from reactions.plan import AssemblyPlan, plan_from_table
+from reactions.sbml import write_text_atomic
+
+SEARCH = "SEARCH_FOR_ROBOT"
+ALIGN = "ALIGN_WITH_ROBOT"
+RING_ENTER_M = 0.20
+"""A robot closer than this to a wall is on the ring. Searching robots' distance
+to the nearest wall peaks at 0.125-0.175 m (the Braitenberg wall-following
+distance; one 8-robot run's pose samples)."""
+RING_LEAVE_M = 0.30
+"""A robot on the ring leaves it when it is farther than this from every wall."""
+TRAFFIC_RADIUS_M = 0.30
+"""Another robot this close (centre to centre) is traffic: within the IR sensors'
+reach of the robot's body (body radius 0.064 m; docs/domain.md)."""
+MEET_WINDOW_S = 0.1
+"""Two robots that leave SEARCH_FOR_ROBOT for ALIGN_WITH_ROBOT this close in time met."""
+PAIR_SCAN_S = 5.0
+"""The first seconds of a co-search are the scan and retries that pair at once
+(the first age bin of :data:`reactions.partner_search.AGE_BINS_S`)."""
+CLASSES = ("ring_ring", "ring_interior", "interior_interior")
+BOOTSTRAP = 1000
+
+
+@dataclass
+class RunCounts:
+    """One run's counts (seconds are search seconds, pair-seconds for pairs)."""
+
+    search_s: float = 0.0
+    ring_s: float = 0.0
+    ccw: int = 0
+    cw: int = 0
+    ring_quiet_s: float = 0.0
+    leaves_quiet: int = 0
+    ring_traffic_s: float = 0.0
+    leaves_traffic: int = 0
+    interior_s: float = 0.0
+    entries: int = 0
+    exposure_ring_ring: float = 0.0
+    exposure_ring_interior: float = 0.0
+    exposure_interior_interior: float = 0.0
+    meetings_ring_ring: float = 0.0
+    meetings_ring_interior: float = 0.0
+    meetings_interior_interior: float = 0.0
+    exposure_ring_ring_same: float = 0.0
+    """The part of ``exposure_ring_ring`` in which both moved the same way round."""
+    meetings_ring_ring_same: float = 0.0
+    geometric_rate: float = 0.0
+    """Geometric pairing constant of the run's arena (1/s per pair)."""
+    robots: int = 0
+    wall_m: float = 0.0
+
+
+def wall_distance(xy: np.ndarray, arena: HexArena) -> np.ndarray:
+    """Distance (m) from each point to the nearest inner wall face (shape (K,))."""
+    return -arena.depth_outside(np.asarray(xy, float).reshape(-1, 2))
+
+
+def ring_status(distance: np.ndarray) -> np.ndarray:
+    """On-the-ring flags of one robot's samples in time order, with hysteresis:
+    on below :data:`RING_ENTER_M`, off above :data:`RING_LEAVE_M`, else as before
+    (the first sample: on if below the leaving distance)."""
+    out = np.zeros(len(distance), bool)
+    on = False
+    for i, d in enumerate(distance):
+        if i == 0:
+            on = d < RING_LEAVE_M
+        elif d < RING_ENTER_M:
+            on = True
+        elif d > RING_LEAVE_M:
+            on = False
+        out[i] = on
+    return out
+
+
+def meetings(events: pd.DataFrame) -> list[tuple[float, int, int]]:
+    """``(time_s, robot_a, robot_b)`` of every two robots that left SEARCH_FOR_ROBOT
+    for ALIGN_WITH_ROBOT within :data:`MEET_WINDOW_S` of each other (a group of
+    more than two is left out: the log does not say who paired with whom)."""
+    rows = events[(events["kind"] == "robot_state") & (events["from_state"] == SEARCH)
+                  & (events["to_state"] == ALIGN)].sort_values("time_s")
+    times = rows["time_s"].to_numpy(float)
+    robots = rows["robot"].to_numpy(int)
+    out, i = [], 0
+    while i < len(times):
+        j = i
+        while j + 1 < len(times) and times[j + 1] - times[i] <= MEET_WINDOW_S:
+            j += 1
+        if j == i + 1 and robots[i] != robots[j]:
+            out.append((float(times[j]), int(min(robots[i], robots[j])),
+                        int(max(robots[i], robots[j]))))
+        i = j + 1
+    return out
+
+
+def _class(a_ring: bool, b_ring: bool) -> str:
+    return CLASSES[2 - int(a_ring) - int(b_ring)]
+
+
+def run_counts(poses: pd.DataFrame, events: pd.DataFrame, plan: AssemblyPlan,
+               arena_radius: float, geometry: Geometry | None = None) -> RunCounts:
+    """Count one run's ring, traffic and meetings (see the module's text).
+
+    Args:
+        poses: ``poses.csv`` (``time_s, robot, x, y, yaw, state, carrying``),
+            sampled at one fixed interval.
+        events: The run's events (``robot_state`` rows are read).
+        plan: The run's plan (which loads a bond joins).
+        arena_radius: The arena's circumradius (m).
+        geometry: Encounter geometry (default: the controllers').
+    """
+    arena = HexArena(arena_radius)
+    geo = geometry if geometry is not None else Geometry()
+    poses = poses.sort_values(["time_s", "robot"], kind="stable")
+    times = np.unique(poses["time_s"].to_numpy(float))
+    c = RunCounts(geometric_rate=geo.geometric_pairing_rate(arena.area),
+                  robots=int(poses["robot"].nunique()), wall_m=6.0 * arena_radius)
+    if len(times) < 2:
+        return c
+    dt = float(np.median(np.diff(times)))
+    robots = np.sort(poses["robot"].unique())
+    n_t, n_r = len(times), len(robots)
+    t_index = np.searchsorted(times, poses["time_s"].to_numpy(float))
+    r_index = np.searchsorted(robots, poses["robot"].to_numpy())
+    xy = np.full((n_t, n_r, 2), np.nan)
+    xy[t_index, r_index] = poses[["x", "y"]].to_numpy(float)
+    state = np.full((n_t, n_r), "", dtype=object)
+    state[t_index, r_index] = poses["state"].to_numpy(str)
+    load = np.full((n_t, n_r), "0", dtype=object)
+    load[t_index, r_index] = poses["carrying"].astype(str).to_numpy()
+    dist = wall_distance(xy.reshape(-1, 2), arena).reshape(n_t, n_r)
+    ring = np.stack([ring_status(dist[:, r]) for r in range(n_r)], axis=1)
+    theta = np.arctan2(xy[..., 1], xy[..., 0])
+    gap = np.linalg.norm(xy[:, :, None, :] - xy[:, None, :, :], axis=-1)
+    gap[:, np.arange(n_r), np.arange(n_r)] = np.inf
+    traffic = (gap < TRAFFIC_RADIUS_M).any(axis=2)
+    searching = state == SEARCH
+    for k in range(n_t - 1):
+        for r in range(n_r):
+            if not (searching[k, r] and searching[k + 1, r] and load[k, r] == load[k + 1, r]):
+                continue
+            c.search_s += dt
+            if ring[k, r]:
+                c.ring_s += dt
+                turn = (theta[k + 1, r] - theta[k, r] + math.pi) % (2 * math.pi) - math.pi
+                c.ccw += int(turn > 0)
+                c.cw += int(turn < 0)
+                left = int(not ring[k + 1, r])
+                if traffic[k, r]:
+                    c.ring_traffic_s += dt
+                    c.leaves_traffic += left
+                else:
+                    c.ring_quiet_s += dt
+                    c.leaves_quiet += left
+            else:
+                c.interior_s += dt
+                c.entries += int(ring[k + 1, r])
+    turning = np.zeros((n_t, n_r))
+    turning[:-1] = np.sign((np.diff(theta, axis=0) + math.pi) % (2 * math.pi) - math.pi)
+    _pair_counts(c, times, robots, searching, load, ring, turning, meetings(events), plan, dt)
+    return c
+
+
+def _pair_counts(c: RunCounts, times, robots, searching, load, ring, turning, met, plan,
+                 dt) -> None:
+    """Add the co-searching pairs' exposure and meetings, by class, to ``c``
+    (``turning``: each robot's sense of motion round the centre to the next sample)."""
+    n_t, n_r = searching.shape
+    since: dict[tuple[int, int], float] = {}
+    for k in range(n_t):
+        now = set()
+        for a in range(n_r):
+            if not searching[k, a]:
+                continue
+            for b in range(a + 1, n_r):
+                if searching[k, b] and plan.bond_for(load[k, a], load[k, b]) is not None:
+                    now.add((a, b))
+                    start = since.setdefault((a, b), float(times[k]))
+                    if times[k] - start >= PAIR_SCAN_S and k + 1 < n_t:
+                        key = "exposure_" + _class(ring[k, a], ring[k, b])
+                        setattr(c, key, getattr(c, key) + dt)
+                        if ring[k, a] and ring[k, b] and turning[k, a] == turning[k, b] != 0:
+                            c.exposure_ring_ring_same += dt
+        since = {p: s for p, s in since.items() if p in now}
+        if k + 1 < n_t:
+            for t, ra, rb in met:
+                if not times[k] < t <= times[k + 1]:
+                    continue
+                a, b = np.searchsorted(robots, ra), np.searchsorted(robots, rb)
+                start = since.get((a, b))
+                if start is not None and t - start >= PAIR_SCAN_S:
+                    key = "meetings_" + _class(ring[k, a], ring[k, b])
+                    setattr(c, key, getattr(c, key) + 1.0)
+                    if ring[k, a] and ring[k, b] and turning[k, a] == turning[k, b] != 0:
+                        c.meetings_ring_ring_same += 1.0
+
+
+def read_run(folder: Path) -> RunCounts:
+    """:func:`run_counts` of one run folder (``poses.csv``, events, ``summary.json``)."""
+    folder = Path(folder)
+    poses_file = folder / "poses.csv"
+    if not poses_file.is_file():
+        raise ValueError(f"{folder} has no poses.csv; valid: a run written with --poses-every")
+    summary = json.loads((folder / "summary.json").read_text())
+    events_file = folder / "events.parquet"
+    events = (pd.read_parquet(events_file) if events_file.is_file()
+              else pd.read_csv(folder / "events.csv"))
+    plan = plan_from_table(summary["scenario"]["plan"])
+    return run_counts(pd.read_csv(poses_file, dtype={"carrying": str}), events, plan,
+                      float(summary["arena_radius"]))
+
+
+def _ratio(num: np.ndarray, den: np.ndarray) -> float:
+    total = den.sum()
+    return float(num.sum() / total) if total > 0 else math.nan
+
+
+STATISTICS: Mapping[str, tuple[Sequence[str], Sequence[str], str]] = {
+    "ring_share": (("ring_s",), ("search_s",), "search time on the ring"),
+    "ccw_share": (("ccw",), ("ccw", "cw"), "ring samples moving counter-clockwise"),
+    "traffic_share": (("ring_traffic_s",), ("ring_s",), "ring time with traffic"),
+    "leave_rate_quiet": (("leaves_quiet",), ("ring_quiet_s",),
+                         "leaving the ring (1/s), no traffic"),
+    "leave_rate_traffic": (("leaves_traffic",), ("ring_traffic_s",),
+                           "leaving the ring (1/s), with traffic"),
+    "enter_rate": (("entries",), ("interior_s",), "entering the ring (1/s)"),
+    **{f"factor_{k}": ((f"meetings_{k}",), (f"exposure_{k}",), f"pairing factor, {k}")
+       for k in CLASSES},
+    "factor_ring_ring_same": (("meetings_ring_ring_same",), ("exposure_ring_ring_same",),
+                              "pairing factor, ring_ring moving the same way round"),
+    "factor_ring_ring_other": (("meetings_ring_ring", "-meetings_ring_ring_same"),
+                               ("exposure_ring_ring", "-exposure_ring_ring_same"),
+                               "pairing factor, ring_ring otherwise (opposite, or one still)"),
+    "factor_all": (tuple(f"meetings_{k}" for k in CLASSES),
+                   tuple(f"exposure_{k}" for k in CLASSES), "pairing factor, every class"),
+    **{f"exposure_share_{k}": ((f"exposure_{k}",), tuple(f"exposure_{j}" for j in CLASSES),
+                               f"co-search pair-seconds, {k}") for k in CLASSES},
+    "exposure_share_ring_ring_same": (("exposure_ring_ring_same",),
+                                      tuple(f"exposure_{j}" for j in CLASSES),
+                                      "co-search pair-seconds, ring_ring moving the same way"),
+}
+"""Statistic name -> (numerator columns, denominator columns, meaning). A factor's
+denominator is the exposure times the geometric constant."""
+
+
+def _columns(table: pd.DataFrame, names: Sequence[str]) -> np.ndarray:
+    """Per run, the sum of the named columns (a leading ``-``: subtracted)."""
+    return sum((-1.0 if n.startswith("-") else 1.0) * table[n.lstrip("-")].to_numpy(float)
+               for n in names)
+
+
+def population_table(name: str, runs: Sequence[RunCounts], seed: int = 0,
+                     bootstrap: int = BOOTSTRAP) -> pd.DataFrame:
+    """One row per statistic of :data:`STATISTICS`: estimate and 95% run-bootstrap interval."""
+    if not runs:
+        raise ValueError(f"population {name!r} has no runs")
+    table = _table(runs)
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, len(runs), size=(bootstrap, len(runs)))
+    rows = []
+    for stat, (nums, dens, meaning) in STATISTICS.items():
+        num, den = _columns(table, nums), _columns(table, dens)
+        if stat.startswith("factor_"):
+            den = den * table["geometric_rate"].to_numpy(float)
+        boots = np.array([_ratio(num[i], den[i]) for i in picks])
+        boots = boots[np.isfinite(boots)]
+        lo, hi = (np.quantile(boots, [0.025, 0.975]) if boots.size else (math.nan, math.nan))
+        rows.append({"population": name, "statistic": stat, "meaning": meaning,
+                     "estimate": _ratio(num, den), "ci_low": float(lo), "ci_high": float(hi),
+                     "count": float(num.sum()), "runs": len(runs),
+                     "robots_per_m_wall": float(np.mean(table["robots"] / table["wall_m"]))})
+    return pd.DataFrame(rows)
+
+
+MOTION_CLASSES: Mapping[str, tuple[Sequence[str], Sequence[str]]] = {
+    "ring_ring_same": (("meetings_ring_ring_same",), ("exposure_ring_ring_same",)),
+    "ring_ring_other": (("meetings_ring_ring", "-meetings_ring_ring_same"),
+                        ("exposure_ring_ring", "-exposure_ring_ring_same")),
+    "ring_interior": (("meetings_ring_interior",), ("exposure_ring_interior",)),
+    "interior_interior": (("meetings_interior_interior",), ("exposure_interior_interior",)),
+}
+"""The four classes of :func:`predicted_factor`: (meeting columns, exposure columns)."""
+
+
+def _table(runs: Sequence[RunCounts]) -> pd.DataFrame:
+    return pd.DataFrame([{f.name: getattr(r, f.name) for f in fields(RunCounts)} for r in runs])
+
+
+def _class_factors(table: pd.DataFrame, idx: np.ndarray) -> np.ndarray:
+    """Pooled factor of each :data:`MOTION_CLASSES` class over the runs ``idx``."""
+    g = table["geometric_rate"].to_numpy(float)[idx]
+    return np.array([_ratio(_columns(table, m)[idx], _columns(table, e)[idx] * g)
+                     for m, e in MOTION_CLASSES.values()])
+
+
+def _class_shares(table: pd.DataFrame, idx: np.ndarray) -> np.ndarray:
+    """Share of the co-search pair-seconds in each class over the runs ``idx``
+    (weighted by the geometric constant, as a factor's denominator is)."""
+    g = table["geometric_rate"].to_numpy(float)[idx]
+    parts = np.array([(_columns(table, e)[idx] * g).sum() for _, e in MOTION_CLASSES.values()])
+    return parts / parts.sum() if parts.sum() > 0 else parts * math.nan
+
+
+def predicted_factor(reference: Sequence[RunCounts], target: Sequence[RunCounts], seed: int = 0,
+                     bootstrap: int = BOOTSTRAP) -> tuple[float, float, float]:
+    """The target population's pooled pairing factor predicted from the reference
+    population's factor of each motion class (:data:`MOTION_CLASSES`) and the target's
+    own shares of co-search time in them: ``(estimate, ci_low, ci_high)``, the interval
+    from resampling the runs of both. A class the reference never saw counts as 0."""
+    ref, tgt = _table(reference), _table(target)
+    rng = np.random.default_rng(seed)
+
+    def one(ri: np.ndarray, ti: np.ndarray) -> float:
+        return float(np.nansum(_class_factors(ref, ri) * _class_shares(tgt, ti)))
+
+    est = one(np.arange(len(ref)), np.arange(len(tgt)))
+    boots = [one(rng.integers(0, len(ref), len(ref)), rng.integers(0, len(tgt), len(tgt)))
+             for _ in range(bootstrap)]
+    lo, hi = np.quantile(boots, [0.025, 0.975])
+    return est, float(lo), float(hi)
+
+
+def _run_folders(spec: str) -> list[Path]:
+    out: list[Path] = []
+    for part in spec.split(","):
+        folder = Path(part)
+        if (folder / "poses.csv").is_file():
+            out.append(folder)
+        elif folder.is_dir():
+            out += sorted(p for p in folder.iterdir() if (p / "poses.csv").is_file())
+        else:
+            raise ValueError(f"{part!r} is not a folder; valid: a run folder with poses.csv, "
+                             "or a folder of them")
+    if not out:
+        raise ValueError(f"{spec!r} holds no run with poses.csv; valid: runs written with "
+                         "--poses-every")
+    return out
+
+
+def analyse(populations: Mapping[str, Iterable[Path]], seed: int = 0) -> pd.DataFrame:
+    """:func:`population_table` of every population (name -> run folders)."""
+    return pd.concat([population_table(name, [read_run(f) for f in folders], seed)
+                      for name, folders in populations.items()], ignore_index=True)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m experiments.wall_round OUT.csv NAME=RUNS[,RUNS...] ...``."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if len(args) < 2 or any("=" not in a for a in args[1:]):
+        print("usage: python -m experiments.wall_round OUT.csv NAME=RUN_DIR[,RUN_DIR...] ...",
+              file=sys.stderr)
+        return 2
+    try:
+        out = check_output_file(args[0], "OUT.csv")
+        pops = {}
+        for spec in args[1:]:
+            name, _, dirs = spec.partition("=")
+            pops[name] = _run_folders(dirs)
+        table = analyse(pops)
+    except (ExperimentError, ValueError, OSError, KeyError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    write_text_atomic(out, table.to_csv(index=False))
+    with pd.option_context("display.width", 200, "display.max_rows", 200):
+        print(table[["population", "statistic", "estimate", "ci_low", "ci_high", "count",
+                     "runs"]].to_string(index=False))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,208 @@
+"""The wall-round measurement: ring, direction, traffic and meetings by class."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from abm.results import run_scenario
+from abm.scenario import Scenario
+from experiments import wall_round as wr
+from physics.arena import HexArena
+from reactions.plan import report_plan
+
+R = 1.2
+ARENA = HexArena(R)
+
+
+def test_wall_distance_is_the_apothem_at_the_centre_and_zero_on_a_wall():
+    inner = ARENA.wall_normals[0] * ARENA.apothem
+    d = wr.wall_distance(np.array([[0.0, 0.0], inner, 0.5 * inner]), ARENA)
+    assert d == pytest.approx([ARENA.apothem, 0.0, ARENA.apothem / 2])
+
+
+def test_ring_status_has_hysteresis():
+    d = np.array([0.25, 0.15, 0.25, 0.29, 0.31, 0.25, 0.19, 0.35])
+    assert wr.ring_status(d).tolist() == [True, True, True, True, False, False, True, False]
+
+
+def _events(rows):
+    cols = ["time_s", "kind", "robot", "from_state", "to_state"]
+    return pd.DataFrame(rows, columns=cols)
+
+
+def test_meetings_pair_two_robots_within_the_window_only():
+    ev = _events([
+        (10.0, "robot_state", 0, wr.SEARCH, wr.ALIGN),
+        (10.064, "robot_state", 1, wr.SEARCH, wr.ALIGN),
+        (20.0, "robot_state", 2, wr.SEARCH, wr.ALIGN),  # alone: no meeting
+        (30.0, "robot_state", 0, wr.SEARCH, wr.ALIGN),  # three at once: unknown pairs
+        (30.032, "robot_state", 1, wr.SEARCH, wr.ALIGN),
+        (30.064, "robot_state", 2, wr.SEARCH, wr.ALIGN),
+        (40.0, "robot_state", 3, "WAIT", wr.ALIGN),  # not from the search
+        (40.0, "robot_state", 2, wr.SEARCH, wr.ALIGN),
+    ])
+    assert wr.meetings(ev) == [(10.064, 0, 1)]
+
+
+def _ring_point(angle: float, gap: float = 0.15) -> tuple[float, float]:
+    """A point ``gap`` from the wall at polar ``angle`` (on the apothem's line of a wall)."""
+    k = round((angle - math.pi / 6) / (math.pi / 3))
+    a = math.pi / 6 + k * math.pi / 3
+    r = ARENA.apothem - gap
+    return r * math.cos(a), r * math.sin(a)
+
+
+def _poses(times, tracks):
+    rows = []
+    for i, t in enumerate(times):
+        for robot, (xy, state, load) in tracks.items():
+            x, y = xy[i]
+            rows.append((t, robot, x, y, 0.0, state[i], load[i]))
+    return pd.DataFrame(rows, columns=["time_s", "robot", "x", "y", "yaw", "state", "carrying"])
+
+
+def test_run_counts_split_exposure_and_meetings_by_class():
+    times = np.arange(0.0, 12.5, 0.5)
+    n = len(times)
+    # robot 0 on the ring, moving counter-clockwise along one wall's face
+    apo = ARENA.apothem - 0.15
+    ring = [(apo * math.cos(math.pi / 6) - 0.02 * i * math.sin(math.pi / 6),
+             apo * math.sin(math.pi / 6) + 0.02 * i * math.cos(math.pi / 6)) for i in range(n)]
+    # robot 1 in the middle, far from everyone
+    inner = [(0.0, -0.01 * i) for i in range(n)]
+    search = [wr.SEARCH] * n
+    poses = _poses(times, {0: (ring, search, ["1"] * n), 1: (inner, search, ["2"] * n)})
+    ev = _events([(11.2, "robot_state", 0, wr.SEARCH, wr.ALIGN),
+                  (11.232, "robot_state", 1, wr.SEARCH, wr.ALIGN)])
+    c = wr.run_counts(poses, ev, report_plan(), R)
+    dt = 0.5
+    assert c.search_s == pytest.approx(2 * (n - 1) * dt)
+    assert c.ring_s == pytest.approx((n - 1) * dt)
+    assert (c.ccw, c.cw) == (n - 1, 0)
+    assert c.leaves_quiet == c.leaves_traffic == c.entries == 0
+    assert c.ring_traffic_s == 0.0  # the two are 1 m apart
+    # co-searching from t = 0; exposure counts from PAIR_SCAN_S on, until the last sample
+    assert c.exposure_ring_interior == pytest.approx((n - 1) * dt - wr.PAIR_SCAN_S)
+    assert c.exposure_ring_ring == c.exposure_interior_interior == 0.0
+    assert c.meetings_ring_interior == 1.0
+    assert c.meetings_ring_ring == c.meetings_interior_interior == 0.0
+    assert c.robots == 2 and c.wall_m == pytest.approx(6 * R)
+
+
+def test_run_counts_count_leaving_with_traffic_and_entering():
+    times = np.arange(0.0, 3.0, 0.5)
+    n = len(times)
+    x0, y0 = _ring_point(math.pi / 6)
+    ux, uy = math.cos(math.pi / 6), math.sin(math.pi / 6)
+    # robot 0 leaves the ring inwards at the third sample, robot 1 beside it (traffic)
+    leaving = [(x0 - ux * d, y0 - uy * d) for d in (0, 0, 0.3, 0.3, 0.3, 0.3)]
+    beside = [(x + 0.2 * uy, y - 0.2 * ux) for x, y in leaving[:2]] + [(0.0, 0.0)] * 4
+    # robot 2 enters the ring from the middle at the fifth sample
+    entering = [(0.0, 0.5)] * 4 + [_ring_point(math.pi / 2)] * 2
+    search = [wr.SEARCH] * n
+    poses = _poses(times, {0: (leaving, search, ["1"] * n),
+                           1: (beside, ["SEARCH_FOR_PIECE"] * n, ["0"] * n),
+                           2: (entering, search, ["3"] * n)})
+    c = wr.run_counts(poses, _events([]), report_plan(), R)
+    assert c.leaves_traffic == 1 and c.leaves_quiet == 0
+    assert c.ring_traffic_s == pytest.approx(1.0)  # two samples on the ring beside robot 1
+    assert c.entries == 1
+    assert c.exposure_ring_interior == c.meetings_ring_ring == 0.0  # 1 and 3: no bond
+
+
+def test_population_table_pools_runs_and_gives_intervals():
+    a = wr.RunCounts(search_s=10, ring_s=6, ccw=8, cw=2, exposure_ring_ring=100,
+                     meetings_ring_ring=2, geometric_rate=0.05, robots=8, wall_m=8)
+    b = wr.RunCounts(search_s=30, ring_s=6, ccw=2, cw=8, exposure_ring_ring=100,
+                     meetings_ring_ring=8, geometric_rate=0.05, robots=8, wall_m=8)
+    t = wr.population_table("x", [a, b], bootstrap=200).set_index("statistic")
+    assert t.loc["ring_share", "estimate"] == pytest.approx(12 / 40)
+    assert t.loc["ccw_share", "estimate"] == pytest.approx(0.5)
+    assert t.loc["factor_ring_ring", "estimate"] == pytest.approx(10 / (200 * 0.05))
+    assert t.loc["ring_share", "ci_low"] <= 0.3 <= t.loc["ring_share", "ci_high"]
+    assert t.loc["ring_share", "ci_low"] == pytest.approx(0.2)  # b resampled twice
+    assert t.loc["ring_share", "ci_high"] == pytest.approx(0.6)  # a twice
+    assert math.isnan(t.loc["factor_interior_interior", "estimate"])  # no exposure
+    assert (t["runs"] == 2).all() and (t["robots_per_m_wall"] == 1.0).all()
+
+
+def test_the_command_measures_a_real_run(tmp_path, capsys):
+    scenario = Scenario(robots=4, seed=3, duration_s=40.0)
+    folder = tmp_path / "runs" / "a"
+    folder.mkdir(parents=True)
+    run_scenario(scenario, folder, plot=False, poses_every_s=0.5)
+    out = tmp_path / "wall.csv"
+    assert wr.main([str(out), f"report={tmp_path / 'runs'}"]) == 0
+    table = pd.read_csv(out).set_index("statistic")
+    assert set(table.index) == set(wr.STATISTICS)
+    assert 0.0 < table.loc["ring_share", "estimate"] < 1.0
+    assert table.loc["ring_share", "runs"] == 1
+    assert "ring_share" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args, message", [
+    (["only.csv"], "usage"),
+    (["x.csv", "no-equals"], "usage"),
+    (["x.csv", "p=/nonexistent/folder"], "is not a folder"),
+])
+def test_the_command_refuses_bad_arguments_in_one_line(tmp_path, capsys, args, message):
+    args = [str(tmp_path / args[0]), *args[1:]]
+    assert wr.main(args) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_the_command_refuses_a_run_without_poses(tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
+    assert wr.main([str(tmp_path / "x.csv"), f"p={tmp_path / 'empty'}"]) == 2
+    assert "holds no run with poses.csv" in capsys.readouterr().err
+
+
+def _two_on_the_ring(step_b: float):
+    """Robots 0 and 1 on one wall's ring, 0 moving counter-clockwise and 1 by ``step_b``
+    a sample (positive: the same way), compatible loads, meeting at t = 11.2 s."""
+    times = np.arange(0.0, 12.5, 0.5)
+    n = len(times)
+    apo = ARENA.apothem - 0.15
+    c, s = math.cos(math.pi / 6), math.sin(math.pi / 6)
+
+    def track(offset, step):
+        return [(apo * c - (offset + step * i) * s, apo * s + (offset + step * i) * c)
+                for i in range(n)]
+
+    search = [wr.SEARCH] * n
+    poses = _poses(times, {0: (track(-0.3, 0.02), search, ["1"] * n),
+                           1: (track(0.3, step_b), search, ["2"] * n)})
+    ev = _events([(11.2, "robot_state", 0, wr.SEARCH, wr.ALIGN),
+                  (11.232, "robot_state", 1, wr.SEARCH, wr.ALIGN)])
+    return wr.run_counts(poses, ev, report_plan(), R), (n - 1) * 0.5 - wr.PAIR_SCAN_S
+
+
+@pytest.mark.parametrize("step_b, same", [(0.02, True), (-0.02, False)])
+def test_ring_pairs_are_split_by_their_sense_round_the_centre(step_b, same):
+    c, exposure = _two_on_the_ring(step_b)
+    assert c.exposure_ring_ring == pytest.approx(exposure)
+    assert c.meetings_ring_ring == 1.0
+    assert c.exposure_ring_ring_same == pytest.approx(exposure if same else 0.0)
+    assert c.meetings_ring_ring_same == (1.0 if same else 0.0)
+
+
+def test_predicted_factor_weights_the_reference_factors_by_the_target_shares():
+    g = 0.05
+    ref = wr.RunCounts(exposure_ring_ring=300, exposure_ring_ring_same=200,
+                       meetings_ring_ring=1 + 3, meetings_ring_ring_same=1,
+                       exposure_ring_interior=100, meetings_ring_interior=3,
+                       exposure_interior_interior=100, meetings_interior_interior=4,
+                       geometric_rate=g)
+    # reference factors: same 1/(200 g) = 0.1, other 3/(100 g) = 0.6, RI 0.6, II 0.8
+    target = wr.RunCounts(exposure_ring_ring=50, exposure_ring_ring_same=50,
+                          exposure_ring_interior=25, exposure_interior_interior=25,
+                          geometric_rate=2 * g)
+    est, lo, hi = wr.predicted_factor([ref], [target], bootstrap=50)
+    assert est == pytest.approx(0.5 * 0.1 + 0.25 * 0.6 + 0.25 * 0.8)
+    assert lo == pytest.approx(est) and hi == pytest.approx(est)  # one run each
