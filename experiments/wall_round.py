@@ -31,8 +31,11 @@ written with ``swarm-assembly run --poses-every S`` (``poses.csv``,
 Each figure of a population pools its runs (sums of counts over sums of
 exposure), with a 95% interval from resampling whole runs.
 
-Run: ``python -m experiments.wall_round OUT.csv POPULATION=RUN_DIR[,RUN_DIR...] ...``
-(a RUN_DIR may be a folder of run folders).
+Run: ``python -m experiments.wall_round OUT_DIR [--workers N]`` runs
+:data:`POPULATIONS` (planned, 250 s, poses every 0.5 s) into OUT_DIR and
+writes ``wall_round.csv`` and ``predicted.csv`` there;
+``python -m experiments.wall_round --measure OUT.csv NAME=RUN_DIR[,RUN_DIR...] ...``
+measures runs already written (a RUN_DIR may be a folder of run folders).
 """
 
 from __future__ import annotations
@@ -48,7 +51,7 @@ import numpy as np
 import pandas as pd
 
 from experiments.errors import ExperimentError
-from experiments.outputs import check_output_file
+from experiments.outputs import check_output_file, check_output_target
 from physics.arena import HexArena
 from reactions.phase_network import Geometry
 from reactions.plan import AssemblyPlan, plan_from_table
@@ -94,11 +97,18 @@ class RunCounts:
     meetings_ring_ring: float = 0.0
     meetings_ring_interior: float = 0.0
     meetings_interior_interior: float = 0.0
+    ring_opposed_s: float = 0.0
+    """Ring time with a robot moving the other way round within the traffic radius."""
+    reversals_opposed: int = 0
+    ring_unopposed_s: float = 0.0
+    reversals_unopposed: int = 0
     exposure_ring_ring_same: float = 0.0
     """The part of ``exposure_ring_ring`` in which both moved the same way round."""
     meetings_ring_ring_same: float = 0.0
     geometric_rate: float = 0.0
     """Geometric pairing constant of the run's arena (1/s per pair)."""
+    geometric_entry_rate: float = 0.0
+    """:func:`geometric_entry_rate` of the run's arena (1/s)."""
     robots: int = 0
     wall_m: float = 0.0
 
@@ -106,6 +116,17 @@ class RunCounts:
 def wall_distance(xy: np.ndarray, arena: HexArena) -> np.ndarray:
     """Distance (m) from each point to the nearest inner wall face (shape (K,))."""
     return -arena.depth_outside(np.asarray(xy, float).reshape(-1, 2))
+
+
+def geometric_entry_rate(arena: HexArena, speed: float) -> float:
+    """Rate (1/s) at which a robot moving straight at ``speed`` through the interior (the
+    hexagon :data:`RING_ENTER_M` inside the walls) reaches the ring: ``v L / (pi A)``,
+    speed over the interior's mean chord (Cauchy: ``pi A / L`` for a convex region of
+    area ``A`` and perimeter ``L``, over uniform positions and directions)."""
+    inner = arena.circumradius - RING_ENTER_M / math.cos(math.pi / 6)
+    if inner <= 0:
+        return math.nan
+    return speed * 6.0 * inner / (math.pi * 1.5 * math.sqrt(3.0) * inner**2)
 
 
 def ring_status(distance: np.ndarray) -> np.ndarray:
@@ -166,6 +187,7 @@ def run_counts(poses: pd.DataFrame, events: pd.DataFrame, plan: AssemblyPlan,
     poses = poses.sort_values(["time_s", "robot"], kind="stable")
     times = np.unique(poses["time_s"].to_numpy(float))
     c = RunCounts(geometric_rate=geo.geometric_pairing_rate(arena.area),
+                  geometric_entry_rate=geometric_entry_rate(arena, geo.speed),
                   robots=int(poses["robot"].nunique()), wall_m=6.0 * arena_radius)
     if len(times) < 2:
         return c
@@ -185,7 +207,12 @@ def run_counts(poses: pd.DataFrame, events: pd.DataFrame, plan: AssemblyPlan,
     theta = np.arctan2(xy[..., 1], xy[..., 0])
     gap = np.linalg.norm(xy[:, :, None, :] - xy[:, None, :, :], axis=-1)
     gap[:, np.arange(n_r), np.arange(n_r)] = np.inf
-    traffic = (gap < TRAFFIC_RADIUS_M).any(axis=2)
+    near = gap < TRAFFIC_RADIUS_M
+    traffic = near.any(axis=2)
+    turning = np.zeros((n_t, n_r))
+    turning[:-1] = np.sign((np.diff(theta, axis=0) + math.pi) % (2 * math.pi) - math.pi)
+    # another robot close by that moves the other way round
+    opposed = (near & (turning[:, :, None] * turning[:, None, :] < 0)).any(axis=2)
     searching = state == SEARCH
     for k in range(n_t - 1):
         for r in range(n_r):
@@ -198,6 +225,14 @@ def run_counts(poses: pd.DataFrame, events: pd.DataFrame, plan: AssemblyPlan,
                 c.ccw += int(turn > 0)
                 c.cw += int(turn < 0)
                 left = int(not ring[k + 1, r])
+                if k + 2 < n_t and ring[k + 1, r] and searching[k + 2, r] and turning[k, r]:
+                    reversed_ = int(turning[k + 1, r] == -turning[k, r])
+                    if opposed[k, r]:
+                        c.ring_opposed_s += dt
+                        c.reversals_opposed += reversed_
+                    else:
+                        c.ring_unopposed_s += dt
+                        c.reversals_unopposed += reversed_
                 if traffic[k, r]:
                     c.ring_traffic_s += dt
                     c.leaves_traffic += left
@@ -207,8 +242,6 @@ def run_counts(poses: pd.DataFrame, events: pd.DataFrame, plan: AssemblyPlan,
             else:
                 c.interior_s += dt
                 c.entries += int(ring[k + 1, r])
-    turning = np.zeros((n_t, n_r))
-    turning[:-1] = np.sign((np.diff(theta, axis=0) + math.pi) % (2 * math.pi) - math.pi)
     _pair_counts(c, times, robots, searching, load, ring, turning, meetings(events), plan, dt)
     return c
 
@@ -276,6 +309,15 @@ STATISTICS: Mapping[str, tuple[Sequence[str], Sequence[str], str]] = {
     "leave_rate_traffic": (("leaves_traffic",), ("ring_traffic_s",),
                            "leaving the ring (1/s), with traffic"),
     "enter_rate": (("entries",), ("interior_s",), "entering the ring (1/s)"),
+    "reverse_rate_opposed": (("reversals_opposed",), ("ring_opposed_s",),
+                             "turning round on the ring (1/s), a robot moving the other "
+                             "way close by"),
+    "reverse_rate_unopposed": (("reversals_unopposed",), ("ring_unopposed_s",),
+                               "turning round on the ring (1/s), otherwise"),
+    "opposed_share": (("ring_opposed_s",), ("ring_opposed_s", "ring_unopposed_s"),
+                      "ring time with a robot moving the other way close by"),
+    "co_rotating_share": (("exposure_ring_ring_same",), ("exposure_ring_ring",),
+                          "co-searching pairs on the ring moving the same way round"),
     **{f"factor_{k}": ((f"meetings_{k}",), (f"exposure_{k}",), f"pairing factor, {k}")
        for k in CLASSES},
     "factor_ring_ring_same": (("meetings_ring_ring_same",), ("exposure_ring_ring_same",),
@@ -321,6 +363,10 @@ def population_table(name: str, runs: Sequence[RunCounts], seed: int = 0,
                      "estimate": _ratio(num, den), "ci_low": float(lo), "ci_high": float(hi),
                      "count": float(num.sum()), "runs": len(runs),
                      "robots_per_m_wall": float(np.mean(table["robots"] / table["wall_m"]))})
+    geo = float(table["geometric_entry_rate"].mean())
+    rows.append({**rows[-1], "statistic": "enter_rate_geometric", "estimate": geo,
+                 "ci_low": geo, "ci_high": geo, "count": math.nan,
+                 "meaning": "entering the ring (1/s), geometric (speed over mean chord)"})
     return pd.DataFrame(rows)
 
 
@@ -372,6 +418,82 @@ def predicted_factor(reference: Sequence[RunCounts], target: Sequence[RunCounts]
     return est, float(lo), float(hi)
 
 
+@dataclass(frozen=True)
+class PosePopulation:
+    """A population whose runs :func:`make_runs` writes with pose samples."""
+
+    tag: str
+    robots: int
+    puzzles: int
+    arena_radius: float | None
+    runs: int
+
+
+POPULATIONS = (
+    PosePopulation("8r_2p", 8, 2, None, 24),
+    PosePopulation("4r_1p", 4, 1, None, 30),
+    PosePopulation("16r_4p", 16, 4, None, 16),
+    PosePopulation("8r_2p_a1.6", 8, 2, 1.6, 24),
+    PosePopulation("32r_8p", 32, 8, None, 8),
+)
+"""Experiment 4's planned populations (the first is its training one): default arena
+(constant density) unless a radius is given; planned strategy, 250 s runs."""
+REFERENCE = "8r_2p"
+"""The population whose class factors :func:`main` uses to predict the others'."""
+DURATION_S = 250.0
+POSES_EVERY_S = 0.5
+SEED_BASE = 1000
+"""Run ``i`` (from 1) of every population has seed ``SEED_BASE + i``."""
+
+
+def _one_run(folder: str, robots: int, puzzles: int, arena_radius: float | None,
+             seed: int, duration_s: float) -> str:
+    """Write one planned run with pose samples into ``folder`` (atomically)."""
+    from abm import Scenario, run
+    from experiments.outputs import atomic_output_dir
+
+    extra = {} if arena_radius is None else {"arena_radius": arena_radius}
+    scenario = Scenario.from_toml(None, robots=robots, puzzles=puzzles, duration_s=duration_s,
+                                  seed=seed, **extra)
+    result = run(scenario, progress=False, poses_every_s=POSES_EVERY_S)
+    with atomic_output_dir(folder) as tmp:
+        result.write(tmp, plot=False)
+    return folder
+
+
+def make_runs(out: Path, populations: Sequence[PosePopulation] = POPULATIONS,
+              workers: int | None = None, duration_s: float = DURATION_S) -> dict[str, list[Path]]:
+    """Run every population's runs into ``out/<tag>/run<i>`` (a finished run, one with
+    ``summary.json``, is kept), in up to ``workers`` processes: tag -> run folders."""
+    from experiments.parallel import map_in_processes
+
+    folders = {p.tag: [Path(out) / p.tag / f"run{i}" for i in range(1, p.runs + 1)]
+               for p in populations}
+    calls = [(str(f), p.robots, p.puzzles, p.arena_radius, SEED_BASE + i, duration_s)
+             for p in populations for i, f in enumerate(folders[p.tag], start=1)
+             if not (f / "summary.json").is_file()]
+    map_in_processes(_one_run, calls, workers)
+    return folders
+
+
+def prediction_table(runs: Mapping[str, Sequence[RunCounts]], reference: str,
+                     seed: int = 0) -> pd.DataFrame:
+    """Per population: its pooled pairing factor beside the one :func:`predicted_factor`
+    gives from ``reference``'s class factors, and beside ``reference``'s own."""
+    rows = []
+    ref = population_table(reference, runs[reference], seed).set_index("statistic")
+    for name, counts in runs.items():
+        own = population_table(name, counts, seed).set_index("statistic").loc["factor_all"]
+        est, lo, hi = predicted_factor(runs[reference], counts, seed)
+        rows.append({"population": name, "runs": len(counts),
+                     "robots_per_m_wall": own["robots_per_m_wall"],
+                     "factor": own["estimate"], "factor_ci_low": own["ci_low"],
+                     "factor_ci_high": own["ci_high"], "reference": reference,
+                     "reference_factor": ref.loc["factor_all", "estimate"],
+                     "predicted": est, "predicted_ci_low": lo, "predicted_ci_high": hi})
+    return pd.DataFrame(rows)
+
+
 def _run_folders(spec: str) -> list[Path]:
     out: list[Path] = []
     for part in spec.split(","):
@@ -395,27 +517,62 @@ def analyse(populations: Mapping[str, Iterable[Path]], seed: int = 0) -> pd.Data
                       for name, folders in populations.items()], ignore_index=True)
 
 
+USAGE = ("usage: python -m experiments.wall_round OUT_DIR [--workers N]\n"
+         "       python -m experiments.wall_round --measure OUT.csv NAME=RUN_DIR[,RUN_DIR...] ...")
+
+
+def _show(table: pd.DataFrame, columns: Sequence[str]) -> None:
+    with pd.option_context("display.width", 200, "display.max_rows", 500):
+        print(table[list(columns)].to_string(index=False))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m experiments.wall_round OUT.csv NAME=RUNS[,RUNS...] ...``."""
+    """``OUT_DIR [--workers N]``: run :data:`POPULATIONS` with pose samples into OUT_DIR
+    (finished runs are kept), then write ``wall_round.csv`` (every statistic) and
+    ``predicted.csv`` (:func:`prediction_table` from :data:`REFERENCE`) there.
+    ``--measure OUT.csv NAME=RUNS...``: the statistics of runs already written."""
     args = list(sys.argv[1:] if argv is None else argv)
-    if len(args) < 2 or any("=" not in a for a in args[1:]):
-        print("usage: python -m experiments.wall_round OUT.csv NAME=RUN_DIR[,RUN_DIR...] ...",
-              file=sys.stderr)
-        return 2
     try:
-        out = check_output_file(args[0], "OUT.csv")
-        pops = {}
-        for spec in args[1:]:
-            name, _, dirs = spec.partition("=")
-            pops[name] = _run_folders(dirs)
-        table = analyse(pops)
-    except (ExperimentError, ValueError, OSError, KeyError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        if args[:1] == ["--measure"]:
+            if len(args) < 3 or any("=" not in a for a in args[2:]):
+                raise IndexError
+            out = check_output_file(args[1], "OUT.csv")
+            pops = {}
+            for spec in args[2:]:
+                name, _, dirs = spec.partition("=")
+                pops[name] = _run_folders(dirs)
+            table = analyse(pops)
+            write_text_atomic(out, table.to_csv(index=False))
+            _show(table, ["population", "statistic", "estimate", "ci_low", "ci_high", "count",
+                          "runs"])
+            return 0
+        workers = None
+        if len(args) == 3 and args[1] == "--workers":
+            workers = int(args[2]) if args[2].isdigit() and int(args[2]) >= 1 else -1
+            if workers < 1:
+                raise ValueError(f"--workers {args[2]!r} is invalid; valid: an integer >= 1")
+        elif len(args) != 1 or args[0].startswith("-"):
+            raise IndexError
+        out_dir = check_output_target(args[0], "OUT_DIR")
+        if out_dir.is_dir():
+            for name in ("wall_round.csv", "predicted.csv"):
+                check_output_file(out_dir / name, "OUT_DIR")
+        folders = make_runs(out_dir, workers=workers)
+        counts = {tag: [read_run(f) for f in fs] for tag, fs in folders.items()}
+        table = pd.concat([population_table(tag, c) for tag, c in counts.items()],
+                          ignore_index=True)
+        predicted = prediction_table(counts, REFERENCE)
+    except IndexError:
+        print(USAGE, file=sys.stderr)
         return 2
-    write_text_atomic(out, table.to_csv(index=False))
-    with pd.option_context("display.width", 200, "display.max_rows", 200):
-        print(table[["population", "statistic", "estimate", "ci_low", "ci_high", "count",
-                     "runs"]].to_string(index=False))
+    except (ExperimentError, ValueError, OSError, KeyError) as exc:
+        print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        return 2
+    write_text_atomic(out_dir / "wall_round.csv", table.to_csv(index=False))
+    write_text_atomic(out_dir / "predicted.csv", predicted.to_csv(index=False))
+    _show(table, ["population", "statistic", "estimate", "ci_low", "ci_high", "count", "runs"])
+    _show(predicted, ["population", "runs", "robots_per_m_wall", "factor", "factor_ci_low",
+                      "factor_ci_high", "predicted", "predicted_ci_low", "predicted_ci_high"])
     return 0
 
 

@@ -136,30 +136,35 @@ def test_the_command_measures_a_real_run(tmp_path, capsys):
     folder.mkdir(parents=True)
     run_scenario(scenario, folder, plot=False, poses_every_s=0.5)
     out = tmp_path / "wall.csv"
-    assert wr.main([str(out), f"report={tmp_path / 'runs'}"]) == 0
+    assert wr.main(["--measure", str(out), f"report={tmp_path / 'runs'}"]) == 0
     table = pd.read_csv(out).set_index("statistic")
-    assert set(table.index) == set(wr.STATISTICS)
+    assert set(table.index) == set(wr.STATISTICS) | {"enter_rate_geometric"}
     assert 0.0 < table.loc["ring_share", "estimate"] < 1.0
     assert table.loc["ring_share", "runs"] == 1
     assert "ring_share" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("args, message", [
-    (["only.csv"], "usage"),
-    (["x.csv", "no-equals"], "usage"),
-    (["x.csv", "p=/nonexistent/folder"], "is not a folder"),
+    (["--measure", "{tmp}/only.csv"], "usage"),
+    (["--measure", "{tmp}/x.csv", "no-equals"], "usage"),
+    (["--measure", "{tmp}/x.csv", "p=/nonexistent/folder"], "is not a folder"),
+    (["--measure", "{tmp}/no/such/x.csv", "p={tmp}"], "OUT.csv"),
+    (["{tmp}/x", "--workers", "0"], "--workers '0' is invalid"),
+    (["{tmp}/x", "--workers", "two"], "--workers 'two' is invalid"),
+    (["{tmp}/x", "--threads", "2"], "usage"),
+    (["{tmp}/x", "{tmp}/y"], "usage"),
+    ([], "usage"),
 ])
 def test_the_command_refuses_bad_arguments_in_one_line(tmp_path, capsys, args, message):
-    args = [str(tmp_path / args[0]), *args[1:]]
-    assert wr.main(args) == 2
+    assert wr.main([a.format(tmp=tmp_path) for a in args]) == 2
     err = capsys.readouterr().err
-    assert message in err and err.count("\n") == 1
-    assert not (tmp_path / "x.csv").exists()
+    assert message in err and err.count("\n") <= 2  # the usage has two lines
+    assert sorted(p.name for p in tmp_path.iterdir()) == []
 
 
 def test_the_command_refuses_a_run_without_poses(tmp_path, capsys):
     (tmp_path / "empty").mkdir()
-    assert wr.main([str(tmp_path / "x.csv"), f"p={tmp_path / 'empty'}"]) == 2
+    assert wr.main(["--measure", str(tmp_path / "x.csv"), f"p={tmp_path / 'empty'}"]) == 2
     assert "holds no run with poses.csv" in capsys.readouterr().err
 
 
@@ -206,3 +211,27 @@ def test_predicted_factor_weights_the_reference_factors_by_the_target_shares():
     est, lo, hi = wr.predicted_factor([ref], [target], bootstrap=50)
     assert est == pytest.approx(0.5 * 0.1 + 0.25 * 0.6 + 0.25 * 0.8)
     assert lo == pytest.approx(est) and hi == pytest.approx(est)  # one run each
+
+
+def test_geometric_entry_rate_is_speed_over_the_mean_chord():
+    arena = HexArena(1.0 + wr.RING_ENTER_M / math.cos(math.pi / 6))  # interior circumradius 1
+    area, perimeter = 1.5 * math.sqrt(3.0), 6.0
+    assert wr.geometric_entry_rate(arena, 0.2) == pytest.approx(0.2 * perimeter / (math.pi * area))
+    assert math.isnan(wr.geometric_entry_rate(HexArena(0.2), 0.2))  # no interior
+
+
+def test_make_runs_writes_each_population_once_and_predicts_from_the_reference(tmp_path):
+    pops = (wr.PosePopulation("a", 4, 1, None, 2), wr.PosePopulation("b", 4, 1, 1.1, 1))
+    folders = wr.make_runs(tmp_path, pops, workers=1, duration_s=15.0)
+    assert {k: [f.name for f in v] for k, v in folders.items()} == {"a": ["run1", "run2"],
+                                                                    "b": ["run1"]}
+    poses = (tmp_path / "a" / "run1" / "poses.csv").read_bytes()
+    stamp = (tmp_path / "a" / "run1" / "poses.csv").stat().st_mtime_ns
+    wr.make_runs(tmp_path, pops, workers=1, duration_s=15.0)  # finished runs are kept
+    assert (tmp_path / "a" / "run1" / "poses.csv").stat().st_mtime_ns == stamp
+    assert poses != (tmp_path / "a" / "run2" / "poses.csv").read_bytes()  # seeds differ
+    counts = {k: [wr.read_run(f) for f in v] for k, v in folders.items()}
+    table = wr.prediction_table(counts, "a")
+    assert table["population"].tolist() == ["a", "b"]
+    assert (table["reference"] == "a").all() and (table["runs"] == [2, 1]).all()
+    assert table["robots_per_m_wall"].iloc[1] == pytest.approx(4 / (6 * 1.1))
