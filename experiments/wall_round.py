@@ -68,6 +68,10 @@ RING_LEAVE_M = 0.30
 TRAFFIC_RADIUS_M = 0.30
 """Another robot this close (centre to centre) is traffic: within the IR sensors'
 reach of the robot's body (body radius 0.064 m; docs/domain.md)."""
+MIN_ARC_M = 0.02
+"""A robot moves round the centre (one sense or the other) between two samples when its
+arc about the centre is at least this long (a fifth of a cruising robot's 0.5 s path):
+a robot moving across the ring (leaving, avoiding) has no sense."""
 MEET_WINDOW_S = 0.1
 """Two robots that leave SEARCH_FOR_ROBOT for ALIGN_WITH_ROBOT this close in time met."""
 PAIR_SCAN_S = 5.0
@@ -102,6 +106,9 @@ class RunCounts:
     reversals_opposed: int = 0
     ring_unopposed_s: float = 0.0
     reversals_unopposed: int = 0
+    ring_alone_s: float = 0.0
+    """The part of ``ring_unopposed_s`` with no other robot within the traffic radius."""
+    reversals_alone: int = 0
     exposure_ring_ring_same: float = 0.0
     """The part of ``exposure_ring_ring`` in which both moved the same way round."""
     meetings_ring_ring_same: float = 0.0
@@ -210,40 +217,58 @@ def run_counts(poses: pd.DataFrame, events: pd.DataFrame, plan: AssemblyPlan,
     near = gap < TRAFFIC_RADIUS_M
     traffic = near.any(axis=2)
     turning = np.zeros((n_t, n_r))
-    turning[:-1] = np.sign((np.diff(theta, axis=0) + math.pi) % (2 * math.pi) - math.pi)
-    # another robot close by that moves the other way round
-    opposed = (near & (turning[:, :, None] * turning[:, None, :] < 0)).any(axis=2)
+    dtheta = (np.diff(theta, axis=0) + math.pi) % (2 * math.pi) - math.pi
+    radius = np.linalg.norm(xy, axis=-1)
+    tangential = dtheta * 0.5 * (radius[:-1] + radius[1:])  # arc moved round the centre (m)
+    turning[:-1] = np.where(np.abs(tangential) >= MIN_ARC_M, np.sign(dtheta), 0.0)
     searching = state == SEARCH
-    for k in range(n_t - 1):
-        for r in range(n_r):
+    for r in range(n_r):
+        sense = 0.0  # the robot's last sense round the centre on this stay on the ring
+        for k in range(n_t - 1):
             if not (searching[k, r] and searching[k + 1, r] and load[k, r] == load[k + 1, r]):
+                sense = 0.0
                 continue
             c.search_s += dt
-            if ring[k, r]:
-                c.ring_s += dt
-                turn = (theta[k + 1, r] - theta[k, r] + math.pi) % (2 * math.pi) - math.pi
-                c.ccw += int(turn > 0)
-                c.cw += int(turn < 0)
-                left = int(not ring[k + 1, r])
-                if k + 2 < n_t and ring[k + 1, r] and searching[k + 2, r] and turning[k, r]:
-                    reversed_ = int(turning[k + 1, r] == -turning[k, r])
-                    if opposed[k, r]:
-                        c.ring_opposed_s += dt
-                        c.reversals_opposed += reversed_
-                    else:
-                        c.ring_unopposed_s += dt
-                        c.reversals_unopposed += reversed_
-                if traffic[k, r]:
-                    c.ring_traffic_s += dt
-                    c.leaves_traffic += left
-                else:
-                    c.ring_quiet_s += dt
-                    c.leaves_quiet += left
-            else:
+            if not ring[k, r]:
+                sense = 0.0
                 c.interior_s += dt
                 c.entries += int(ring[k + 1, r])
+                continue
+            c.ring_s += dt
+            c.ccw += int(turning[k, r] > 0)
+            c.cw += int(turning[k, r] < 0)
+            if sense and ring[k + 1, r]:
+                _count_reversal(c, turning[k, r] == -sense, dt,
+                                opposed=bool((near[k, r] & (turning[k] == -sense)).any()),
+                                alone=not traffic[k, r])
+            if turning[k, r]:
+                sense = turning[k, r]
+            left = int(not ring[k + 1, r])
+            if left:
+                sense = 0.0
+            if traffic[k, r]:
+                c.ring_traffic_s += dt
+                c.leaves_traffic += left
+            else:
+                c.ring_quiet_s += dt
+                c.leaves_quiet += left
     _pair_counts(c, times, robots, searching, load, ring, turning, meetings(events), plan, dt)
     return c
+
+
+def _count_reversal(c: RunCounts, reversed_: bool, dt: float, opposed: bool,
+                    alone: bool) -> None:
+    """Add one sample interval on the ring (with a known sense) and whether the robot
+    turned round in it, by what was close by at its start."""
+    if opposed:
+        c.ring_opposed_s += dt
+        c.reversals_opposed += int(reversed_)
+        return
+    c.ring_unopposed_s += dt
+    c.reversals_unopposed += int(reversed_)
+    if alone:
+        c.ring_alone_s += dt
+        c.reversals_alone += int(reversed_)
 
 
 def _pair_counts(c: RunCounts, times, robots, searching, load, ring, turning, met, plan,
@@ -314,6 +339,12 @@ STATISTICS: Mapping[str, tuple[Sequence[str], Sequence[str], str]] = {
                              "way close by"),
     "reverse_rate_unopposed": (("reversals_unopposed",), ("ring_unopposed_s",),
                                "turning round on the ring (1/s), otherwise"),
+    "reverse_rate_alone": (("reversals_alone",), ("ring_alone_s",),
+                           "turning round on the ring (1/s), no robot close by"),
+    "reverse_rate_same_way_traffic": (("reversals_unopposed", "-reversals_alone"),
+                                      ("ring_unopposed_s", "-ring_alone_s"),
+                                      "turning round on the ring (1/s), robots close by, "
+                                      "none moving the other way"),
     "opposed_share": (("ring_opposed_s",), ("ring_opposed_s", "ring_unopposed_s"),
                       "ring time with a robot moving the other way close by"),
     "co_rotating_share": (("exposure_ring_ring_same",), ("exposure_ring_ring",),

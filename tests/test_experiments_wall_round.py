@@ -66,18 +66,19 @@ def _poses(times, tracks):
 
 
 def test_run_counts_split_exposure_and_meetings_by_class():
-    times = np.arange(0.0, 12.5, 0.5)
+    times = np.arange(0.0, 8.0, 0.5)
     n = len(times)
     # robot 0 on the ring, moving counter-clockwise along one wall's face
     apo = ARENA.apothem - 0.15
-    ring = [(apo * math.cos(math.pi / 6) - 0.02 * i * math.sin(math.pi / 6),
-             apo * math.sin(math.pi / 6) + 0.02 * i * math.cos(math.pi / 6)) for i in range(n)]
+    ring = [(apo * math.cos(math.pi / 6) - (0.04 * i - 0.3) * math.sin(math.pi / 6),
+             apo * math.sin(math.pi / 6) + (0.04 * i - 0.3) * math.cos(math.pi / 6))
+            for i in range(n)]
     # robot 1 in the middle, far from everyone
     inner = [(0.0, -0.01 * i) for i in range(n)]
     search = [wr.SEARCH] * n
     poses = _poses(times, {0: (ring, search, ["1"] * n), 1: (inner, search, ["2"] * n)})
-    ev = _events([(11.2, "robot_state", 0, wr.SEARCH, wr.ALIGN),
-                  (11.232, "robot_state", 1, wr.SEARCH, wr.ALIGN)])
+    ev = _events([(7.2, "robot_state", 0, wr.SEARCH, wr.ALIGN),
+                  (7.232, "robot_state", 1, wr.SEARCH, wr.ALIGN)])
     c = wr.run_counts(poses, ev, report_plan(), R)
     dt = 0.5
     assert c.search_s == pytest.approx(2 * (n - 1) * dt)
@@ -170,8 +171,8 @@ def test_the_command_refuses_a_run_without_poses(tmp_path, capsys):
 
 def _two_on_the_ring(step_b: float):
     """Robots 0 and 1 on one wall's ring, 0 moving counter-clockwise and 1 by ``step_b``
-    a sample (positive: the same way), compatible loads, meeting at t = 11.2 s."""
-    times = np.arange(0.0, 12.5, 0.5)
+    a sample (positive: the same way), compatible loads, meeting at t = 7.2 s."""
+    times = np.arange(0.0, 8.0, 0.5)
     n = len(times)
     apo = ARENA.apothem - 0.15
     c, s = math.cos(math.pi / 6), math.sin(math.pi / 6)
@@ -181,14 +182,14 @@ def _two_on_the_ring(step_b: float):
                 for i in range(n)]
 
     search = [wr.SEARCH] * n
-    poses = _poses(times, {0: (track(-0.3, 0.02), search, ["1"] * n),
-                           1: (track(0.3, step_b), search, ["2"] * n)})
-    ev = _events([(11.2, "robot_state", 0, wr.SEARCH, wr.ALIGN),
-                  (11.232, "robot_state", 1, wr.SEARCH, wr.ALIGN)])
+    poses = _poses(times, {0: (track(-0.5, 0.04), search, ["1"] * n),
+                           1: (track(0.0, step_b), search, ["2"] * n)})
+    ev = _events([(7.2, "robot_state", 0, wr.SEARCH, wr.ALIGN),
+                  (7.232, "robot_state", 1, wr.SEARCH, wr.ALIGN)])
     return wr.run_counts(poses, ev, report_plan(), R), (n - 1) * 0.5 - wr.PAIR_SCAN_S
 
 
-@pytest.mark.parametrize("step_b, same", [(0.02, True), (-0.02, False)])
+@pytest.mark.parametrize("step_b, same", [(0.04, True), (-0.04, False), (0.005, False)])
 def test_ring_pairs_are_split_by_their_sense_round_the_centre(step_b, same):
     c, exposure = _two_on_the_ring(step_b)
     assert c.exposure_ring_ring == pytest.approx(exposure)
@@ -235,3 +236,28 @@ def test_make_runs_writes_each_population_once_and_predicts_from_the_reference(t
     assert table["population"].tolist() == ["a", "b"]
     assert (table["reference"] == "a").all() and (table["runs"] == [2, 1]).all()
     assert table["robots_per_m_wall"].iloc[1] == pytest.approx(4 / (6 * 1.1))
+
+
+def _along_wall(offsets):
+    apo = ARENA.apothem - 0.15
+    c, s = math.cos(math.pi / 6), math.sin(math.pi / 6)
+    return [(apo * c - o * s, apo * s + o * c) for o in offsets]
+
+
+@pytest.mark.parametrize("oncoming", [True, False])
+def test_turning_round_on_the_ring_is_counted_through_a_stop(oncoming):
+    # robot 0 goes counter-clockwise, stops one sample, comes back: one reversal
+    offsets = [0.0, 0.05, 0.10, 0.15, 0.15, 0.10, 0.05, 0.0]
+    times = np.arange(0.0, 0.5 * len(offsets), 0.5)
+    n = len(times)
+    # robot 1 comes the other way and is beside robot 0 when it stops, or stays far off
+    other = (_along_wall([0.45 - 0.05 * i for i in range(n)]) if oncoming
+             else [(0.0, 0.0)] * n)
+    poses = _poses(times, {0: (_along_wall(offsets), [wr.SEARCH] * n, ["1"] * n),
+                           1: (other, ["SEARCH_FOR_PIECE"] * n, ["0"] * n)})
+    c = wr.run_counts(poses, _events([]), report_plan(), R)
+    assert c.reversals_opposed + c.reversals_unopposed == 1
+    assert c.reversals_opposed == int(oncoming)
+    assert c.reversals_alone == int(not oncoming)
+    # sense known from the first interval's end: every later interval on the ring counts
+    assert c.ring_opposed_s + c.ring_unopposed_s == pytest.approx(0.5 * (n - 2))
