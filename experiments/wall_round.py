@@ -116,6 +116,8 @@ class RunCounts:
     """Geometric pairing constant of the run's arena (1/s per pair)."""
     geometric_entry_rate: float = 0.0
     """:func:`geometric_entry_rate` of the run's arena (1/s)."""
+    opposite_ring_factor: float = 0.0
+    """:func:`opposite_ring_factor` of the run's arena."""
     robots: int = 0
     wall_m: float = 0.0
 
@@ -134,6 +136,23 @@ def geometric_entry_rate(arena: HexArena, speed: float) -> float:
     if inner <= 0:
         return math.nan
     return speed * 6.0 * inner / (math.pi * 1.5 * math.sqrt(3.0) * inner**2)
+
+
+RING_LINE_M = 0.15
+"""Where the ring runs: this far from the walls (the searching robots' most common
+distance to the nearest wall, 0.125-0.175 m)."""
+
+
+def opposite_ring_factor(arena: HexArena, geometry: Geometry) -> float:
+    """Meeting constant of two robots going round the ring in opposite senses, over the
+    well-mixed one: they close in at ``2 v`` along a ring of length ``L`` (the hexagon
+    :data:`RING_LINE_M` inside the walls), so meet every ``L / (2 v)``; the well-mixed
+    constant is ``2 R (4 v / pi) / A``. The ratio, ``pi A / (4 R L)``, does not depend
+    on the speed."""
+    ring = 6.0 * (arena.circumradius - RING_LINE_M / math.cos(math.pi / 6))
+    if ring <= 0:
+        return math.nan
+    return math.pi * arena.area / (4.0 * geometry.radio_range * ring)
 
 
 def ring_status(distance: np.ndarray) -> np.ndarray:
@@ -195,6 +214,7 @@ def run_counts(poses: pd.DataFrame, events: pd.DataFrame, plan: AssemblyPlan,
     times = np.unique(poses["time_s"].to_numpy(float))
     c = RunCounts(geometric_rate=geo.geometric_pairing_rate(arena.area),
                   geometric_entry_rate=geometric_entry_rate(arena, geo.speed),
+                  opposite_ring_factor=opposite_ring_factor(arena, geo),
                   robots=int(poses["robot"].nunique()), wall_m=6.0 * arena_radius)
     if len(times) < 2:
         return c
@@ -394,10 +414,14 @@ def population_table(name: str, runs: Sequence[RunCounts], seed: int = 0,
                      "estimate": _ratio(num, den), "ci_low": float(lo), "ci_high": float(hi),
                      "count": float(num.sum()), "runs": len(runs),
                      "robots_per_m_wall": float(np.mean(table["robots"] / table["wall_m"]))})
-    geo = float(table["geometric_entry_rate"].mean())
-    rows.append({**rows[-1], "statistic": "enter_rate_geometric", "estimate": geo,
-                 "ci_low": geo, "ci_high": geo, "count": math.nan,
-                 "meaning": "entering the ring (1/s), geometric (speed over mean chord)"})
+    for stat, column, meaning in (
+            ("enter_rate_geometric", "geometric_entry_rate",
+             "entering the ring (1/s), geometric (speed over mean chord)"),
+            ("factor_ring_ring_opposite_geometric", "opposite_ring_factor",
+             "pairing factor of two robots going round in opposite senses, geometric")):
+        geo = float(table[column].mean())
+        rows.append({**rows[-1], "statistic": stat, "estimate": geo, "ci_low": geo,
+                     "ci_high": geo, "count": math.nan, "meaning": meaning})
     return pd.DataFrame(rows)
 
 

@@ -139,7 +139,8 @@ def test_the_command_measures_a_real_run(tmp_path, capsys):
     out = tmp_path / "wall.csv"
     assert wr.main(["--measure", str(out), f"report={tmp_path / 'runs'}"]) == 0
     table = pd.read_csv(out).set_index("statistic")
-    assert set(table.index) == set(wr.STATISTICS) | {"enter_rate_geometric"}
+    assert set(table.index) == set(wr.STATISTICS) | {"enter_rate_geometric",
+                                                     "factor_ring_ring_opposite_geometric"}
     assert 0.0 < table.loc["ring_share", "estimate"] < 1.0
     assert table.loc["ring_share", "runs"] == 1
     assert "ring_share" in capsys.readouterr().out
@@ -261,3 +262,14 @@ def test_turning_round_on_the_ring_is_counted_through_a_stop(oncoming):
     assert c.reversals_alone == int(not oncoming)
     # sense known from the first interval's end: every later interval on the ring counts
     assert c.ring_opposed_s + c.ring_unopposed_s == pytest.approx(0.5 * (n - 2))
+
+
+def test_opposite_ring_factor_is_one_meeting_a_half_lap_over_the_well_mixed_constant():
+    from reactions.phase_network import Geometry
+
+    geo = Geometry()
+    ring = 6 * (R - wr.RING_LINE_M / math.cos(math.pi / 6))
+    per_pair = 2 * geo.speed / ring  # one meeting every L / (2 v)
+    expected = per_pair / geo.geometric_pairing_rate(ARENA.area)
+    assert wr.opposite_ring_factor(ARENA, geo) == pytest.approx(expected)
+    assert math.isnan(wr.opposite_ring_factor(HexArena(0.1), geo))
