@@ -54,7 +54,7 @@ from experiments.errors import ExperimentError
 from experiments.outputs import check_output_file, check_output_target
 from physics.arena import HexArena
 from reactions.phase_network import Geometry
-from reactions.plan import AssemblyPlan, plan_from_table
+from reactions.plan import AssemblyPlan, per_bond, plan_from_table
 from reactions.sbml import write_text_atomic
 
 SEARCH = "SEARCH_FOR_ROBOT"
@@ -143,16 +143,17 @@ RING_LINE_M = 0.15
 distance to the nearest wall, 0.125-0.175 m)."""
 
 
-def opposite_ring_factor(arena: HexArena, geometry: Geometry) -> float:
+def opposite_ring_factor(arena: HexArena, meeting_range: float) -> float:
     """Meeting constant of two robots going round the ring in opposite senses, over the
     well-mixed one: they close in at ``2 v`` along a ring of length ``L`` (the hexagon
     :data:`RING_LINE_M` inside the walls), so meet every ``L / (2 v)``; the well-mixed
-    constant is ``2 R (4 v / pi) / A``. The ratio, ``pi A / (4 R L)``, does not depend
-    on the speed."""
+    constant is ``2 R (4 v / pi) / A`` for the meeting range ``R`` (the radio range for
+    a pairing, the contact range for a bond). The ratio, ``pi A / (4 R L)``, does not
+    depend on the speed."""
     ring = 6.0 * (arena.circumradius - RING_LINE_M / math.cos(math.pi / 6))
     if ring <= 0:
         return math.nan
-    return math.pi * arena.area / (4.0 * geometry.radio_range * ring)
+    return math.pi * arena.area / (4.0 * meeting_range * ring)
 
 
 def ring_status(distance: np.ndarray) -> np.ndarray:
@@ -192,29 +193,57 @@ def meetings(events: pd.DataFrame) -> list[tuple[float, int, int]]:
     return out
 
 
+def bonds(events: pd.DataFrame, piece_types: Sequence[str], plan: AssemblyPlan,
+          t_end: float) -> list[tuple[float, int, int]]:
+    """``(time_s, robot_a, robot_b)`` of every bond of two searching robots' loads (the
+    stochastic strategy's meetings: :data:`reactions.partner_search.BONDED` stays that
+    name each other)."""
+    from reactions.partner_search import BONDED, search_episodes
+
+    eps = [e for e in search_episodes(events, piece_types, plan, t_end)
+           if e.exit_state == BONDED and e.partner >= 0]
+    ends = {(e.robot, e.partner, round(e.end_s, 6)) for e in eps}
+    return sorted({(e.end_s, min(e.robot, e.partner), max(e.robot, e.partner)) for e in eps
+                   if (e.partner, e.robot, round(e.end_s, 6)) in ends})
+
+
 def _class(a_ring: bool, b_ring: bool) -> str:
     return CLASSES[2 - int(a_ring) - int(b_ring)]
 
 
 def run_counts(poses: pd.DataFrame, events: pd.DataFrame, plan: AssemblyPlan,
-               arena_radius: float, geometry: Geometry | None = None) -> RunCounts:
+               arena_radius: float, geometry: Geometry | None = None,
+               strategy: str = "planned", pieces: Mapping[str, int] | None = None,
+               bond_prob: float | Mapping[str, float] = 0.5) -> RunCounts:
     """Count one run's ring, traffic and meetings (see the module's text).
 
     Args:
         poses: ``poses.csv`` (``time_s, robot, x, y, yaw, state, carrying``),
             sampled at one fixed interval.
-        events: The run's events (``robot_state`` rows are read).
+        events: The run's events (``robot_state`` rows; the stochastic strategy's
+            meetings also read the magnet rows).
         plan: The run's plan (which loads a bond joins).
         arena_radius: The arena's circumradius (m).
         geometry: Encounter geometry (default: the controllers').
+        strategy: ``planned`` (a meeting begins a pairing, after a co-search of
+            :data:`PAIR_SCAN_S`; the radio-range constant) or ``stochastic`` (a
+            meeting is a bond of the two loads, from the co-search's start; the
+            contact constant times the bond's probability, as the network has it).
+        pieces: Stochastic: the run's pieces per base type (placement order).
+        bond_prob: Stochastic: every bond's probability, or one per bond.
     """
+    if strategy not in ("planned", "stochastic"):
+        raise ValueError(f"strategy {strategy!r} is invalid; valid: planned, stochastic")
     arena = HexArena(arena_radius)
     geo = geometry if geometry is not None else Geometry()
     poses = poses.sort_values(["time_s", "robot"], kind="stable")
     times = np.unique(poses["time_s"].to_numpy(float))
-    c = RunCounts(geometric_rate=geo.geometric_pairing_rate(arena.area),
+    stochastic = strategy == "stochastic"
+    c = RunCounts(geometric_rate=(geo.geometric_contact_rate(arena.area) if stochastic
+                                  else geo.geometric_pairing_rate(arena.area)),
                   geometric_entry_rate=geometric_entry_rate(arena, geo.speed),
-                  opposite_ring_factor=opposite_ring_factor(arena, geo),
+                  opposite_ring_factor=opposite_ring_factor(
+                      arena, geo.contact_range if stochastic else geo.radio_range),
                   robots=int(poses["robot"].nunique()), wall_m=6.0 * arena_radius)
     if len(times) < 2:
         return c
@@ -272,7 +301,14 @@ def run_counts(poses: pd.DataFrame, events: pd.DataFrame, plan: AssemblyPlan,
             else:
                 c.ring_quiet_s += dt
                 c.leaves_quiet += left
-    _pair_counts(c, times, robots, searching, load, ring, turning, meetings(events), plan, dt)
+    if stochastic:
+        types = [t for t in plan.base_species for _ in range(int((pieces or {}).get(t, 0)))]
+        met = bonds(events, types, plan, float(times[-1]))
+        weights = per_bond(plan, bond_prob, "bond_prob")
+        scan = 0.0
+    else:
+        met, weights, scan = meetings(events), None, PAIR_SCAN_S
+    _pair_counts(c, times, robots, searching, load, ring, turning, met, plan, dt, scan, weights)
     return c
 
 
@@ -292,9 +328,11 @@ def _count_reversal(c: RunCounts, reversed_: bool, dt: float, opposed: bool,
 
 
 def _pair_counts(c: RunCounts, times, robots, searching, load, ring, turning, met, plan,
-                 dt) -> None:
+                 dt, scan: float, weights: Mapping[str, float] | None) -> None:
     """Add the co-searching pairs' exposure and meetings, by class, to ``c``
-    (``turning``: each robot's sense of motion round the centre to the next sample)."""
+    (``turning``: each robot's sense of motion round the centre to the next sample;
+    ``scan``: the co-search's first seconds, left out; ``weights``: bond name ->
+    the weight of its pairs' exposure, default 1)."""
     n_t, n_r = searching.shape
     since: dict[tuple[int, int], float] = {}
     for k in range(n_t):
@@ -303,14 +341,16 @@ def _pair_counts(c: RunCounts, times, robots, searching, load, ring, turning, me
             if not searching[k, a]:
                 continue
             for b in range(a + 1, n_r):
-                if searching[k, b] and plan.bond_for(load[k, a], load[k, b]) is not None:
+                bond = plan.bond_for(load[k, a], load[k, b]) if searching[k, b] else None
+                if bond is not None:
                     now.add((a, b))
                     start = since.setdefault((a, b), float(times[k]))
-                    if times[k] - start >= PAIR_SCAN_S and k + 1 < n_t:
+                    if times[k] - start >= scan and k + 1 < n_t:
+                        w = dt * (weights[bond.name] if weights is not None else 1.0)
                         key = "exposure_" + _class(ring[k, a], ring[k, b])
-                        setattr(c, key, getattr(c, key) + dt)
+                        setattr(c, key, getattr(c, key) + w)
                         if ring[k, a] and ring[k, b] and turning[k, a] == turning[k, b] != 0:
-                            c.exposure_ring_ring_same += dt
+                            c.exposure_ring_ring_same += w
         since = {p: s for p, s in since.items() if p in now}
         if k + 1 < n_t:
             for t, ra, rb in met:
@@ -318,7 +358,7 @@ def _pair_counts(c: RunCounts, times, robots, searching, load, ring, turning, me
                     continue
                 a, b = np.searchsorted(robots, ra), np.searchsorted(robots, rb)
                 start = since.get((a, b))
-                if start is not None and t - start >= PAIR_SCAN_S:
+                if start is not None and t - start >= scan:
                     key = "meetings_" + _class(ring[k, a], ring[k, b])
                     setattr(c, key, getattr(c, key) + 1.0)
                     if ring[k, a] and ring[k, b] and turning[k, a] == turning[k, b] != 0:
@@ -335,9 +375,11 @@ def read_run(folder: Path) -> RunCounts:
     events_file = folder / "events.parquet"
     events = (pd.read_parquet(events_file) if events_file.is_file()
               else pd.read_csv(folder / "events.csv"))
-    plan = plan_from_table(summary["scenario"]["plan"])
+    scenario = summary["scenario"]
+    plan = plan_from_table(scenario["plan"])
     return run_counts(pd.read_csv(poses_file, dtype={"carrying": str}), events, plan,
-                      float(summary["arena_radius"]))
+                      float(summary["arena_radius"]), strategy=scenario["strategy"],
+                      pieces=scenario["pieces"], bond_prob=scenario["bond_prob"])
 
 
 def _ratio(num: np.ndarray, den: np.ndarray) -> float:
@@ -482,6 +524,12 @@ class PosePopulation:
     puzzles: int
     arena_radius: float | None
     runs: int
+    strategy: str = "planned"
+
+    @property
+    def duration_s(self) -> float:
+        """Experiment 4's run length for the strategy."""
+        return DURATION_S[self.strategy]
 
 
 POPULATIONS = (
@@ -490,26 +538,29 @@ POPULATIONS = (
     PosePopulation("16r_4p", 16, 4, None, 16),
     PosePopulation("8r_2p_a1.6", 8, 2, 1.6, 24),
     PosePopulation("32r_8p", 32, 8, None, 8),
+    PosePopulation("stochastic_8r_2p", 8, 2, None, 16, "stochastic"),
+    PosePopulation("stochastic_4r_1p", 4, 1, None, 16, "stochastic"),
+    PosePopulation("stochastic_16r_4p", 16, 4, None, 12, "stochastic"),
+    PosePopulation("stochastic_8r_2p_a1.6", 8, 2, 1.6, 16, "stochastic"),
 )
-"""Experiment 4's planned populations (the first is its training one): default arena
-(constant density) unless a radius is given; planned strategy, 250 s runs."""
-REFERENCE = "8r_2p"
-"""The population whose class factors :func:`main` uses to predict the others'."""
-DURATION_S = 250.0
+"""Experiment 4's populations (the first of each strategy is its training one):
+default arena (constant density) unless a radius is given."""
+DURATION_S = {"planned": 250.0, "stochastic": 900.0}
+"""Run length per strategy (experiment 4's)."""
 POSES_EVERY_S = 0.5
 SEED_BASE = 1000
 """Run ``i`` (from 1) of every population has seed ``SEED_BASE + i``."""
 
 
 def _one_run(folder: str, robots: int, puzzles: int, arena_radius: float | None,
-             seed: int, duration_s: float) -> str:
-    """Write one planned run with pose samples into ``folder`` (atomically)."""
+             seed: int, duration_s: float, strategy: str = "planned") -> str:
+    """Write one run with pose samples into ``folder`` (atomically)."""
     from abm import Scenario, run
     from experiments.outputs import atomic_output_dir
 
     extra = {} if arena_radius is None else {"arena_radius": arena_radius}
     scenario = Scenario.from_toml(None, robots=robots, puzzles=puzzles, duration_s=duration_s,
-                                  seed=seed, **extra)
+                                  seed=seed, strategy=strategy, **extra)
     result = run(scenario, progress=False, poses_every_s=POSES_EVERY_S)
     with atomic_output_dir(folder) as tmp:
         result.write(tmp, plot=False)
@@ -517,18 +568,28 @@ def _one_run(folder: str, robots: int, puzzles: int, arena_radius: float | None,
 
 
 def make_runs(out: Path, populations: Sequence[PosePopulation] = POPULATIONS,
-              workers: int | None = None, duration_s: float = DURATION_S) -> dict[str, list[Path]]:
+              workers: int | None = None,
+              duration_s: float | None = None) -> dict[str, list[Path]]:
     """Run every population's runs into ``out/<tag>/run<i>`` (a finished run, one with
-    ``summary.json``, is kept), in up to ``workers`` processes: tag -> run folders."""
+    ``summary.json``, is kept), in up to ``workers`` processes: tag -> run folders.
+    ``duration_s``: instead of each strategy's :data:`DURATION_S`."""
     from experiments.parallel import map_in_processes
 
     folders = {p.tag: [Path(out) / p.tag / f"run{i}" for i in range(1, p.runs + 1)]
                for p in populations}
-    calls = [(str(f), p.robots, p.puzzles, p.arena_radius, SEED_BASE + i, duration_s)
+    calls = [(str(f), p.robots, p.puzzles, p.arena_radius, SEED_BASE + i,
+              duration_s if duration_s is not None else p.duration_s, p.strategy)
              for p in populations for i, f in enumerate(folders[p.tag], start=1)
              if not (f / "summary.json").is_file()]
     map_in_processes(_one_run, calls, workers)
     return folders
+
+
+def _by_strategy(populations: Sequence[PosePopulation]) -> list[list[PosePopulation]]:
+    groups: dict[str, list[PosePopulation]] = {}
+    for p in populations:
+        groups.setdefault(p.strategy, []).append(p)
+    return list(groups.values())
 
 
 def prediction_table(runs: Mapping[str, Sequence[RunCounts]], reference: str,
@@ -584,7 +645,8 @@ def _show(table: pd.DataFrame, columns: Sequence[str]) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """``OUT_DIR [--workers N]``: run :data:`POPULATIONS` with pose samples into OUT_DIR
     (finished runs are kept), then write ``wall_round.csv`` (every statistic) and
-    ``predicted.csv`` (:func:`prediction_table` from :data:`REFERENCE`) there.
+    ``predicted.csv`` (:func:`prediction_table` of each strategy's populations from its
+    first, the training one) there.
     ``--measure OUT.csv NAME=RUNS...``: the statistics of runs already written."""
     args = list(sys.argv[1:] if argv is None else argv)
     try:
@@ -616,7 +678,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         counts = {tag: [read_run(f) for f in fs] for tag, fs in folders.items()}
         table = pd.concat([population_table(tag, c) for tag, c in counts.items()],
                           ignore_index=True)
-        predicted = prediction_table(counts, REFERENCE)
+        predicted = pd.concat(
+            [prediction_table({p.tag: counts[p.tag] for p in group}, group[0].tag)
+             for group in _by_strategy(POPULATIONS)], ignore_index=True)
     except IndexError:
         print(USAGE, file=sys.stderr)
         return 2

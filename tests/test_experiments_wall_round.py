@@ -271,5 +271,44 @@ def test_opposite_ring_factor_is_one_meeting_a_half_lap_over_the_well_mixed_cons
     ring = 6 * (R - wr.RING_LINE_M / math.cos(math.pi / 6))
     per_pair = 2 * geo.speed / ring  # one meeting every L / (2 v)
     expected = per_pair / geo.geometric_pairing_rate(ARENA.area)
-    assert wr.opposite_ring_factor(ARENA, geo) == pytest.approx(expected)
-    assert math.isnan(wr.opposite_ring_factor(HexArena(0.1), geo))
+    assert wr.opposite_ring_factor(ARENA, geo.radio_range) == pytest.approx(expected)
+    assert math.isnan(wr.opposite_ring_factor(HexArena(0.1), geo.radio_range))
+
+
+def test_stochastic_meetings_are_bonds_weighted_by_their_probability():
+    full = ["time_s", "kind", "robot", "piece", "other_piece", "magnet", "from_state",
+            "to_state"]
+
+    def row(**kw):
+        return {**dict.fromkeys(full, pd.NA), **kw}
+
+    ev = pd.DataFrame([
+        row(time_s=0.2, kind="lock", robot=0, piece=0, magnet="bar"),
+        row(time_s=0.2, kind="lock", robot=1, piece=2, magnet="bar"),
+        row(time_s=0.4, kind="robot_state", robot=0, from_state="ROTATE_PIECE",
+            to_state=wr.SEARCH),
+        row(time_s=0.4, kind="robot_state", robot=1, from_state="ROTATE_PIECE",
+            to_state=wr.SEARCH),
+        row(time_s=7.2, kind="robot_state", robot=1, from_state=wr.SEARCH,
+            to_state="SEPARATE_ROBOTS"),
+        row(time_s=7.2, kind="lock", piece=0, other_piece=2, magnet="side"),
+        row(time_s=7.2, kind="unlock", robot=1, piece=2, magnet="bar"),
+    ], columns=full).astype({"robot": "Int64", "piece": "Int64", "other_piece": "Int64"})
+    pieces = {"1": 2, "2": 2, "3": 1}  # piece ids 0, 1: type 1; 2, 3: type 2; 4: type 3
+    assert wr.bonds(ev, ["1", "1", "2", "2", "3"], report_plan(), 10.0) == [(7.2, 0, 1)]
+    times = np.arange(0.5, 8.0, 0.5)
+    n = len(times)
+    search = [wr.SEARCH] * n
+    poses = _poses(times, {0: (_along_wall([0.04 * i for i in range(n)]), search, ["1"] * n),
+                           1: ([(0.0, 0.0)] * n, search, ["2"] * n)})
+    c = wr.run_counts(poses, ev, report_plan(), R, strategy="stochastic", pieces=pieces,
+                      bond_prob={"1 + 2 -> 5": 0.25, "3 + 4 -> 6": 1.0, "5 + 6 -> 7": 1.0,
+                                 "7 + 2 -> 8": 1.0})
+    from reactions.phase_network import Geometry
+
+    assert c.geometric_rate == pytest.approx(Geometry().geometric_contact_rate(ARENA.area))
+    # no scan: exposure from the first sample, weighted by the bond's probability
+    assert c.exposure_ring_interior == pytest.approx(0.25 * 0.5 * (n - 1))
+    assert c.meetings_ring_interior == 1.0
+    with pytest.raises(ValueError, match="strategy 'random' is invalid"):
+        wr.run_counts(poses, ev, report_plan(), R, strategy="random")
