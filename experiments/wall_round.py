@@ -4,35 +4,40 @@ Robots that search for a partner (SEARCH_FOR_ROBOT) cruise along the walls
 and turn the same way at them, so two of them on the same round rarely
 meet. This module measures that round, and what breaks it, from runs
 written with ``swarm-assembly run --poses-every S`` (``poses.csv``,
-``events.parquet`` or ``events.csv``, ``summary.json``):
+``events.parquet`` or ``events.csv``, ``summary.json``), both strategies:
 
 - *on the ring*: a robot whose centre is within :data:`RING_ENTER_M` of the
   nearest wall; it leaves the ring when it is more than :data:`RING_LEAVE_M`
-  from every wall (hysteresis, so the band's edge does not count as
-  traffic);
-- *direction*: the sign of the change of the robot's polar angle about the
-  arena's centre between two samples (counter-clockwise positive);
+  from every wall (hysteresis, so the band's edge does not count);
+- *sense*: the sign of the robot's arc about the arena's centre between two
+  samples (counter-clockwise positive), none below :data:`MIN_ARC_M`;
 - *traffic*: another robot, in any state, within :data:`TRAFFIC_RADIUS_M`
-  (centre to centre) at the sample;
-- the ring's *leaving rate*: ring-to-interior moves of searching robots
-  over their search seconds on the ring, apart for samples with and
-  without traffic; the *entering rate* likewise off the ring;
+  (centre to centre) at the sample; *oncoming*: one of them moving round in
+  the other sense;
+- rates over the searching robots' seconds: leaving the ring (with and
+  without traffic), entering it (beside :func:`geometric_entry_rate`), and
+  turning round on it (with an oncoming robot, with other traffic, alone;
+  from the last sense the robot had on this stay on the ring, so a stop
+  does not hide it);
 - *meetings by class*: two robots whose loads a plan bond joins and that
-  are both in SEARCH_FOR_ROBOT are co-searching; they meet when both leave
-  for ALIGN_WITH_ROBOT within :data:`MEET_WINDOW_S` (as
-  :mod:`reactions.partner_search` counts them). Their pair-seconds and
-  meetings are split by how many of the two were on the ring at the last
-  sample (``ring_ring``, ``ring_interior``, ``interior_interior``), after
-  the first :data:`PAIR_SCAN_S` of co-search (the scan that begins a
-  pairing at once), and divided by the geometric constant ``2 R (4 v / pi)
-  / A`` (:meth:`reactions.phase_network.Geometry.geometric_pairing_rate`):
-  the pairing factor of each class.
+  are both in SEARCH_FOR_ROBOT are co-searching. Planned strategy: they meet
+  when both leave for ALIGN_WITH_ROBOT within :data:`MEET_WINDOW_S`, after
+  the first :data:`PAIR_SCAN_S` of co-search, against the radio-range
+  constant ``2 R (4 v / pi) / A``; stochastic: when their loads bond, from
+  the co-search's start, against the contact constant times the bond's
+  probability (as :mod:`reactions.partner_search` counts them). Pair-seconds
+  and meetings are split by the pair's class at the last sample: both on the
+  ring (and of those, moving the same way round), one, neither; their ratio
+  is the pairing factor of each class (:func:`opposite_ring_factor` is the
+  one-dimensional geometry of two robots going round in opposite senses).
 
 Each figure of a population pools its runs (sums of counts over sums of
 exposure), with a 95% interval from resampling whole runs.
+:func:`predicted_factor` weights one population's class factors by another's
+class shares: how much of the pooled factor's change the classes carry.
 
 Run: ``python -m experiments.wall_round OUT_DIR [--workers N]`` runs
-:data:`POPULATIONS` (planned, 250 s, poses every 0.5 s) into OUT_DIR and
+:data:`POPULATIONS` (experiment 4's, poses every 0.5 s) into OUT_DIR and
 writes ``wall_round.csv`` and ``predicted.csv`` there;
 ``python -m experiments.wall_round --measure OUT.csv NAME=RUN_DIR[,RUN_DIR...] ...``
 measures runs already written (a RUN_DIR may be a folder of run folders).
