@@ -114,6 +114,10 @@ class RunCounts:
     ring_alone_s: float = 0.0
     """The part of ``ring_unopposed_s`` with no other robot within the traffic radius."""
     reversals_alone: int = 0
+    swarm_ring_pairs: float = 0.0
+    """Pair-samples of two robots (any state) both on the ring with a sense."""
+    swarm_same_way: float = 0.0
+    """Those moving the same way round."""
     exposure_ring_ring_same: float = 0.0
     """The part of ``exposure_ring_ring`` in which both moved the same way round."""
     meetings_ring_ring_same: float = 0.0
@@ -313,6 +317,10 @@ def run_counts(poses: pd.DataFrame, events: pd.DataFrame, plan: AssemblyPlan,
         scan = 0.0
     else:
         met, weights, scan = meetings(events), None, PAIR_SCAN_S
+    moving = ring & (turning != 0)  # the swarm's order: every robot on the ring
+    ccw, cw = (moving & (turning > 0)).sum(axis=1), (moving & (turning < 0)).sum(axis=1)
+    c.swarm_ring_pairs = float((moving.sum(axis=1) * (moving.sum(axis=1) - 1) / 2).sum())
+    c.swarm_same_way = float((ccw * (ccw - 1) / 2 + cw * (cw - 1) / 2).sum())
     _pair_counts(c, times, robots, searching, load, ring, turning, met, plan, dt, scan, weights)
     return c
 
@@ -414,6 +422,9 @@ STATISTICS: Mapping[str, tuple[Sequence[str], Sequence[str], str]] = {
                                       "none moving the other way"),
     "opposed_share": (("ring_opposed_s",), ("ring_opposed_s", "ring_unopposed_s"),
                       "ring time with a robot moving the other way close by"),
+    "swarm_co_rotating_share": (("swarm_same_way",), ("swarm_ring_pairs",),
+                                "pairs of robots on the ring (any state) moving the same "
+                                "way round"),
     "co_rotating_share": (("exposure_ring_ring_same",), ("exposure_ring_ring",),
                           "co-searching pairs on the ring moving the same way round"),
     **{f"factor_{k}": ((f"meetings_{k}",), (f"exposure_{k}",), f"pairing factor, {k}")

@@ -312,3 +312,16 @@ def test_stochastic_meetings_are_bonds_weighted_by_their_probability():
     assert c.meetings_ring_interior == 1.0
     with pytest.raises(ValueError, match="strategy 'random' is invalid"):
         wr.run_counts(poses, ev, report_plan(), R, strategy="random")
+
+
+def test_the_swarm_order_counts_every_pair_of_robots_on_the_ring():
+    times = np.array([0.0, 0.5, 1.0])
+    # robots 0 and 1 counter-clockwise, robot 2 clockwise, robot 3 in the middle
+    tracks = {0: _along_wall([0.0, 0.05, 0.10]), 1: _along_wall([0.3, 0.35, 0.40]),
+              2: _along_wall([-0.3, -0.35, -0.40]), 3: [(0.0, 0.0)] * 3}
+    poses = _poses(times, {r: (xy, ["SEARCH_FOR_PIECE"] * 3, ["0"] * 3)
+                           for r, xy in tracks.items()})
+    c = wr.run_counts(poses, _events([]), report_plan(), R)
+    # two intervals with a sense (the last sample has none): 3 ring pairs each, 1 same way
+    assert c.swarm_ring_pairs == 6.0 and c.swarm_same_way == 2.0
+    assert c.search_s == 0.0  # nobody searched for a partner
