@@ -38,7 +38,7 @@ class shares: how much of the pooled factor's change the classes carry.
 
 Run: ``python -m experiments.wall_round OUT_DIR [--workers N]`` runs
 :data:`POPULATIONS` (experiment 4's, poses every 0.5 s) into OUT_DIR and
-writes ``wall_round.csv`` and ``predicted.csv`` there;
+writes ``wall_round.csv``, ``predicted.csv`` and ``ring_order.csv`` there;
 ``python -m experiments.wall_round --measure OUT.csv NAME=RUN_DIR[,RUN_DIR...] ...``
 measures runs already written (a RUN_DIR may be a folder of run folders).
 """
@@ -608,6 +608,88 @@ def _by_strategy(populations: Sequence[PosePopulation]) -> list[list[PosePopulat
     return list(groups.values())
 
 
+MAX_CHAIN_ROBOTS = 64
+"""Largest population :func:`ring_order_chain` solves (its states grow as N^2 / 2)."""
+
+
+def ring_order_chain(n: int, enter_rate: float, leave_rate: float, ccw_share: float,
+                     oncoming_pair_rate: float, turn_rate: float) -> tuple[float, float]:
+    """The swarm's order that the measured ring rates alone make: the stationary
+    distribution of the counts ``(C, W)`` of ``n`` robots on the ring moving
+    counter-clockwise and clockwise (the rest in the interior), a continuous-time
+    Markov chain with: entering at ``enter_rate`` each, counter-clockwise with
+    probability ``ccw_share``; leaving at ``leave_rate`` each; each robot of an
+    oncoming pair turning round at ``oncoming_pair_rate`` per pair (``C W`` pairs);
+    every ring robot turning round at ``turn_rate`` otherwise.
+
+    Returns:
+        ``(co_rotating, ring_share)``: the stationary share of pairs of ring robots
+        moving the same way round (pair-weighted, as ``swarm_co_rotating_share``
+        counts it) and the mean share of robots on the ring.
+    """
+    if not 1 <= n <= MAX_CHAIN_ROBOTS:
+        raise ValueError(f"n={n!r} is invalid; valid: 1..{MAX_CHAIN_ROBOTS} robots")
+    states = [(c, w) for c in range(n + 1) for w in range(n + 1 - c)]
+    index = {st: i for i, st in enumerate(states)}
+    q = np.zeros((len(states), len(states)))
+    for (c, w), i in index.items():
+        inside = n - c - w
+        for target, rate in (((c + 1, w), inside * enter_rate * ccw_share),
+                             ((c, w + 1), inside * enter_rate * (1 - ccw_share)),
+                             ((c - 1, w), c * leave_rate), ((c, w - 1), w * leave_rate),
+                             ((c + 1, w - 1), c * w * oncoming_pair_rate + w * turn_rate),
+                             ((c - 1, w + 1), c * w * oncoming_pair_rate + c * turn_rate)):
+            if rate > 0 and target in index:
+                q[i, index[target]] += rate
+                q[i, i] -= rate
+    a = np.vstack([q.T, np.ones(len(states))])
+    b = np.zeros(len(states) + 1)
+    b[-1] = 1.0
+    pi = np.linalg.lstsq(a, b, rcond=None)[0]
+    c, w = np.array(states, float).T
+    ring = c + w
+    pairs = float(pi @ (ring * (ring - 1)))
+    same = float(pi @ (c * (c - 1) + w * (w - 1)))
+    return (same / pairs if pairs > 0 else math.nan), float(pi @ ring) / n
+
+
+def _pooled(runs: Sequence[RunCounts], num: Sequence[str], den: Sequence[str]) -> float:
+    table = _table(runs)
+    return _ratio(_columns(table, num), _columns(table, den))
+
+
+def order_table(runs: Mapping[str, Sequence[RunCounts]], reference: str,
+                seed: int = 0) -> pd.DataFrame:
+    """Per population: the swarm's measured co-rotating share beside
+    :func:`ring_order_chain` with the reference population's rates (leaving, turning
+    round, counter-clockwise share) and the population's own geometry (entering at
+    :func:`geometric_entry_rate`; an oncoming pair within :data:`TRAFFIC_RADIUS_M` for
+    ``2 r / L`` of the time, ``L`` the ring's length at :data:`RING_LINE_M`), and beside
+    ``q^2 + (1 - q)^2``, what the reference's counter-clockwise share ``q`` gives alone."""
+    ref = runs[reference]
+    leave = _pooled(ref, ("leaves_quiet", "leaves_traffic"), ("ring_quiet_s", "ring_traffic_s"))
+    oncoming = _pooled(ref, ("reversals_opposed",), ("ring_opposed_s",))
+    other = _pooled(ref, ("reversals_unopposed",), ("ring_unopposed_s",))
+    q = _pooled(ref, ("ccw",), ("ccw", "cw"))
+    known = all(math.isfinite(x) for x in (leave, oncoming, other, q))
+    rows = []
+    for name, counts in runs.items():
+        own = population_table(name, counts, seed).set_index("statistic")
+        table = _table(counts)
+        n = int(table["robots"].iloc[0])
+        radius = float(table["wall_m"].iloc[0]) / 6.0
+        ring_m = 6.0 * (radius - RING_LINE_M / math.cos(math.pi / 6))
+        chain = (ring_order_chain(n, float(table["geometric_entry_rate"].iloc[0]), leave, q,
+                                  oncoming * 2 * TRAFFIC_RADIUS_M / ring_m, other)
+                 if n <= MAX_CHAIN_ROBOTS and ring_m > 0 and known else (math.nan, math.nan))
+        row = own.loc["swarm_co_rotating_share"]
+        rows.append({"population": name, "robots": n, "reference": reference,
+                     "co_rotating": row["estimate"], "co_rotating_ci_low": row["ci_low"],
+                     "co_rotating_ci_high": row["ci_high"], "chain_co_rotating": chain[0],
+                     "chain_ring_share": chain[1], "bias_alone": q * q + (1 - q) ** 2})
+    return pd.DataFrame(rows)
+
+
 def prediction_table(runs: Mapping[str, Sequence[RunCounts]], reference: str,
                      seed: int = 0) -> pd.DataFrame:
     """Per population: its pooled pairing factor beside the one :func:`predicted_factor`
@@ -660,9 +742,9 @@ def _show(table: pd.DataFrame, columns: Sequence[str]) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``OUT_DIR [--workers N]``: run :data:`POPULATIONS` with pose samples into OUT_DIR
-    (finished runs are kept), then write ``wall_round.csv`` (every statistic) and
+    (finished runs are kept), then write ``wall_round.csv`` (every statistic),
     ``predicted.csv`` (:func:`prediction_table` of each strategy's populations from its
-    first, the training one) there.
+    first, the training one) and ``ring_order.csv`` (:func:`order_table`, likewise) there.
     ``--measure OUT.csv NAME=RUNS...``: the statistics of runs already written."""
     args = list(sys.argv[1:] if argv is None else argv)
     try:
@@ -688,15 +770,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise IndexError
         out_dir = check_output_target(args[0], "OUT_DIR")
         if out_dir.is_dir():
-            for name in ("wall_round.csv", "predicted.csv"):
+            for name in ("wall_round.csv", "predicted.csv", "ring_order.csv"):
                 check_output_file(out_dir / name, "OUT_DIR")
         folders = make_runs(out_dir, workers=workers)
         counts = {tag: [read_run(f) for f in fs] for tag, fs in folders.items()}
         table = pd.concat([population_table(tag, c) for tag, c in counts.items()],
                           ignore_index=True)
-        predicted = pd.concat(
-            [prediction_table({p.tag: counts[p.tag] for p in group}, group[0].tag)
-             for group in _by_strategy(POPULATIONS)], ignore_index=True)
+        groups = [({p.tag: counts[p.tag] for p in g}, g[0].tag) for g in _by_strategy(POPULATIONS)]
+        predicted = pd.concat([prediction_table(c, ref) for c, ref in groups], ignore_index=True)
+        order = pd.concat([order_table(c, ref) for c, ref in groups], ignore_index=True)
     except IndexError:
         print(USAGE, file=sys.stderr)
         return 2
@@ -705,9 +787,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     write_text_atomic(out_dir / "wall_round.csv", table.to_csv(index=False))
     write_text_atomic(out_dir / "predicted.csv", predicted.to_csv(index=False))
+    write_text_atomic(out_dir / "ring_order.csv", order.to_csv(index=False))
     _show(table, ["population", "statistic", "estimate", "ci_low", "ci_high", "count", "runs"])
     _show(predicted, ["population", "runs", "robots_per_m_wall", "factor", "factor_ci_low",
                       "factor_ci_high", "predicted", "predicted_ci_low", "predicted_ci_high"])
+    _show(order, ["population", "robots", "co_rotating", "co_rotating_ci_low",
+                  "co_rotating_ci_high", "chain_co_rotating", "chain_ring_share", "bias_alone"])
     return 0
 
 

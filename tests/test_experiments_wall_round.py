@@ -325,3 +325,45 @@ def test_the_swarm_order_counts_every_pair_of_robots_on_the_ring():
     # two intervals with a sense (the last sample has none): 3 ring pairs each, 1 same way
     assert c.swarm_ring_pairs == 6.0 and c.swarm_same_way == 2.0
     assert c.search_s == 0.0  # nobody searched for a partner
+
+
+def test_ring_order_chain_without_turning_gives_independent_senses():
+    co, ring = wr.ring_order_chain(6, enter_rate=0.2, leave_rate=0.3, ccw_share=0.7,
+                                   oncoming_pair_rate=0.0, turn_rate=0.0)
+    assert co == pytest.approx(0.7**2 + 0.3**2, abs=1e-9)
+    assert ring == pytest.approx(0.2 / (0.2 + 0.3), abs=1e-9)
+
+
+def test_ring_order_chain_orders_the_swarm_when_oncoming_robots_turn_round():
+    weak, _ = wr.ring_order_chain(8, 0.2, 0.05, 0.5, 0.001, 0.0)
+    strong, _ = wr.ring_order_chain(8, 0.2, 0.05, 0.5, 5.0, 0.0)
+    assert weak == pytest.approx(0.5, abs=0.05)  # about independent senses
+    assert strong > 0.95
+    with pytest.raises(ValueError, match=r"valid: 1\.\.64 robots"):
+        wr.ring_order_chain(65, 0.2, 0.05, 0.5, 0.0, 0.0)
+
+
+def _measured(robots, radius, **kw):
+    arena = HexArena(radius)
+    return wr.RunCounts(robots=robots, wall_m=6 * radius,
+                        geometric_entry_rate=wr.geometric_entry_rate(arena, 0.23), **kw)
+
+
+def test_order_table_runs_the_chain_with_the_reference_rates_and_each_geometry():
+    rates = dict(ccw=70, cw=30, leaves_quiet=10, ring_quiet_s=100, leaves_traffic=0,
+                 ring_traffic_s=0, reversals_opposed=1, ring_opposed_s=10,
+                 reversals_unopposed=1, ring_unopposed_s=100, swarm_same_way=6,
+                 swarm_ring_pairs=10)
+    runs = {"ref": [_measured(8, 1.27, **rates)], "big": [_measured(16, 1.8, **rates)],
+            "none": [_measured(4, 0.9)]}
+    order = wr.order_table(runs, "ref").set_index("population")
+    assert order.loc["ref", "bias_alone"] == pytest.approx(0.7**2 + 0.3**2)
+    assert order.loc["ref", "co_rotating"] == pytest.approx(0.6)
+    ring_m = 6 * (1.8 - wr.RING_LINE_M / math.cos(math.pi / 6))
+    expected = wr.ring_order_chain(16, wr.geometric_entry_rate(HexArena(1.8), 0.23), 0.1, 0.7,
+                                   0.1 * 2 * wr.TRAFFIC_RADIUS_M / ring_m, 0.01)
+    assert (order.loc["big", "chain_co_rotating"], order.loc["big", "chain_ring_share"]) == (
+        pytest.approx(expected[0]), pytest.approx(expected[1]))
+    assert math.isnan(order.loc["none", "co_rotating"])  # no ring pairs measured there
+    unknown = wr.order_table({"ref": [_measured(8, 1.27)]}, "ref")  # no rates to run it with
+    assert math.isnan(unknown["chain_co_rotating"].iloc[0])
