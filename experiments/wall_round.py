@@ -256,7 +256,38 @@ def run_counts(poses: pd.DataFrame, events: pd.DataFrame, plan: AssemblyPlan,
                   robots=int(poses["robot"].nunique()), wall_m=6.0 * arena_radius)
     if len(times) < 2:
         return c
-    dt = float(np.median(np.diff(times)))
+    a = _pose_arrays(poses, times, arena)
+    _robot_counts(c, a)
+    _swarm_order(c, a)
+    if stochastic:
+        types = [t for t in plan.base_species for _ in range(int((pieces or {}).get(t, 0)))]
+        met = bonds(events, types, plan, float(times[-1]))
+        weights = per_bond(plan, bond_prob, "bond_prob")
+        scan = 0.0
+    else:
+        met, weights, scan = meetings(events), None, PAIR_SCAN_S
+    _pair_counts(c, a, met, plan, scan, weights)
+    return c
+
+
+@dataclass(frozen=True)
+class _PoseArrays:
+    """One run's pose samples as (sample, robot) arrays."""
+
+    times: np.ndarray
+    robots: np.ndarray
+    dt: float
+    searching: np.ndarray
+    load: np.ndarray
+    ring: np.ndarray
+    turning: np.ndarray
+    """Sense round the centre from each sample to the next (+1, -1, 0: none)."""
+    near: np.ndarray
+    """(sample, robot, robot): within :data:`TRAFFIC_RADIUS_M`."""
+    traffic: np.ndarray
+
+
+def _pose_arrays(poses: pd.DataFrame, times: np.ndarray, arena: HexArena) -> _PoseArrays:
     robots = np.sort(poses["robot"].unique())
     n_t, n_r = len(times), len(robots)
     t_index = np.searchsorted(times, poses["time_s"].to_numpy(float))
@@ -273,17 +304,25 @@ def run_counts(poses: pd.DataFrame, events: pd.DataFrame, plan: AssemblyPlan,
     gap = np.linalg.norm(xy[:, :, None, :] - xy[:, None, :, :], axis=-1)
     gap[:, np.arange(n_r), np.arange(n_r)] = np.inf
     near = gap < TRAFFIC_RADIUS_M
-    traffic = near.any(axis=2)
     turning = np.zeros((n_t, n_r))
     dtheta = (np.diff(theta, axis=0) + math.pi) % (2 * math.pi) - math.pi
     radius = np.linalg.norm(xy, axis=-1)
-    tangential = dtheta * 0.5 * (radius[:-1] + radius[1:])  # arc moved round the centre (m)
-    turning[:-1] = np.where(np.abs(tangential) >= MIN_ARC_M, np.sign(dtheta), 0.0)
-    searching = state == SEARCH
+    arc = dtheta * 0.5 * (radius[:-1] + radius[1:])  # moved round the centre (m)
+    turning[:-1] = np.where(np.abs(arc) >= MIN_ARC_M, np.sign(dtheta), 0.0)
+    return _PoseArrays(times, robots, float(np.median(np.diff(times))), state == SEARCH, load,
+                       ring, turning, near, near.any(axis=2))
+
+
+def _robot_counts(c: RunCounts, a: _PoseArrays) -> None:
+    """Add every searching robot's ring, sense, traffic, leaving, entering and turning
+    round to ``c``."""
+    dt, ring, turning, traffic = a.dt, a.ring, a.turning, a.traffic
+    n_t, n_r = a.searching.shape
     for r in range(n_r):
         sense = 0.0  # the robot's last sense round the centre on this stay on the ring
         for k in range(n_t - 1):
-            if not (searching[k, r] and searching[k + 1, r] and load[k, r] == load[k + 1, r]):
+            if not (a.searching[k, r] and a.searching[k + 1, r]
+                    and a.load[k, r] == a.load[k + 1, r]):
                 sense = 0.0
                 continue
             c.search_s += dt
@@ -297,7 +336,7 @@ def run_counts(poses: pd.DataFrame, events: pd.DataFrame, plan: AssemblyPlan,
             c.cw += int(turning[k, r] < 0)
             if sense and ring[k + 1, r]:
                 _count_reversal(c, turning[k, r] == -sense, dt,
-                                opposed=bool((near[k, r] & (turning[k] == -sense)).any()),
+                                opposed=bool((a.near[k, r] & (turning[k] == -sense)).any()),
                                 alone=not traffic[k, r])
             if turning[k, r]:
                 sense = turning[k, r]
@@ -310,19 +349,17 @@ def run_counts(poses: pd.DataFrame, events: pd.DataFrame, plan: AssemblyPlan,
             else:
                 c.ring_quiet_s += dt
                 c.leaves_quiet += left
-    if stochastic:
-        types = [t for t in plan.base_species for _ in range(int((pieces or {}).get(t, 0)))]
-        met = bonds(events, types, plan, float(times[-1]))
-        weights = per_bond(plan, bond_prob, "bond_prob")
-        scan = 0.0
-    else:
-        met, weights, scan = meetings(events), None, PAIR_SCAN_S
-    moving = ring & (turning != 0)  # the swarm's order: every robot on the ring
-    ccw, cw = (moving & (turning > 0)).sum(axis=1), (moving & (turning < 0)).sum(axis=1)
-    c.swarm_ring_pairs = float((moving.sum(axis=1) * (moving.sum(axis=1) - 1) / 2).sum())
+
+
+def _swarm_order(c: RunCounts, a: _PoseArrays) -> None:
+    """Add the pairs of robots (any state) on the ring with a sense, and those moving the
+    same way round, to ``c``."""
+    moving = a.ring & (a.turning != 0)
+    ccw = (moving & (a.turning > 0)).sum(axis=1)
+    cw = (moving & (a.turning < 0)).sum(axis=1)
+    both = ccw + cw
+    c.swarm_ring_pairs = float((both * (both - 1) / 2).sum())
     c.swarm_same_way = float((ccw * (ccw - 1) / 2 + cw * (cw - 1) / 2).sum())
-    _pair_counts(c, times, robots, searching, load, ring, turning, met, plan, dt, scan, weights)
-    return c
 
 
 def _count_reversal(c: RunCounts, reversed_: bool, dt: float, opposed: bool,
@@ -340,41 +377,43 @@ def _count_reversal(c: RunCounts, reversed_: bool, dt: float, opposed: bool,
         c.reversals_alone += int(reversed_)
 
 
-def _pair_counts(c: RunCounts, times, robots, searching, load, ring, turning, met, plan,
-                 dt, scan: float, weights: Mapping[str, float] | None) -> None:
+def _pair_counts(c: RunCounts, a: _PoseArrays, met, plan: AssemblyPlan, scan: float,
+                 weights: Mapping[str, float] | None) -> None:
     """Add the co-searching pairs' exposure and meetings, by class, to ``c``
-    (``turning``: each robot's sense of motion round the centre to the next sample;
-    ``scan``: the co-search's first seconds, left out; ``weights``: bond name ->
-    the weight of its pairs' exposure, default 1)."""
+    (``met``: ``(time_s, robot, robot)`` of each meeting; ``scan``: the co-search's
+    first seconds, left out; ``weights``: bond name -> the weight of its pairs'
+    exposure, default 1)."""
+    times, robots, searching, load, ring, turning, dt = (a.times, a.robots, a.searching,
+                                                         a.load, a.ring, a.turning, a.dt)
     n_t, n_r = searching.shape
     since: dict[tuple[int, int], float] = {}
     for k in range(n_t):
         now = set()
-        for a in range(n_r):
-            if not searching[k, a]:
+        for i in range(n_r):
+            if not searching[k, i]:
                 continue
-            for b in range(a + 1, n_r):
-                bond = plan.bond_for(load[k, a], load[k, b]) if searching[k, b] else None
+            for j in range(i + 1, n_r):
+                bond = plan.bond_for(load[k, i], load[k, j]) if searching[k, j] else None
                 if bond is not None:
-                    now.add((a, b))
-                    start = since.setdefault((a, b), float(times[k]))
+                    now.add((i, j))
+                    start = since.setdefault((i, j), float(times[k]))
                     if times[k] - start >= scan and k + 1 < n_t:
                         w = dt * (weights[bond.name] if weights is not None else 1.0)
-                        key = "exposure_" + _class(ring[k, a], ring[k, b])
+                        key = "exposure_" + _class(ring[k, i], ring[k, j])
                         setattr(c, key, getattr(c, key) + w)
-                        if ring[k, a] and ring[k, b] and turning[k, a] == turning[k, b] != 0:
+                        if ring[k, i] and ring[k, j] and turning[k, i] == turning[k, j] != 0:
                             c.exposure_ring_ring_same += w
         since = {p: s for p, s in since.items() if p in now}
         if k + 1 < n_t:
             for t, ra, rb in met:
                 if not times[k] < t <= times[k + 1]:
                     continue
-                a, b = np.searchsorted(robots, ra), np.searchsorted(robots, rb)
-                start = since.get((a, b))
+                i, j = np.searchsorted(robots, ra), np.searchsorted(robots, rb)
+                start = since.get((i, j))
                 if start is not None and t - start >= scan:
-                    key = "meetings_" + _class(ring[k, a], ring[k, b])
+                    key = "meetings_" + _class(ring[k, i], ring[k, j])
                     setattr(c, key, getattr(c, key) + 1.0)
-                    if ring[k, a] and ring[k, b] and turning[k, a] == turning[k, b] != 0:
+                    if ring[k, i] and ring[k, j] and turning[k, i] == turning[k, j] != 0:
                         c.meetings_ring_ring_same += 1.0
 
 
