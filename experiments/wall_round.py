@@ -118,6 +118,16 @@ class RunCounts:
     """Pair-samples of two robots (any state) both on the ring with a sense."""
     swarm_same_way: float = 0.0
     """Those moving the same way round."""
+    entries_after_ccw: int = 0
+    """Robots (any state) entering the ring whose first sense there is known, while the
+    other ring robots' senses were mostly counter-clockwise; ``ccw_after_ccw`` of them
+    took that sense. Likewise after a clockwise majority, and with none (a tie, or
+    nobody on the ring with a sense)."""
+    ccw_after_ccw: int = 0
+    entries_after_cw: int = 0
+    ccw_after_cw: int = 0
+    entries_after_none: int = 0
+    ccw_after_none: int = 0
     exposure_ring_ring_same: float = 0.0
     """The part of ``exposure_ring_ring`` in which both moved the same way round."""
     meetings_ring_ring_same: float = 0.0
@@ -259,6 +269,7 @@ def run_counts(poses: pd.DataFrame, events: pd.DataFrame, plan: AssemblyPlan,
     a = _pose_arrays(poses, times, arena)
     _robot_counts(c, a)
     _swarm_order(c, a)
+    _entry_senses(c, a)
     if stochastic:
         types = [t for t in plan.base_species for _ in range(int((pieces or {}).get(t, 0)))]
         met = bonds(events, types, plan, float(times[-1]))
@@ -362,6 +373,28 @@ def _swarm_order(c: RunCounts, a: _PoseArrays) -> None:
     c.swarm_same_way = float((ccw * (ccw - 1) / 2 + cw * (cw - 1) / 2).sum())
 
 
+def _entry_senses(c: RunCounts, a: _PoseArrays) -> None:
+    """Add every ring entry (any robot) with its first sense on the ring, by the sense
+    most of the other ring robots had at the sample before, to ``c``."""
+    n_t, n_r = a.ring.shape
+    moving = a.ring & (a.turning != 0)
+    for r in range(n_r):
+        for k in range(1, n_t - 1):
+            if not a.ring[k, r] or a.ring[k - 1, r]:
+                continue
+            j = k
+            while j < n_t - 1 and a.ring[j, r] and a.turning[j, r] == 0:
+                j += 1
+            if j == n_t - 1 or not a.ring[j, r]:
+                continue  # left again, or the run ended, before moving round
+            others = moving[k - 1] & (np.arange(n_r) != r)
+            majority = np.sign(a.turning[k - 1, others].sum())
+            side = "ccw" if majority > 0 else "cw" if majority < 0 else "none"
+            setattr(c, f"entries_after_{side}", getattr(c, f"entries_after_{side}") + 1)
+            setattr(c, f"ccw_after_{side}", getattr(c, f"ccw_after_{side}")
+                    + int(a.turning[j, r] > 0))
+
+
 def _count_reversal(c: RunCounts, reversed_: bool, dt: float, opposed: bool,
                     alone: bool) -> None:
     """Add one sample interval on the ring (with a known sense) and whether the robot
@@ -459,6 +492,12 @@ STATISTICS: Mapping[str, tuple[Sequence[str], Sequence[str], str]] = {
                                       ("ring_unopposed_s", "-ring_alone_s"),
                                       "turning round on the ring (1/s), robots close by, "
                                       "none moving the other way"),
+    **{f"entry_ccw_after_{side}": ((f"ccw_after_{side}",), (f"entries_after_{side}",),
+                                    f"robots entering the ring that go counter-clockwise, "
+                                    f"{what}")
+       for side, what in (("ccw", "most ring robots going counter-clockwise"),
+                          ("cw", "most ring robots going clockwise"),
+                          ("none", "no majority on the ring"))},
     "opposed_share": (("ring_opposed_s",), ("ring_opposed_s", "ring_unopposed_s"),
                       "ring time with a robot moving the other way close by"),
     "swarm_co_rotating_share": (("swarm_same_way",), ("swarm_ring_pairs",),

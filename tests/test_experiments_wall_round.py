@@ -367,3 +367,19 @@ def test_order_table_runs_the_chain_with_the_reference_rates_and_each_geometry()
     assert math.isnan(order.loc["none", "co_rotating"])  # no ring pairs measured there
     unknown = wr.order_table({"ref": [_measured(8, 1.27)]}, "ref")  # no rates to run it with
     assert math.isnan(unknown["chain_co_rotating"].iloc[0])
+
+
+@pytest.mark.parametrize("entry_step, took_ccw", [(0.05, 1), (-0.05, 0)])
+def test_entries_are_counted_with_the_sense_taken_and_the_ring_majority(entry_step, took_ccw):
+    times = np.arange(0.0, 2.5, 0.5)
+    n = len(times)
+    # robots 0 and 1 go counter-clockwise on one wall; robot 2 comes from the middle
+    entering = [(0.0, 0.0), (0.0, 0.0),
+                *_along_wall([-0.5 + entry_step * i for i in range(n - 2)])]
+    tracks = {0: _along_wall([0.0 + 0.05 * i for i in range(n)]),
+              1: _along_wall([0.3 + 0.05 * i for i in range(n)]), 2: entering}
+    poses = _poses(times, {r: (xy, ["SEARCH_FOR_PIECE"] * n, ["0"] * n)
+                           for r, xy in tracks.items()})
+    got = wr.run_counts(poses, _events([]), report_plan(), R)
+    assert (got.entries_after_ccw, got.ccw_after_ccw) == (1, took_ccw)
+    assert got.entries_after_cw == got.entries_after_none == 0
