@@ -38,7 +38,8 @@ class shares: how much of the pooled factor's change the classes carry.
 
 Run: ``python -m experiments.wall_round OUT_DIR [--workers N]`` runs
 :data:`POPULATIONS` (experiment 4's, poses every 0.5 s) into OUT_DIR and
-writes ``wall_round.csv``, ``predicted.csv`` and ``ring_order.csv`` there;
+writes ``wall_round.csv``, ``predicted.csv``, ``ring_order.csv`` and
+``wall_round.png`` (:func:`plot_wall_round`) there;
 ``python -m experiments.wall_round --measure OUT.csv NAME=RUN_DIR[,RUN_DIR...] ...``
 measures runs already written (a RUN_DIR may be a folder of run folders).
 """
@@ -786,6 +787,58 @@ def prediction_table(runs: Mapping[str, Sequence[RunCounts]], reference: str,
     return pd.DataFrame(rows)
 
 
+FACTOR_CLASSES = (("factor_ring_ring_same", "both on the ring, same way round"),
+                  ("factor_ring_ring_other", "both on the ring, otherwise"),
+                  ("factor_ring_interior", "one on the ring"),
+                  ("factor_interior_interior", "neither"))
+
+
+def plot_wall_round(table: pd.DataFrame, order: pd.DataFrame,
+                    strategies: Mapping[str, str], path: Path) -> Path:
+    """``wall_round.png``: (left) the swarm's co-rotating share against the robots per
+    metre of wall, measured with its 95% interval and from :func:`ring_order_chain`,
+    per strategy; (right) the pairing factor of each class of co-searching pair,
+    planned strategy. ``strategies``: population -> strategy."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from abm.outputs.palette import SPECIES_CYCLE, strategy_colour
+    from experiments.plots import save
+
+    per_m = table.drop_duplicates("population").set_index("population")["robots_per_m_wall"]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10.0, 4.2))
+    for strategy in dict.fromkeys(strategies.values()):
+        rows = order[order["population"].map(strategies) == strategy]
+        x = rows["population"].map(per_m).to_numpy(float)
+        err = np.vstack([rows["co_rotating"] - rows["co_rotating_ci_low"],
+                         rows["co_rotating_ci_high"] - rows["co_rotating"]])
+        colour = strategy_colour(strategy)
+        left.errorbar(x, rows["co_rotating"], yerr=err, fmt="o", color=colour, capsize=3,
+                      label=f"{strategy}: measured (95% CI)")
+        left.plot(x, rows["chain_co_rotating"], "x", color=colour, markersize=8,
+                  label=f"{strategy}: Markov chain of the measured rates")
+    left.set_xlabel("robots per metre of wall (1/m)")
+    left.set_ylabel("pairs of ring robots moving the same way round")
+    left.set_ylim(0.4, 1.02)
+    left.legend(fontsize=7)
+    planned = table[table["population"].map(strategies) == "planned"]
+    for i, (stat, label) in enumerate(FACTOR_CLASSES):
+        rows = planned[planned["statistic"] == stat]
+        x = rows["population"].map(per_m).to_numpy(float) + 0.015 * (i - 1.5)
+        err = np.vstack([rows["estimate"] - rows["ci_low"], rows["ci_high"] - rows["estimate"]])
+        right.errorbar(x, rows["estimate"], yerr=np.clip(err, 0, None), fmt="o", capsize=3,
+                       color=SPECIES_CYCLE[i % len(SPECIES_CYCLE)], label=label)
+    right.axhline(1.0, color=SPECIES_CYCLE[-1], linewidth=0.8, linestyle=":")
+    right.set_xlabel("robots per metre of wall (1/m)")
+    right.set_ylabel("pairing factor (meetings over well-mixed)")
+    right.set_title("planned: co-searching pairs by class", fontsize=9)
+    right.legend(fontsize=7)
+    fig.tight_layout()
+    return save(fig, path)
+
+
 def _run_folders(spec: str) -> list[Path]:
     out: list[Path] = []
     for part in spec.split(","):
@@ -822,7 +875,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``OUT_DIR [--workers N]``: run :data:`POPULATIONS` with pose samples into OUT_DIR
     (finished runs are kept), then write ``wall_round.csv`` (every statistic),
     ``predicted.csv`` (:func:`prediction_table` of each strategy's populations from its
-    first, the training one) and ``ring_order.csv`` (:func:`order_table`, likewise) there.
+    first, the training one), ``ring_order.csv`` (:func:`order_table`, likewise) and
+    ``wall_round.png`` there.
     ``--measure OUT.csv NAME=RUNS...``: the statistics of runs already written."""
     args = list(sys.argv[1:] if argv is None else argv)
     try:
@@ -848,7 +902,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise IndexError
         out_dir = check_output_target(args[0], "OUT_DIR")
         if out_dir.is_dir():
-            for name in ("wall_round.csv", "predicted.csv", "ring_order.csv"):
+            for name in ("wall_round.csv", "predicted.csv", "ring_order.csv",
+                         "wall_round.png"):
                 check_output_file(out_dir / name, "OUT_DIR")
         folders = make_runs(out_dir, workers=workers)
         counts = {tag: [read_run(f) for f in fs] for tag, fs in folders.items()}
@@ -866,6 +921,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     write_text_atomic(out_dir / "wall_round.csv", table.to_csv(index=False))
     write_text_atomic(out_dir / "predicted.csv", predicted.to_csv(index=False))
     write_text_atomic(out_dir / "ring_order.csv", order.to_csv(index=False))
+    plot_wall_round(table, order, {p.tag: p.strategy for p in POPULATIONS},
+                    out_dir / "wall_round.png")
     _show(table, ["population", "statistic", "estimate", "ci_low", "ci_high", "count", "runs"])
     _show(predicted, ["population", "runs", "robots_per_m_wall", "factor", "factor_ci_low",
                       "factor_ci_high", "predicted", "predicted_ci_low", "predicted_ci_high"])

@@ -383,3 +383,16 @@ def test_entries_are_counted_with_the_sense_taken_and_the_ring_majority(entry_st
     got = wr.run_counts(poses, _events([]), report_plan(), R)
     assert (got.entries_after_ccw, got.ccw_after_ccw) == (1, took_ccw)
     assert got.entries_after_cw == got.entries_after_none == 0
+
+
+def test_plot_wall_round_writes_a_png(tmp_path):
+    rates = dict(ccw=70, cw=30, leaves_quiet=10, ring_quiet_s=100, reversals_opposed=1,
+                 ring_opposed_s=10, reversals_unopposed=1, ring_unopposed_s=100,
+                 swarm_same_way=6, swarm_ring_pairs=10, exposure_ring_interior=100,
+                 meetings_ring_interior=3, geometric_rate=0.05)
+    runs = {"a": [_measured(8, 1.27, **rates)], "b": [_measured(16, 1.8, **rates)]}
+    table = pd.concat([wr.population_table(k, v, bootstrap=20) for k, v in runs.items()])
+    order = wr.order_table(runs, "a")
+    path = wr.plot_wall_round(table, order, {"a": "planned", "b": "stochastic"},
+                              tmp_path / "wall_round.png")
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
