@@ -25,7 +25,8 @@ written with ``swarm-assembly run --poses-every S`` (``poses.csv``,
   the first :data:`PAIR_SCAN_S` of co-search, against the radio-range
   constant ``2 R (4 v / pi) / A``; stochastic: when their loads bond, from
   the co-search's start, against the contact constant times the bond's
-  probability (as :mod:`reactions.partner_search` counts them). Pair-seconds
+  probability (as :mod:`reactions.partner_search` counts them, except that
+  three robots aligning at once are left out, not shared). Pair-seconds
   and meetings are split by the pair's class at the last sample: both on the
   ring (and of those, moving the same way round), one, neither; their ratio
   is the pairing factor of each class (:func:`opposite_ring_factor` is the
@@ -71,6 +72,9 @@ to the nearest wall peaks at 0.125-0.175 m (the Braitenberg wall-following
 distance; one 8-robot run's pose samples)."""
 RING_LEAVE_M = 0.30
 """A robot on the ring leaves it when it is farther than this from every wall."""
+RING_LINE_M = 0.15
+"""Where the ring runs: this far from the walls (the searching robots' most common
+distance to the nearest wall, 0.125-0.175 m)."""
 TRAFFIC_RADIUS_M = 0.30
 """Another robot this close (centre to centre) is traffic: within the IR sensors'
 reach of the robot's body (body radius 0.064 m; docs/domain.md)."""
@@ -147,20 +151,28 @@ def wall_distance(xy: np.ndarray, arena: HexArena) -> np.ndarray:
     return -arena.depth_outside(np.asarray(xy, float).reshape(-1, 2))
 
 
+def inner_hexagon(arena: HexArena, gap: float) -> HexArena | None:
+    """The hexagon ``gap`` metres inside the walls (None: nothing is left)."""
+    inner = arena.circumradius - gap / math.cos(math.pi / 6)
+    return HexArena(inner) if inner > 0 else None
+
+
+def ring_length(arena: HexArena) -> float:
+    """Length (m) of the ring, the hexagon :data:`RING_LINE_M` inside the walls (NaN: none)."""
+    line = inner_hexagon(arena, RING_LINE_M)
+    return 6.0 * line.circumradius if line is not None else math.nan
+
+
 def geometric_entry_rate(arena: HexArena, speed: float) -> float:
     """Rate (1/s) at which a robot moving straight at ``speed`` through the interior (the
     hexagon :data:`RING_ENTER_M` inside the walls) reaches the ring: ``v L / (pi A)``,
     speed over the interior's mean chord (Cauchy: ``pi A / L`` for a convex region of
     area ``A`` and perimeter ``L``, over uniform positions and directions)."""
-    inner = arena.circumradius - RING_ENTER_M / math.cos(math.pi / 6)
-    if inner <= 0:
+    inner = inner_hexagon(arena, RING_ENTER_M)
+    if inner is None:
         return math.nan
-    return speed * 6.0 * inner / (math.pi * 1.5 * math.sqrt(3.0) * inner**2)
-
-
-RING_LINE_M = 0.15
-"""Where the ring runs: this far from the walls (the searching robots' most common
-distance to the nearest wall, 0.125-0.175 m)."""
+    r = inner.circumradius
+    return speed * 6.0 * r / (math.pi * 1.5 * math.sqrt(3.0) * r**2)  # v L / (pi A)
 
 
 def opposite_ring_factor(arena: HexArena, meeting_range: float) -> float:
@@ -170,10 +182,7 @@ def opposite_ring_factor(arena: HexArena, meeting_range: float) -> float:
     constant is ``2 R (4 v / pi) / A`` for the meeting range ``R`` (the radio range for
     a pairing, the contact range for a bond). The ratio, ``pi A / (4 R L)``, does not
     depend on the speed."""
-    ring = 6.0 * (arena.circumradius - RING_LINE_M / math.cos(math.pi / 6))
-    if ring <= 0:
-        return math.nan
-    return math.pi * arena.area / (4.0 * meeting_range * ring)
+    return math.pi * arena.area / (4.0 * meeting_range * ring_length(arena))
 
 
 def ring_status(distance: np.ndarray) -> np.ndarray:
@@ -473,6 +482,15 @@ def _ratio(num: np.ndarray, den: np.ndarray) -> float:
     return float(num.sum() / total) if total > 0 else math.nan
 
 
+MOTION_CLASSES: Mapping[str, tuple[Sequence[str], Sequence[str]]] = {
+    "ring_ring_same": (("meetings_ring_ring_same",), ("exposure_ring_ring_same",)),
+    "ring_ring_other": (("meetings_ring_ring", "-meetings_ring_ring_same"),
+                        ("exposure_ring_ring", "-exposure_ring_ring_same")),
+    "ring_interior": (("meetings_ring_interior",), ("exposure_ring_interior",)),
+    "interior_interior": (("meetings_interior_interior",), ("exposure_interior_interior",)),
+}
+"""The four classes of :func:`predicted_factor`: (meeting columns, exposure columns)."""
+
 STATISTICS: Mapping[str, tuple[Sequence[str], Sequence[str], str]] = {
     "ring_share": (("ring_s",), ("search_s",), "search time on the ring"),
     "ccw_share": (("ccw",), ("ccw", "cw"), "ring samples moving counter-clockwise"),
@@ -508,10 +526,9 @@ STATISTICS: Mapping[str, tuple[Sequence[str], Sequence[str], str]] = {
                           "co-searching pairs on the ring moving the same way round"),
     **{f"factor_{k}": ((f"meetings_{k}",), (f"exposure_{k}",), f"pairing factor, {k}")
        for k in CLASSES},
-    "factor_ring_ring_same": (("meetings_ring_ring_same",), ("exposure_ring_ring_same",),
+    "factor_ring_ring_same": (*MOTION_CLASSES["ring_ring_same"],
                               "pairing factor, ring_ring moving the same way round"),
-    "factor_ring_ring_other": (("meetings_ring_ring", "-meetings_ring_ring_same"),
-                               ("exposure_ring_ring", "-exposure_ring_ring_same"),
+    "factor_ring_ring_other": (*MOTION_CLASSES["ring_ring_other"],
                                "pairing factor, ring_ring otherwise (opposite, or one still)"),
     "factor_all": (tuple(f"meetings_{k}" for k in CLASSES),
                    tuple(f"exposure_{k}" for k in CLASSES), "pairing factor, every class"),
@@ -560,16 +577,6 @@ def population_table(name: str, runs: Sequence[RunCounts], seed: int = 0,
         rows.append({**rows[-1], "statistic": stat, "estimate": geo, "ci_low": geo,
                      "ci_high": geo, "count": math.nan, "meaning": meaning})
     return pd.DataFrame(rows)
-
-
-MOTION_CLASSES: Mapping[str, tuple[Sequence[str], Sequence[str]]] = {
-    "ring_ring_same": (("meetings_ring_ring_same",), ("exposure_ring_ring_same",)),
-    "ring_ring_other": (("meetings_ring_ring", "-meetings_ring_ring_same"),
-                        ("exposure_ring_ring", "-exposure_ring_ring_same")),
-    "ring_interior": (("meetings_ring_interior",), ("exposure_ring_interior",)),
-    "interior_interior": (("meetings_interior_interior",), ("exposure_interior_interior",)),
-}
-"""The four classes of :func:`predicted_factor`: (meeting columns, exposure columns)."""
 
 
 def _table(runs: Sequence[RunCounts]) -> pd.DataFrame:
@@ -732,20 +739,32 @@ def ring_order_chain(n: int, enter_rate: float, leave_rate: float, ccw_share: fl
     return (same / pairs if pairs > 0 else math.nan), float(pi @ ring) / n
 
 
-def _pooled(runs: Sequence[RunCounts], num: Sequence[str], den: Sequence[str]) -> float:
-    table = _table(runs)
+def _pooled(table: pd.DataFrame, num: Sequence[str], den: Sequence[str]) -> float:
+    """A rate pooled over the runs of ``table`` (:func:`_table`)."""
     return _ratio(_columns(table, num), _columns(table, den))
 
 
-def order_table(runs: Mapping[str, Sequence[RunCounts]], reference: str,
-                seed: int = 0) -> pd.DataFrame:
+def _statistics(runs: Mapping[str, Sequence[RunCounts]], stats: pd.DataFrame | None,
+                seed: int) -> pd.DataFrame:
+    """``stats`` (every population's :func:`population_table`, indexed by population and
+    statistic), computed from ``runs`` when not given."""
+    if stats is None:
+        stats = pd.concat([population_table(n, c, seed) for n, c in runs.items()])
+    return stats.set_index(["population", "statistic"])
+
+
+def order_table(runs: Mapping[str, Sequence[RunCounts]], reference: str, seed: int = 0,
+                stats: pd.DataFrame | None = None) -> pd.DataFrame:
     """Per population: the swarm's measured co-rotating share beside
     :func:`ring_order_chain` with the reference population's rates (leaving, turning
     round, counter-clockwise share) and the population's own geometry (entering at
     :func:`geometric_entry_rate`; an oncoming pair within :data:`TRAFFIC_RADIUS_M` for
     ``2 r / L`` of the time, ``L`` the ring's length at :data:`RING_LINE_M`), and beside
-    ``q^2 + (1 - q)^2``, what the reference's counter-clockwise share ``q`` gives alone."""
-    ref = runs[reference]
+    ``q^2 + (1 - q)^2``, what the reference's counter-clockwise share ``q`` gives alone;
+    and the spread of the population's runs' own counter-clockwise shares. ``stats``:
+    every population's :func:`population_table`, if already computed."""
+    stats = _statistics(runs, stats, seed)
+    ref = _table(runs[reference])
     leave = _pooled(ref, ("leaves_quiet", "leaves_traffic"), ("ring_quiet_s", "ring_traffic_s"))
     oncoming = _pooled(ref, ("reversals_opposed",), ("ring_opposed_s",))
     other = _pooled(ref, ("reversals_unopposed",), ("ring_unopposed_s",))
@@ -753,36 +772,41 @@ def order_table(runs: Mapping[str, Sequence[RunCounts]], reference: str,
     known = all(math.isfinite(x) for x in (leave, oncoming, other, q))
     rows = []
     for name, counts in runs.items():
-        own = population_table(name, counts, seed).set_index("statistic")
         table = _table(counts)
         n = int(table["robots"].iloc[0])
-        radius = float(table["wall_m"].iloc[0]) / 6.0
-        ring_m = 6.0 * (radius - RING_LINE_M / math.cos(math.pi / 6))
+        ring_m = ring_length(HexArena(float(table["wall_m"].iloc[0]) / 6.0))
         chain = (ring_order_chain(n, float(table["geometric_entry_rate"].iloc[0]), leave, q,
                                   oncoming * 2 * TRAFFIC_RADIUS_M / ring_m, other)
                  if n <= MAX_CHAIN_ROBOTS and ring_m > 0 and known else (math.nan, math.nan))
-        row = own.loc["swarm_co_rotating_share"]
+        row = stats.loc[(name, "swarm_co_rotating_share")]
+        total = (table["ccw"] + table["cw"]).to_numpy(float)
+        run_ccw = np.divide(table["ccw"].to_numpy(float), total, out=np.full(len(total), np.nan),
+                            where=total > 0)
         rows.append({"population": name, "robots": n, "reference": reference,
                      "co_rotating": row["estimate"], "co_rotating_ci_low": row["ci_low"],
                      "co_rotating_ci_high": row["ci_high"], "chain_co_rotating": chain[0],
-                     "chain_ring_share": chain[1], "bias_alone": q * q + (1 - q) ** 2})
+                     "chain_ring_share": chain[1], "bias_alone": q * q + (1 - q) ** 2,
+                     "run_ccw_min": float(np.nanmin(run_ccw)) if total.any() else math.nan,
+                     "run_ccw_max": float(np.nanmax(run_ccw)) if total.any() else math.nan,
+                     "runs_mostly_clockwise": int((run_ccw < 0.5).sum())})
     return pd.DataFrame(rows)
 
 
 def prediction_table(runs: Mapping[str, Sequence[RunCounts]], reference: str,
-                     seed: int = 0) -> pd.DataFrame:
+                     seed: int = 0, stats: pd.DataFrame | None = None) -> pd.DataFrame:
     """Per population: its pooled pairing factor beside the one :func:`predicted_factor`
-    gives from ``reference``'s class factors, and beside ``reference``'s own."""
+    gives from ``reference``'s class factors, and beside ``reference``'s own. ``stats``:
+    every population's :func:`population_table`, if already computed."""
+    stats = _statistics(runs, stats, seed)
     rows = []
-    ref = population_table(reference, runs[reference], seed).set_index("statistic")
     for name, counts in runs.items():
-        own = population_table(name, counts, seed).set_index("statistic").loc["factor_all"]
+        own = stats.loc[(name, "factor_all")]
         est, lo, hi = predicted_factor(runs[reference], counts, seed)
         rows.append({"population": name, "runs": len(counts),
                      "robots_per_m_wall": own["robots_per_m_wall"],
                      "factor": own["estimate"], "factor_ci_low": own["ci_low"],
                      "factor_ci_high": own["ci_high"], "reference": reference,
-                     "reference_factor": ref.loc["factor_all", "estimate"],
+                     "reference_factor": stats.loc[(reference, "factor_all"), "estimate"],
                      "predicted": est, "predicted_ci_low": lo, "predicted_ci_high": hi})
     return pd.DataFrame(rows)
 
@@ -895,9 +919,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         workers = None
         if len(args) == 3 and args[1] == "--workers":
-            workers = int(args[2]) if args[2].isdigit() and int(args[2]) >= 1 else -1
-            if workers < 1:
+            if not args[2].isdigit() or int(args[2]) < 1:
                 raise ValueError(f"--workers {args[2]!r} is invalid; valid: an integer >= 1")
+            workers = int(args[2])
         elif len(args) != 1 or args[0].startswith("-"):
             raise IndexError
         out_dir = check_output_target(args[0], "OUT_DIR")
@@ -910,8 +934,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         table = pd.concat([population_table(tag, c) for tag, c in counts.items()],
                           ignore_index=True)
         groups = [({p.tag: counts[p.tag] for p in g}, g[0].tag) for g in _by_strategy(POPULATIONS)]
-        predicted = pd.concat([prediction_table(c, ref) for c, ref in groups], ignore_index=True)
-        order = pd.concat([order_table(c, ref) for c, ref in groups], ignore_index=True)
+        predicted = pd.concat([prediction_table(c, ref, stats=table) for c, ref in groups],
+                              ignore_index=True)
+        order = pd.concat([order_table(c, ref, stats=table) for c, ref in groups],
+                          ignore_index=True)
     except IndexError:
         print(USAGE, file=sys.stderr)
         return 2

@@ -365,6 +365,14 @@ def test_order_table_runs_the_chain_with_the_reference_rates_and_each_geometry()
     assert (order.loc["big", "chain_co_rotating"], order.loc["big", "chain_ring_share"]) == (
         pytest.approx(expected[0]), pytest.approx(expected[1]))
     assert math.isnan(order.loc["none", "co_rotating"])  # no ring pairs measured there
+    assert order.loc["ref", "runs_mostly_clockwise"] == 0
+    assert order.loc["ref", "run_ccw_min"] == order.loc["ref", "run_ccw_max"] == 0.7
+    clockwise = wr.order_table({"ref": [_measured(8, 1.27, **rates),
+                                        _measured(8, 1.27, **{**rates, "ccw": 20, "cw": 80})]},
+                               "ref").iloc[0]
+    assert clockwise["runs_mostly_clockwise"] == 1
+    assert (clockwise["run_ccw_min"], clockwise["run_ccw_max"]) == (0.2, 0.7)
+    assert math.isnan(order.loc["none", "run_ccw_min"])
     unknown = wr.order_table({"ref": [_measured(8, 1.27)]}, "ref")  # no rates to run it with
     assert math.isnan(unknown["chain_co_rotating"].iloc[0])
 
