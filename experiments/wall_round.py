@@ -699,14 +699,18 @@ MAX_CHAIN_ROBOTS = 64
 
 
 def ring_order_chain(n: int, enter_rate: float, leave_rate: float, ccw_share: float,
-                     oncoming_pair_rate: float, turn_rate: float) -> tuple[float, float]:
+                     oncoming_pair_rate: float, turn_rate: float,
+                     follow: tuple[float, float] | None = None) -> tuple[float, float]:
     """The swarm's order that the measured ring rates alone make: the stationary
     distribution of the counts ``(C, W)`` of ``n`` robots on the ring moving
     counter-clockwise and clockwise (the rest in the interior), a continuous-time
     Markov chain with: entering at ``enter_rate`` each, counter-clockwise with
     probability ``ccw_share``; leaving at ``leave_rate`` each; each robot of an
     oncoming pair turning round at ``oncoming_pair_rate`` per pair (``C W`` pairs);
-    every ring robot turning round at ``turn_rate`` otherwise.
+    every ring robot turning round at ``turn_rate`` otherwise. ``follow``: entering robots
+    join the ring's flow instead, counter-clockwise with probability ``follow[0]`` while
+    more ring robots go counter-clockwise, ``follow[1]`` while more go clockwise, and
+    ``ccw_share`` on a tie (as ``entry_ccw_after_*`` measures them).
 
     Returns:
         ``(co_rotating, ring_share)``: the stationary share of pairs of ring robots
@@ -720,8 +724,9 @@ def ring_order_chain(n: int, enter_rate: float, leave_rate: float, ccw_share: fl
     q = np.zeros((len(states), len(states)))
     for (c, w), i in index.items():
         inside = n - c - w
-        for target, rate in (((c + 1, w), inside * enter_rate * ccw_share),
-                             ((c, w + 1), inside * enter_rate * (1 - ccw_share)),
+        p = ccw_share if follow is None or c == w else follow[0] if c > w else follow[1]
+        for target, rate in (((c + 1, w), inside * enter_rate * p),
+                             ((c, w + 1), inside * enter_rate * (1 - p)),
                              ((c - 1, w), c * leave_rate), ((c, w - 1), w * leave_rate),
                              ((c + 1, w - 1), c * w * oncoming_pair_rate + w * turn_rate),
                              ((c - 1, w + 1), c * w * oncoming_pair_rate + c * turn_rate)):
@@ -761,6 +766,8 @@ def order_table(runs: Mapping[str, Sequence[RunCounts]], reference: str, seed: i
     :func:`geometric_entry_rate`; an oncoming pair within :data:`TRAFFIC_RADIUS_M` for
     ``2 r / L`` of the time, ``L`` the ring's length at :data:`RING_LINE_M`), and beside
     ``q^2 + (1 - q)^2``, what the reference's counter-clockwise share ``q`` gives alone;
+    the chain with the reference's entering robots joining the flow
+    (``chain_joining_co_rotating``: the ``follow`` of :func:`ring_order_chain`);
     and the spread of the population's runs' own counter-clockwise shares. ``stats``:
     every population's :func:`population_table`, if already computed."""
     stats = _statistics(runs, stats, seed)
@@ -769,15 +776,20 @@ def order_table(runs: Mapping[str, Sequence[RunCounts]], reference: str, seed: i
     oncoming = _pooled(ref, ("reversals_opposed",), ("ring_opposed_s",))
     other = _pooled(ref, ("reversals_unopposed",), ("ring_unopposed_s",))
     q = _pooled(ref, ("ccw",), ("ccw", "cw"))
+    joined = tuple(_pooled(ref, (f"ccw_after_{side}",), (f"entries_after_{side}",))
+                   for side in ("ccw", "cw", "none"))
     known = all(math.isfinite(x) for x in (leave, oncoming, other, q))
     rows = []
     for name, counts in runs.items():
         table = _table(counts)
         n = int(table["robots"].iloc[0])
         ring_m = ring_length(HexArena(float(table["wall_m"].iloc[0]) / 6.0))
-        chain = (ring_order_chain(n, float(table["geometric_entry_rate"].iloc[0]), leave, q,
-                                  oncoming * 2 * TRAFFIC_RADIUS_M / ring_m, other)
-                 if n <= MAX_CHAIN_ROBOTS and ring_m > 0 and known else (math.nan, math.nan))
+        solvable = n <= MAX_CHAIN_ROBOTS and ring_m > 0 and known
+        rates = (n, float(table["geometric_entry_rate"].iloc[0]), leave, q,
+                 oncoming * 2 * TRAFFIC_RADIUS_M / ring_m, other)
+        chain = ring_order_chain(*rates) if solvable else (math.nan, math.nan)
+        follow = (ring_order_chain(*rates[:3], joined[2], *rates[4:], follow=joined[:2])[0]
+                  if solvable and all(math.isfinite(x) for x in joined) else math.nan)
         row = stats.loc[(name, "swarm_co_rotating_share")]
         total = (table["ccw"] + table["cw"]).to_numpy(float)
         run_ccw = np.divide(table["ccw"].to_numpy(float), total, out=np.full(len(total), np.nan),
@@ -785,7 +797,8 @@ def order_table(runs: Mapping[str, Sequence[RunCounts]], reference: str, seed: i
         rows.append({"population": name, "robots": n, "reference": reference,
                      "co_rotating": row["estimate"], "co_rotating_ci_low": row["ci_low"],
                      "co_rotating_ci_high": row["ci_high"], "chain_co_rotating": chain[0],
-                     "chain_ring_share": chain[1], "bias_alone": q * q + (1 - q) ** 2,
+                     "chain_ring_share": chain[1], "chain_joining_co_rotating": follow,
+                     "bias_alone": q * q + (1 - q) ** 2,
                      "run_ccw_min": float(np.nanmin(run_ccw)) if total.any() else math.nan,
                      "run_ccw_max": float(np.nanmax(run_ccw)) if total.any() else math.nan,
                      "runs_mostly_clockwise": int((run_ccw < 0.5).sum())})

@@ -404,3 +404,11 @@ def test_plot_wall_round_writes_a_png(tmp_path):
     path = wr.plot_wall_round(table, order, {"a": "planned", "b": "stochastic"},
                               tmp_path / "wall_round.png")
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_ring_order_chain_with_a_flow_that_entering_robots_join():
+    plain = wr.ring_order_chain(6, 0.2, 0.3, 0.6, 0.01, 0.02)
+    same = wr.ring_order_chain(6, 0.2, 0.3, 0.6, 0.01, 0.02, follow=(0.6, 0.6))
+    assert same == pytest.approx(plain)  # joining with no preference is the plain chain
+    joined, _ = wr.ring_order_chain(6, 0.2, 0.3, 0.6, 0.01, 0.02, follow=(0.9, 0.1))
+    assert joined > plain[0] + 0.1
