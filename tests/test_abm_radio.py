@@ -222,23 +222,64 @@ def test_message_bound_covers_the_largest_report_messages():
 
 def test_frozen_builder_builds_equal_frozen_objects():
     """The cheaper builder gives objects equal to the class's own (type, fields, hash)."""
-    from abm.controllers.io import PieceSensors, Received
-    from abm.engine.bodies import RobotSensorsWithAvoidance
+    from abm.engine.radio import Delivery
     from abm.engine.tuning import frozen_builder
 
-    build = frozen_builder(Received)
-    got, ref = build("m", (0.0, 0.0, -1.0), 0.25), Received("m", (0.0, 0.0, -1.0), 0.25)
-    assert type(got) is Received and got == ref and hash(got) == hash(ref)
+    build = frozen_builder(Delivery)
+    got, ref = build("m", (0.0, 0.0, -1.0), 0.25), Delivery("m", (0.0, 0.0, -1.0), 0.25)
+    assert type(got) is Delivery and got == ref and hash(got) == hash(ref)
     assert repr(got) == repr(ref)
     ir = np.arange(9.0)
-    fields = (3, ir, True, 0.5, (ref,), (1.0, 2.0), False, (0.1, 0.2))
-    robot = frozen_builder(RobotSensorsWithAvoidance)(*fields)
-    assert robot == RobotSensorsWithAvoidance(*fields) and robot.ir is ir
-    piece = frozen_builder(PieceSensors)(7, False, True, ())
-    assert piece == PieceSensors(7, False, True, ())
+
+    @dataclass(frozen=True)
+    class Wide:
+        step: int
+        ir: np.ndarray
+        locked: bool
+        inbox: tuple = ()
+
+    wide = frozen_builder(Wide)(3, ir, True, (ref,))
+    assert wide == Wide(3, ir, True, (ref,)) and wide.ir is ir
     with pytest.raises(dataclasses.FrozenInstanceError):
-        piece.step = 8
+        wide.step = 8
     assert frozen_builder(tuple) is tuple
+
+
+@pytest.mark.parametrize("small", [False, True])
+def test_received_packets_are_the_named_tuples_the_constructor_gives(small):
+    """Both routing paths build ``Received`` in bulk (``tuple.__new__``): the same
+    objects as ``Received(message, direction, distance)``, immutable, by name."""
+    from abm.controllers.io import Received
+    from abm.engine.radio import Delivery
+
+    from physics.radio_geometry import report_directions
+
+    pos = np.array([[0.0, 0.0], [0.3, 0.0], [0.0, 0.2]])
+    fwd = np.array([0.0, 1.0, -2.0])
+
+    def batch(rids, pts):
+        return report_directions(pos[rids], fwd[rids], pts)
+
+    def frame(rid):
+        return float(np.cos(fwd[rid])), float(np.sin(fwd[rid]))
+
+    extra = {"frames": frame} if small else {}
+    packets = [Msg(sender) for sender in range(3)]
+    inboxes = []
+    for make in (Received, Delivery):
+        radio = RadioMedium(np.random.default_rng(0), make_received=make)
+        for sender in range(3):
+            radio.send(sender, packets[sender])
+        inboxes.append(radio.route(pos, [0, 1, 2], directions=batch, **extra))
+    fast, reference = inboxes
+    assert fast.keys() == reference.keys() == {0, 1, 2}
+    for rid, box in fast.items():
+        assert [type(r) for r in box] == [Received] * len(box)
+        ref = [Received(d.message, d.direction, d.distance) for d in reference[rid]]
+        assert list(box) == ref and [hash(r) for r in box] == [hash(r) for r in ref]
+        assert box[0].message is reference[rid][0].message
+    with pytest.raises(AttributeError):
+        fast[0][0].distance = 1.0
 
 
 def test_frozen_builder_refuses_what_it_cannot_copy():

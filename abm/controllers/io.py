@@ -15,6 +15,7 @@ positive counter-clockwise seen from above.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,9 +31,12 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class Received:
-    """A message as a receiver gets it.
+class Received(NamedTuple):
+    """A message as a receiver gets it (immutable).
+
+    A named tuple rather than a frozen dataclass: the radio builds thousands
+    a step, and a tuple is one allocation made in C (no per-instance
+    ``__dict__``), with the same attribute access, equality and hash.
 
     Attributes:
         message: The packet.
@@ -46,9 +50,9 @@ class Received:
     distance: float
 
 
-@dataclass(frozen=True)
-class RobotSensors:
-    """What a robot senses at one control step.
+class RobotSensors(NamedTuple):
+    """What a robot senses at one control step (immutable; a named tuple, as
+    :class:`Received`, since the simulation builds one per robot and step).
 
     Attributes:
         step: Index of the control step (32 ms each).
@@ -100,9 +104,9 @@ class RobotCommand:
     emit: Message | None = None
 
 
-@dataclass(frozen=True)
-class PieceSensors:
-    """What a piece senses at one control step.
+class PieceSensors(NamedTuple):
+    """What a piece senses at one control step (immutable; a named tuple, as
+    :class:`Received`).
 
     Attributes:
         step: Index of the control step.

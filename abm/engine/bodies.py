@@ -22,39 +22,20 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
 from abm.controllers.braitenberg import braitenberg_speeds
 from abm.controllers.io import PieceCommand, PieceSensors, Received, RobotCommand, RobotSensors
 from abm.controllers.states import CONTROL_STEP_S, STALL_FRACTION, STALL_MIN_SPEED
-from abm.engine.tuning import frozen_builder
 from physics.magnets import ConnectorRule
 from physics.puzzle import FACE_AXES
 from physics.radio_geometry import report_directions
 from physics.robot import MAX_WHEEL_SPEED, WHEEL_RADIUS
 from reactions.plan import AssemblyPlan
 
-
-@dataclass(frozen=True)
-class RobotSensorsWithAvoidance(RobotSensors):
-    """:class:`~abm.controllers.io.RobotSensors` plus the Braitenberg wheel speeds.
-
-    The speeds of equation (1) are computed for all robots in one matrix
-    product; a controller that finds ``braitenberg`` uses them instead of
-    computing its own (same formula, same numbers).
-
-    Attributes:
-        braitenberg: ``(left, right)`` wheel speeds (rad/s) from this step's IR.
-    """
-
-    braitenberg: tuple[float, float] | None = None
-
-
-
-_build_robot_sensors = frozen_builder(RobotSensorsWithAvoidance)
-_build_piece_sensors = frozen_builder(PieceSensors)
+_new = tuple.__new__
+"""Builds a named tuple from one tuple of its fields, in C (the sensors)."""
 
 FACE_ANGLE = {f: math.atan2(a[1], a[0]) for f, a in FACE_AXES.items()}
 """Angle of each face's outward axis in the piece frame (rad)."""
@@ -164,10 +145,10 @@ class BodyInterface:
             xy = [tuple(p) for p in self._origin[:n].tolist()]
         else:  # the dataclass defaults: no stall, no odometry
             stalled, xy = [False] * n, [None] * n
-        build = _build_robot_sensors
+        new, cls = _new, RobotSensors
         return [
-            build(step, ir[r], r in held, angles[r], get(r, empty), tuple(wheels[r]),
-                  stalled[r], xy[r])
+            new(cls, (step, ir[r], r in held, angles[r], get(r, empty), tuple(wheels[r]),
+                      stalled[r], xy[r]))
             for r in range(n)
         ]  # fmt: skip
 
@@ -208,7 +189,7 @@ class BodyInterface:
     ) -> PieceSensors:
         """Sensors of one awake piece."""
         side = self.world.side_locked(piece) if self._outward[piece] is not None else False
-        return _build_piece_sensors(step, top_locked, side, inbox)
+        return _new(PieceSensors, (step, top_locked, side, inbox))
 
     # -- commands ----------------------------------------------------------
     def apply_robots(self, commands: Sequence[RobotCommand]) -> None:

@@ -27,6 +27,7 @@ as if the agent emitted it itself. Neighbour search uses
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import math
 from collections.abc import Callable, Sequence
@@ -168,6 +169,7 @@ class RadioMedium:
         self.radius = float(radius)
         self.budget = int(budget)
         self.make_received = frozen_builder(make_received or Delivery)
+        self._build_many = _bulk_builder(make_received or Delivery)
         self._ids: list[int] = []
         self._msgs: list[object] = []
         self._backlog: list[tuple[int, object]] = []
@@ -326,16 +328,21 @@ class RadioMedium:
             arr = np.asarray(dirs) + self.rng.normal(0.0, noise, (len(dirs), 3))
             arr /= np.linalg.norm(arr, axis=1, keepdims=True)
             dirs = [tuple(d) for d in arr.tolist()]
-        mk = self.make_received
-        inboxes: dict[int, list] = {}
         deaf = self.robot_only_from
+        rids, msgs, kept_dirs, dists = [], [], [], []
         for (rid, j, dx, dy), d in zip(cand, dirs, strict=True):
             if deaf is not None and rid >= deaf and sent[j][0] >= deaf:
                 continue
+            rids.append(rid)
+            msgs.append(sent[j][1])
+            kept_dirs.append(d)
+            dists.append(math.hypot(dx, dy))
+        inboxes: dict[int, list] = {}
+        for rid, rec in zip(rids, self._build_many(msgs, kept_dirs, dists), strict=True):
             box = inboxes.get(rid)
             if box is None:
                 box = inboxes[rid] = []
-            box.append(mk(sent[j][1], d, math.hypot(dx, dy)))
+            box.append(rec)
         return {rid: tuple(box) for rid, box in inboxes.items()}
 
     def route(
@@ -421,14 +428,36 @@ class RadioMedium:
                 if len(pair_idx) == 0:
                     return {}
         dist = np.hypot(*(pts - positions[pair_recv]).T)
-        mk = self.make_received
         msgs = [messages[i] for i in pair_idx.tolist()]
-        received = list(map(mk, msgs, map(tuple, dirs.tolist()), dist.tolist()))
+        received = self._build_many(msgs, map(tuple, dirs.tolist()), dist.tolist())
         cuts = (np.flatnonzero(np.diff(pair_recv)) + 1).tolist()
         starts = [0, *cuts]
         ends = [*cuts, len(received)]
         rids = pair_recv[starts].tolist()
         return {rid: tuple(received[a:b]) for rid, a, b in zip(rids, starts, ends, strict=True)}
+
+
+def _bulk_builder(make: Callable) -> Callable:
+    """``build_many(messages, directions, distances) -> list`` of ``make(m, d, x)``.
+
+    A named tuple of the three fields (``abm.controllers.io.Received``) is
+    built by ``tuple.__new__`` over ``zip``: no Python call per packet. Any
+    other constructor is mapped (through :func:`frozen_builder`).
+    """
+    named = isinstance(make, type) and issubclass(make, tuple)
+    if named and len(getattr(make, "_fields", ())) == 3:
+        new = functools.partial(tuple.__new__, make)
+
+        def build_many(messages, directions, distances) -> list:
+            return list(map(new, zip(messages, directions, distances, strict=True)))
+
+        return build_many
+    one = frozen_builder(make)
+
+    def build_many(messages, directions, distances) -> list:
+        return list(map(one, messages, directions, distances))
+
+    return build_many
 
 
 def _direction(c: float, s: float, dx: float, dy: float) -> tuple[float, float, float]:
