@@ -97,11 +97,12 @@ def test_byte_budget_defers_overflow_to_next_steps():
     assert radio.dropped_budget == 1
 
 
-@pytest.mark.parametrize("dense", [0, 10**9])
-def test_neighbour_search_matches_brute_force(monkeypatch, dense):
+@pytest.mark.parametrize(("dense", "grid"), [(0, 16), (0, 0), (10**9, 16)])
+def test_neighbour_search_matches_brute_force(monkeypatch, dense, grid):
     import abm.engine.radio
 
-    monkeypatch.setattr(abm.engine.radio, "DENSE_PAIRS", dense)  # cKDTree path, dense path
+    monkeypatch.setattr(abm.engine.radio, "DENSE_PAIRS", dense)  # grid or k-d, or dense
+    monkeypatch.setattr(abm.engine.radio, "GRID_CELLS_PER_AGENT", grid)  # 0: k-d trees
     rng = np.random.default_rng(4)
     pos = rng.uniform(-3, 3, (600, 2))
     senders = sorted(rng.choice(600, 300, replace=False).tolist())
@@ -113,6 +114,29 @@ def test_neighbour_search_matches_brute_force(monkeypatch, dense):
     for r in receivers:
         expect = [senders[i] for i in brute_force_neighbours(pos, senders, r) if senders[i] != r]
         assert [x.message.sender for x in inbox.get(r, [])] == expect
+
+
+def test_grid_pairs_are_the_dense_matrix_pairs_exactly():
+    """The grid kernel keeps exactly the pairs of the dense test ``dx^2 + dy^2 <= r^2``
+    (senders on receivers, at exactly the range, receivers far outside), in order."""
+    from abm.engine.radio_pairs import pairs_in_range
+
+    rng = np.random.default_rng(11)
+    r = RADIO_RANGE_M
+    for trial in range(60):
+        m, k = int(rng.integers(0, 120)), int(rng.integers(0, 120))
+        half = rng.uniform(0.05, 3.0)
+        recv, send = rng.uniform(-half, half, (m, 2)), rng.uniform(-half, half, (k, 2))
+        if m and k:
+            send[: min(m, k) // 2] = recv[: min(m, k) // 2]  # co-located agents
+            send[-1] = recv[0] + [r, 0.0]  # exactly in range
+        if m > 1:
+            recv[-1] = [50.0, -50.0]  # far from every sender
+        d = recv[:, None, :] - send[None, :, :]
+        want = np.nonzero(d[..., 0] ** 2 + d[..., 1] ** 2 <= r * r)
+        got = pairs_in_range(recv, send, r, r * r)
+        assert got[0].dtype == np.int64, trial
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1]), trial
 
 
 def test_packet_loss_and_noise_from_generator():

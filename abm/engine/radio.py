@@ -37,6 +37,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from abm.controllers.states import CONTROL_STEP_S
+from abm.engine.radio_pairs import pairs_in_range
 from abm.engine.tuning import frozen_builder
 from abm.errors import AbmError
 
@@ -49,6 +50,9 @@ SMALL_PAIRS = 256
 DENSE_PAIRS = 4096
 """Up to this many (receiver, sender) candidates the pairs come from a dense matrix."""
 HEADER_BYTES = 8
+GRID_CELLS_PER_AGENT = 16
+"""The grid search is used while the senders' box spans at most this many range-wide
+cells per agent (always, in an arena); beyond, the k-d trees."""
 
 
 def message_bytes(message) -> int:
@@ -277,14 +281,22 @@ class RadioMedium:
     def _pairs(self, recv_xy: np.ndarray, send_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(receiver index, sender index) pairs within range, sorted by receiver then sender.
 
-        Small problems use one dense distance matrix; large ones a pair of
-        ``cKDTree``s. Both keep exactly the pairs with ``dx^2 + dy^2 <= r^2``.
+        Small problems use one dense distance matrix; large ones a grid of
+        cells of the range (:func:`abm.engine.radio_pairs.pairs_in_range`), or
+        a pair of ``cKDTree``s where the senders spread over far more cells
+        than there are agents. All keep exactly the pairs with
+        ``dx^2 + dy^2 <= r^2``.
         """
         r2 = self.radius * self.radius
         if len(recv_xy) * len(send_xy) <= DENSE_PAIRS:
             d = recv_xy[:, None, :] - send_xy[None, :, :]
             ri, si = np.nonzero(d[..., 0] ** 2 + d[..., 1] ** 2 <= r2)
             return ri, si
+        ext = np.ptp(send_xy, axis=0) / self.radius + 1.0
+        if ext[0] * ext[1] <= GRID_CELLS_PER_AGENT * (len(recv_xy) + len(send_xy)):
+            return pairs_in_range(
+                np.ascontiguousarray(recv_xy), np.ascontiguousarray(send_xy), self.radius, r2
+            )
         a, b = cKDTree(recv_xy), cKDTree(send_xy)
         sp = a.sparse_distance_matrix(b, self.radius * (1 + 1e-9) + 1e-12, output_type="ndarray")
         ri, si = sp["i"].astype(np.int64), sp["j"].astype(np.int64)
@@ -428,8 +440,8 @@ class RadioMedium:
                 if len(pair_idx) == 0:
                     return {}
         dist = np.hypot(*(pts - positions[pair_recv]).T)
-        msgs = [messages[i] for i in pair_idx.tolist()]
-        received = self._build_many(msgs, map(tuple, dirs.tolist()), dist.tolist())
+        msgs = map(messages.__getitem__, pair_idx.tolist())
+        received = self._build_many(msgs, zip(*dirs.T.tolist(), strict=True), dist.tolist())
         cuts = (np.flatnonzero(np.diff(pair_recv)) + 1).tolist()
         starts = [0, *cuts]
         ends = [*cuts, len(received)]
