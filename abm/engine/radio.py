@@ -174,6 +174,7 @@ class RadioMedium:
         self.budget = int(budget)
         self.make_received = frozen_builder(make_received or Delivery)
         self._build_many = _bulk_builder(make_received or Delivery)
+        self._named = _named_triple(make_received or Delivery)
         self._ids: list[int] = []
         self._msgs: list[object] = []
         self._backlog: list[tuple[int, object]] = []
@@ -329,32 +330,44 @@ class RadioMedium:
             cand = [c for c, a in zip(cand, alive, strict=True) if a]
             if not cand:
                 return {}
-        dirs = []
-        last, cs = None, (1.0, 0.0)
-        for rid, _, dx, dy in cand:
-            if rid != last:
-                last, cs = rid, frames(rid)
-            dirs.append(_direction(cs[0], cs[1], dx, dy))
+        dirs = None
         noise = self.faults.direction_noise
-        if noise > 0.0:
+        if noise > 0.0:  # the noise is drawn for every candidate at once
+            dirs = []
+            last, cs = None, (1.0, 0.0)
+            for rid, _, dx, dy in cand:
+                if rid != last:
+                    last, cs = rid, frames(rid)
+                dirs.append(_direction(cs[0], cs[1], dx, dy))
             arr = np.asarray(dirs) + self.rng.normal(0.0, noise, (len(dirs), 3))
             arr /= np.linalg.norm(arr, axis=1, keepdims=True)
             dirs = [tuple(d) for d in arr.tolist()]
         deaf = self.robot_only_from
-        rids, msgs, kept_dirs, dists = [], [], [], []
-        for (rid, j, dx, dy), d in zip(cand, dirs, strict=True):
+        named, mk = self._named, self.make_received
+        new, hypot = tuple.__new__, math.hypot
+        inboxes: dict[int, list] = {}
+        last, c, s = None, 1.0, 0.0
+        for k, (rid, j, dx, dy) in enumerate(cand):
             if deaf is not None and rid >= deaf and sent[j][0] >= deaf:
                 continue
-            rids.append(rid)
-            msgs.append(sent[j][1])
-            kept_dirs.append(d)
-            dists.append(math.hypot(dx, dy))
-        inboxes: dict[int, list] = {}
-        for rid, rec in zip(rids, self._build_many(msgs, kept_dirs, dists), strict=True):
+            if dirs is not None:
+                d = dirs[k]
+            else:  # _direction, inlined
+                if rid != last:
+                    last, (c, s) = rid, frames(rid)
+                ahead = dx * c + dy * s
+                left = -dx * s + dy * c
+                norm = hypot(ahead, left)
+                d = (-left / norm, 0.0, -ahead / norm) if norm > 0 else (0.0, 0.0, 0.0)
+            if named is not None:
+                rec = new(named, (sent[j][1], d, hypot(dx, dy)))
+            else:
+                rec = mk(sent[j][1], d, hypot(dx, dy))
             box = inboxes.get(rid)
             if box is None:
-                box = inboxes[rid] = []
-            box.append(rec)
+                inboxes[rid] = [rec]
+            else:
+                box.append(rec)
         return {rid: tuple(box) for rid, box in inboxes.items()}
 
     def route(
@@ -449,6 +462,12 @@ class RadioMedium:
         return {rid: tuple(received[a:b]) for rid, a, b in zip(rids, starts, ends, strict=True)}
 
 
+def _named_triple(make: Callable) -> type | None:
+    """``make`` when it is a named tuple of three fields (built by ``tuple.__new__``)."""
+    named = isinstance(make, type) and issubclass(make, tuple)
+    return make if named and len(getattr(make, "_fields", ())) == 3 else None
+
+
 def _bulk_builder(make: Callable) -> Callable:
     """``build_many(messages, directions, distances) -> list`` of ``make(m, d, x)``.
 
@@ -456,8 +475,7 @@ def _bulk_builder(make: Callable) -> Callable:
     built by ``tuple.__new__`` over ``zip``: no Python call per packet. Any
     other constructor is mapped (through :func:`frozen_builder`).
     """
-    named = isinstance(make, type) and issubclass(make, tuple)
-    if named and len(getattr(make, "_fields", ())) == 3:
+    if _named_triple(make) is not None:
         new = functools.partial(tuple.__new__, make)
 
         def build_many(messages, directions, distances) -> list:
