@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from functools import partial
+from itertools import repeat
 
 import numpy as np
 
@@ -135,22 +137,21 @@ class BodyInterface:
             inboxes: Robot id -> messages delivered this step.
         """
         ir = self.world.read_ir()
-        wheels = braitenberg_speeds(ir).tolist()
+        wheels = braitenberg_speeds(ir).T.tolist()
         angles = self._read_servos()
-        empty = ()
-        get = inboxes.get
         n = self.n_robots
         if self.stall_escape:
             stalled = self.stalled().tolist()
-            xy = [tuple(p) for p in self._origin[:n].tolist()]
-        else:  # the dataclass defaults: no stall, no odometry
-            stalled, xy = [False] * n, [None] * n
-        new, cls = _new, RobotSensors
-        return [
-            new(cls, (step, ir[r], r in held, angles[r], get(r, empty), tuple(wheels[r]),
-                      stalled[r], xy[r]))
-            for r in range(n)
-        ]  # fmt: skip
+            xy = map(tuple, self._origin[:n].tolist())
+        else:  # the field defaults: no stall, no odometry
+            stalled, xy = repeat(False, n), repeat(None, n)
+        agents = range(n)
+        fields = zip(
+            repeat(step, n), ir, map(held.__contains__, agents), angles,
+            map(inboxes.get, agents, repeat((), n)), zip(*wheels, strict=True), stalled, xy,
+            strict=True,
+        )  # fmt: skip
+        return list(map(partial(_new, RobotSensors), fields))
 
     def stalled(self) -> np.ndarray:
         """Which robots stalled in the last step, shape ``(R,)`` of bool.

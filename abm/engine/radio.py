@@ -30,6 +30,7 @@ import dataclasses
 import functools
 import itertools
 import math
+import operator
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -246,7 +247,7 @@ class RadioMedium:
                 return ids, msgs
             # Fast path (every step of the report's agents): one packet per
             # sender, senders ascending, each within the budget.
-            if all(a < b for a, b in itertools.pairwise(ids)):
+            if all(map(operator.lt, ids, itertools.islice(ids, 1, None))):
                 bound = self.max_packet_bytes
                 if bound is not None and bound <= self.budget:
                     return ids, msgs
@@ -415,7 +416,7 @@ class RadioMedium:
             messages = messages + b_msgs
             order = np.argsort(sender_arr, kind="stable")
             sender_arr = sender_arr[order]
-            messages = [messages[i] for i in order.tolist()]
+            messages = list(map(messages.__getitem__, order.tolist()))
         recv_arr = np.asarray(receivers, dtype=np.int64)
         pair_recv_i, pair_idx = self._pairs(positions[recv_arr], positions[sender_arr])
         if len(pair_idx) == 0:
