@@ -104,6 +104,8 @@ class PieceController:
         self._lock_turn = 0
         self._next = None  # (bond, face) of the piece's next bond while in a product
         self._free_msg = Message(piece_id, PIECE, PS.FREE.value, piece_type, piece_id)
+        self._plain_key: tuple | None = None
+        self._plain_message: Message | None = None
 
     # --- the step -------------------------------------------------------------
     def step(self, sensors: PieceSensors) -> PieceCommand:
@@ -377,7 +379,16 @@ class PieceController:
         return frozenset(bond.reactants) if bond is not None else frozenset()
 
     def _message(self, **extra) -> Message:
-        return Message(
+        """The piece's packet: state, type, claimer (and ``extra`` fields).
+
+        Without extra fields the last packet is sent again while its content
+        holds (messages are immutable), as robots do: a CLAIMED piece emits
+        the same packet every step of its wait."""
+        if not extra:
+            key = (self.state, self.piece_type, self.claimed_by)
+            if key == self._plain_key:
+                return self._plain_message
+        msg = Message(
             sender=self.piece_id,
             sender_kind=PIECE,
             state=self.state.value,
@@ -386,3 +397,6 @@ class PieceController:
             claimed_by=self.claimed_by,
             **extra,
         )
+        if not extra:
+            self._plain_key, self._plain_message = key, msg
+        return msg
