@@ -43,6 +43,7 @@ WEIGHTS = np.array(
 WEIGHTS.flags.writeable = False
 
 _SCALED = WEIGHTS * SPEED_UNIT
+_BIAS = np.asarray(BIAS)
 _LEFT = tuple(_SCALED[:, 0].tolist())
 _RIGHT = tuple(_SCALED[:, 1].tolist())
 
@@ -58,8 +59,9 @@ def braitenberg_speeds(ir: np.ndarray) -> np.ndarray:
         clamped to ``+/-MAX_WHEEL_SPEED``.
     """
     d = np.asarray(ir, dtype=float)
-    speeds = (1.0 - d / BRAITENBERG_RANGE) @ _SCALED + np.asarray(BIAS)
-    return np.clip(speeds, -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED)
+    speeds = (1.0 - d / BRAITENBERG_RANGE) @ _SCALED + _BIAS
+    # np.clip's values, without its Python-level wrapper
+    return np.minimum(np.maximum(speeds, -MAX_WHEEL_SPEED), MAX_WHEEL_SPEED)
 
 
 def braitenberg_wheels(ir: np.ndarray) -> tuple[float, float]:

@@ -169,8 +169,9 @@ class BodyInterface:
         prev, self._stall_xy = self._stall_xy, xy
         if prev is None:
             return np.zeros(R, dtype=bool)
-        left = np.clip(self._left, -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED)
-        right = np.clip(self._right, -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED)
+        lo, hi = -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED  # np.clip's values, without its wrapper
+        left = np.minimum(np.maximum(self._left, lo), hi)
+        right = np.minimum(np.maximum(self._right, lo), hi)
         forward = 0.5 * (left + right)
         expected = forward * WHEEL_RADIUS * CONTROL_STEP_S
         moved = np.hypot(*(xy - prev).T)
