@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from itertools import chain
 
 import numpy as np
 import pybullet as p
@@ -61,6 +62,8 @@ UNDISTURBED = 1e-9
 SMALL_REFRESH = 16
 """Up to this many fetched bodies of a kind, the pose cache's disturbance tests
 run in plain Python (NumPy's per-call overhead dominates on a handful)."""
+
+_flatten = chain.from_iterable
 
 _FACE_POS = {f: np.array(a) * (PIECE_SIZE / 2) for f, a in FACE_AXES.items()}
 _FACE_AXIS = {f: np.array(a) for f, a in FACE_AXES.items()}
@@ -142,7 +145,8 @@ class StepMixin:
         if not ids:
             return np.zeros((0, 3))
         gp = p.getBasePositionAndOrientation
-        flat = np.array([sum(gp(b, physicsClientId=c), ()) for b in ids])
+        rows = [gp(b, physicsClientId=c) for b in ids]  # ((x, y, z), (qx, qy, qz, qw))
+        flat = np.fromiter(_flatten(_flatten(rows)), float, 7 * len(ids)).reshape(-1, 7)
         pose = np.empty((len(ids), 3))
         status = np.empty(len(ids), dtype=np.int64)
         arena = self.arena
