@@ -55,6 +55,8 @@ CLAIMING_ROBOT_STATES = frozenset(
 """A FREE piece is claimed by a robot in one of these states naming its id (3.2.1)."""
 CARRIER_STATE = RobotState.ROTATE_PIECE.value
 """A robot in this state naming a ROTATING piece holds it on its bar (3.1.4)."""
+APPROACHING_STATE = RobotState.APPROACH_ROBOT.value
+"""A robot of the bond in this state is due a Lock message (3.2.5 - 3.2.8)."""
 
 class PieceController:
     """Finite state machine of one piece (report 3.2).
@@ -105,6 +107,7 @@ class PieceController:
         self._next = None  # (bond, face) of the piece's next bond while in a product
         self._free_msg = Message(piece_id, PIECE, PS.FREE.value, piece_type, piece_id)
         self._plain_key: tuple | None = None
+        self._reactant_sets: dict[str, frozenset[str]] = {}
         self._plain_message: Message | None = None
 
     # --- the step -------------------------------------------------------------
@@ -349,7 +352,7 @@ class PieceController:
         """Robots of the bond, approaching and still reporting a reactant type."""
         product = self.state.product
         reactants = self._reactants(product)
-        approaching = RobotState.APPROACH_ROBOT.value
+        approaching = APPROACHING_STATE
         due: set[int] = set()
         for r in s.inbox:
             m = r.message
@@ -375,8 +378,13 @@ class PieceController:
         return sorted(due)
 
     def _reactants(self, product: str) -> frozenset[str]:
-        bond = self.plan.bond_producing(product)
-        return frozenset(bond.reactants) if bond is not None else frozenset()
+        """The two species that bond into ``product`` (none for a base piece), kept."""
+        got = self._reactant_sets.get(product)
+        if got is None:
+            bond = self.plan.bond_producing(product)
+            got = frozenset(bond.reactants) if bond is not None else frozenset()
+            self._reactant_sets[product] = got
+        return got
 
     def _message(self, **extra) -> Message:
         """The piece's packet: state, type, claimer (and ``extra`` fields).
