@@ -174,6 +174,7 @@ class Puzzle:
 
     def __init__(self, plan: AssemblyPlan) -> None:
         self.plan = plan
+        self._outward: dict[tuple[str, str | None, int], str] = {}
         for s in plan.species:
             used = plan.consumers(s)
             if len(used) > 1 and s not in plan.base_species:
@@ -354,10 +355,15 @@ class Puzzle:
     def outward_face(self, base_type: str, partner: str | None = None, role: int = 0) -> str:
         """The face a carried base piece arms: for its bond with ``partner`` if
         given and bonding (``role`` as in :meth:`side`), else for its first bond."""
-        side = self.side(base_type, partner, role) if partner is not None else None
-        if side is None:
-            side = self.side(base_type, _partner_of(self.plan.consumers(base_type)[0], base_type))
-        return side.face
+        key = (base_type, partner, role)
+        face = self._outward.get(key)
+        if face is None:  # derived once per key: the puzzle does not change
+            side = self.side(base_type, partner, role) if partner is not None else None
+            if side is None:
+                first = _partner_of(self.plan.consumers(base_type)[0], base_type)
+                side = self.side(base_type, first)
+            face = self._outward[key] = side.face
+        return face
 
     def default_outward_face(self, base_type: str) -> str:
         """The face a lone carried piece of this type arms (its first consuming bond)."""
