@@ -108,6 +108,8 @@ class PieceController:
         self._free_msg = Message(piece_id, PIECE, PS.FREE.value, piece_type, piece_id)
         self._plain_key: tuple | None = None
         self._reactant_sets: dict[str, frozenset[str]] = {}
+        self._handler_of: AnyPieceState | None = None
+        self._handler = None
         self._plain_message: Message | None = None
 
     # --- the step -------------------------------------------------------------
@@ -123,10 +125,11 @@ class PieceController:
         self._now = sensors.step
         if not sensors.side_locked:
             self._side_ready = True
-        handler = self._HANDLERS.get(self.state)
-        if handler is None:  # PIECE_<p>
-            return self._PRODUCT_HANDLER(sensors)
-        return handler(self, sensors)
+        state = self.state
+        if state is not self._handler_of:  # the state's handler, looked up on a change
+            self._handler_of = state
+            self._handler = self._HANDLERS.get(state, type(self)._PRODUCT_HANDLER)  # PIECE_<p>
+        return self._handler(self, sensors)
 
     def drain_transitions(self) -> list[tuple[int, AnyPieceState, AnyPieceState]]:
         """Return and clear the transitions recorded since the last call."""
@@ -194,7 +197,7 @@ class PieceController:
             return self._back_to_free()
         face = self._carried_face()
         command = PieceCommand(outward_face=self._arm(face) if face != self.outward_face else None)
-        if rec is not None and rec.message.state == RobotState.ROTATE_PIECE.value:
+        if rec is not None and rec.message.state == CARRIER_STATE:
             command.emit = self._message()
         return command
 

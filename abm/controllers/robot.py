@@ -68,6 +68,13 @@ if TYPE_CHECKING:
     from reactions.plan import AssemblyPlan
 
 RS = RobotState
+# State names as messages carry them (an enum's .value is a Python-level lookup)
+_FREE = PieceState.FREE.value
+_CARRIED = PieceState.CARRIED.value
+_WAIT = RS.WAIT.value
+_APPROACH_ROBOT = RS.APPROACH_ROBOT.value
+_SEARCH_FOR_ROBOT = RS.SEARCH_FOR_ROBOT.value
+_ALIGNING_OR_WAITING = (RS.ALIGN_WITH_ROBOT.value, _WAIT)
 _CLAIM_STATES = (PieceState.CLAIMED.value, PieceState.ROTATING.value)
 _PAIRING_STATES = frozenset(
     s.value for s in (RS.ALIGN_WITH_ROBOT, RS.WAIT, RS.APPROACH_ROBOT, RS.SEPARATE_ROBOTS)
@@ -203,6 +210,8 @@ class RobotController:
         self._after: RobotState | None = None
         self._message: Message | None = None
         self._message_key: tuple | None = None
+        self._handler_of: RobotState | None = None
+        self._handler = None
 
     # --- the step -------------------------------------------------------------
     def step(self, sensors: RobotSensors) -> RobotCommand:
@@ -223,7 +232,10 @@ class RobotController:
             if self._after is not None:
                 self._enter(self._after)
                 self._after = None
-            command = self._HANDLERS[self.state](self, sensors)
+            state = self.state
+            if state is not self._handler_of:  # the state's handler, looked up on a change
+                self._handler_of, self._handler = state, self._HANDLERS[state]
+            command = self._handler(self, sensors)
         command.emit = self._emit()
         return command
 
@@ -243,7 +255,7 @@ class RobotController:
             r
             for r in s.inbox
             if r.message.sender_kind == PIECE
-            and r.message.state == PieceState.FREE.value
+            and r.message.state == _FREE
             and self.strategy.accepts_piece(r.message.piece_type)
             and not (r.message.piece_type == self._avoid_type and self._now < self._avoid_until)
         ]
@@ -288,7 +300,7 @@ class RobotController:
         rec = self._heard(s, self.carried_id)
         if rec is not None:
             m = rec.message
-            if m.state == PieceState.CARRIED.value:
+            if m.state == _CARRIED:
                 self._enter(self.strategy.state_after_pickup)
                 return command
             if m.angle is not None and self._servo_rested(s):
@@ -342,12 +354,12 @@ class RobotController:
                 return _stop()
             command = self._spin()
         elif not self._reentered:
-            if rec is not None and rec.message.state in (RS.ALIGN_WITH_ROBOT.value, RS.WAIT.value):
+            if rec is not None and rec.message.state in _ALIGNING_OR_WAITING:
                 self._enter(RS.WAIT)
                 return _stop()
             command = _stop()
         else:
-            waiting = rec is not None and rec.message.state == RS.WAIT.value
+            waiting = rec is not None and rec.message.state == _WAIT
             if waiting and is_aligned(rec.direction, self._x_target):
                 self._enter(RS.APPROACH_ROBOT)
                 return _stop()
@@ -361,11 +373,11 @@ class RobotController:
             if self._partner_left(rec):
                 return self._leave_pairing()
             state = rec.message.state
-            if not self.is_robot1 and state == RS.WAIT.value:
+            if not self.is_robot1 and state == _WAIT:
                 self._reentered = True
                 self._enter(RS.ALIGN_WITH_ROBOT)
                 return _stop()
-            if self.is_robot1 and state == RS.APPROACH_ROBOT.value:
+            if self.is_robot1 and state == _APPROACH_ROBOT:
                 self._enter(RS.APPROACH_ROBOT)
                 return RobotCommand(APPROACH_SPEED, APPROACH_SPEED)
         return self._robot_checks() or _stop()
@@ -592,7 +604,7 @@ class RobotController:
             r
             for r in s.inbox
             if r.message.sender_kind == ROBOT
-            and r.message.state == RS.SEARCH_FOR_ROBOT.value
+            and r.message.state == _SEARCH_FOR_ROBOT
             and (not handshake or r.message.partner_id in (NO_ID, self.robot_id))
             and self.strategy.pairing_bond(self.carried_type, r.message.piece_type) is not None
         ]

@@ -50,7 +50,7 @@ import numpy as np
 from abm.controllers.deviations import ControllerOptions
 from abm.controllers.io import PieceCommand, PieceSensors
 from abm.controllers.messages import PIECE, Message
-from abm.controllers.piece import PieceController
+from abm.controllers.piece import CARRIER_STATE, PieceController
 from abm.controllers.robot import RobotController
 from abm.controllers.states import (
     CONTROL_STEP_S,
@@ -305,7 +305,7 @@ class StochasticPieceController(PieceController):
         if not s.top_locked:
             return self._back_to_free()
         command = PieceCommand()
-        if rec is not None and rec.message.state == RobotState.ROTATE_PIECE.value:
+        if rec is not None and rec.message.state == CARRIER_STATE:
             command.emit = self._message()
         return command
 
