@@ -13,8 +13,8 @@ GC_GEN0_THRESHOLD = 1_000_000
 """Net allocations between young-generation collections during a run (CPython default 700).
 
 Above what one step's inboxes hold at 10,000 robots (about 29,000 packets as
-received a step, three container objects each, all alive when the next step's
-are built): at 100,000 a collection ran almost every step there, scanning
+received a step, each a named tuple holding a direction tuple, all alive when
+the next step's are built; three containers each when they were dataclasses): at 100,000 a collection ran almost every step there, scanning
 and promoting every live packet, about a fifth of the step."""
 
 
