@@ -275,7 +275,6 @@ def test_received_packets_are_the_named_tuples_the_constructor_gives(small):
     objects as ``Received(message, direction, distance)``, immutable, by name."""
     from abm.controllers.io import Received
     from abm.engine.radio import Delivery
-
     from physics.radio_geometry import report_directions
 
     pos = np.array([[0.0, 0.0], [0.3, 0.0], [0.0, 0.2]])

@@ -14,8 +14,9 @@ GC_GEN0_THRESHOLD = 1_000_000
 
 Above what one step's inboxes hold at 10,000 robots (about 29,000 packets as
 received a step, each a named tuple holding a direction tuple, all alive when
-the next step's are built; three containers each when they were dataclasses): at 100,000 a collection ran almost every step there, scanning
-and promoting every live packet, about a fifth of the step."""
+the next step's are built; three containers each when they were dataclasses):
+at 100,000 a collection ran almost every step there, scanning and promoting
+every live packet, about a fifth of the step."""
 
 
 @contextlib.contextmanager
