@@ -13,6 +13,8 @@ import math
 import numpy as np
 from numba import njit
 
+from physics.grid import grid_bins
+
 
 @njit(cache=True)
 def ray_distances(poses, sensors, normals, apothem, radius, ray_range, cull, out):
@@ -31,31 +33,7 @@ def ray_distances(poses, sensors, normals, apothem, radius, ray_range, cull, out
     n = poses.shape[0]
     ns = sensors.shape[0]
     # ---- grid of robots --------------------------------------------------
-    lo_x = np.inf
-    lo_y = np.inf
-    hi_x = -np.inf
-    hi_y = -np.inf
-    for i in range(n):
-        lo_x = min(lo_x, poses[i, 0])
-        lo_y = min(lo_y, poses[i, 1])
-        hi_x = max(hi_x, poses[i, 0])
-        hi_y = max(hi_y, poses[i, 1])
-    gx = int((hi_x - lo_x) / cull) + 1 if n else 1
-    gy = int((hi_y - lo_y) / cull) + 1 if n else 1
-    cell = np.empty(n, dtype=np.int64)
-    count = np.zeros(gx * gy + 1, dtype=np.int64)
-    for i in range(n):
-        cx = int((poses[i, 0] - lo_x) / cull)
-        cy = int((poses[i, 1] - lo_y) / cull)
-        cell[i] = cx * gy + cy
-        count[cell[i] + 1] += 1
-    for k in range(gx * gy):
-        count[k + 1] += count[k]
-    order = np.empty(n, dtype=np.int64)
-    fill = count[:-1].copy()
-    for i in range(n):
-        order[fill[cell[i]]] = i
-        fill[cell[i]] += 1
+    _lo_x, _lo_y, gx, gy, cell, count, order = grid_bins(poses, cull)
     r2 = radius * radius
     sc = np.empty(ns)
     ss = np.empty(ns)

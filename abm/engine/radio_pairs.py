@@ -1,17 +1,19 @@
 """Numba kernel of the radio's neighbour search: every (receiver, sender) pair in range.
 
 Private to :mod:`abm.engine.radio`. Senders are binned in a uniform grid of
-cells a little wider than the range, so each receiver is tested only against
-the senders of the 3 x 3 cells around it; the pairs kept are exactly those
-with ``dx^2 + dy^2 <= r^2`` (the same test, in the same floating-point
-operations, as the dense and k-d tree searches it replaces), in the same order
-(by receiver, then by sender).
+cells a little wider than the range (:func:`physics.grid.grid_bins`), so each
+receiver is tested only against the senders of the 3 x 3 cells around it; the
+pairs kept are exactly those with ``dx^2 + dy^2 <= r^2`` (the same test, in
+the same floating-point operations, as the dense and k-d tree searches it
+replaces), in the same order (by receiver, then by sender).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from physics.grid import grid_bins
 
 
 @njit(cache=True)
@@ -32,31 +34,7 @@ def pairs_in_range(recv_xy, send_xy, radius, r2):
     if m == 0 or k == 0:
         return np.empty(0, np.int64), np.empty(0, np.int64)
     cell = radius * (1.0 + 1e-9) + 1e-12
-    lo_x = np.inf
-    lo_y = np.inf
-    hi_x = -np.inf
-    hi_y = -np.inf
-    for j in range(k):
-        lo_x = min(lo_x, send_xy[j, 0])
-        lo_y = min(lo_y, send_xy[j, 1])
-        hi_x = max(hi_x, send_xy[j, 0])
-        hi_y = max(hi_y, send_xy[j, 1])
-    nx = int((hi_x - lo_x) / cell) + 1
-    ny = int((hi_y - lo_y) / cell) + 1
-    # counting sort of the senders by cell (stable: ascending index within a cell)
-    cell_of = np.empty(k, np.int64)
-    start = np.zeros(nx * ny + 1, np.int64)
-    for j in range(k):
-        c = int((send_xy[j, 0] - lo_x) / cell) * ny + int((send_xy[j, 1] - lo_y) / cell)
-        cell_of[j] = c
-        start[c + 1] += 1
-    for c in range(nx * ny):
-        start[c + 1] += start[c]
-    fill = start[:-1].copy()
-    members = np.empty(k, np.int64)
-    for j in range(k):
-        members[fill[cell_of[j]]] = j
-        fill[cell_of[j]] += 1
+    lo_x, lo_y, nx, ny, _cell_of, start, members = grid_bins(send_xy, cell)
     cap = max(16, 4 * m)
     ri = np.empty(cap, np.int64)
     si = np.empty(cap, np.int64)
