@@ -77,6 +77,11 @@ IR_TABLE = np.array(
 """IR response: distance (m), raw value, noise standard deviation as a fraction of the value."""
 
 
+_IR_DISTANCE = np.ascontiguousarray(IR_TABLE[:, 0])
+_IR_VALUE = np.ascontiguousarray(IR_TABLE[:, 1])
+"""The table's columns, contiguous once (``np.interp`` copies a strided column each call)."""
+
+
 def ir_raw(distance: np.ndarray) -> np.ndarray:
     """Raw IR values for distances, linear between table rows, 7 beyond 0.4455 m.
 
@@ -87,7 +92,7 @@ def ir_raw(distance: np.ndarray) -> np.ndarray:
         Raw values, same shape, float.
     """
     d = np.minimum(np.asarray(distance, dtype=float), 1e3)
-    return np.interp(d, IR_TABLE[:, 0], IR_TABLE[:, 1])
+    return np.interp(d, _IR_DISTANCE, _IR_VALUE)
 
 
 def ir_noise_fraction(distance: np.ndarray) -> np.ndarray:

@@ -215,3 +215,30 @@ def test_default_on_outputs_deterministic(tmp_path):
     default = _outputs(tmp_path, "default")
     explicit = _outputs(tmp_path, "explicit", stall_escape=True)
     assert default == explicit  # same seed twice, and explicit True is the default
+
+
+def test_stall_kernel_equals_the_numpy_expression():
+    """The compiled stall test gives the flags of the NumPy expression it replaced,
+    clamped speeds, exact-threshold moves and zero moves included."""
+    from abm.controllers.states import CONTROL_STEP_S, STALL_FRACTION, STALL_MIN_SPEED
+    from abm.engine.bodies import _stall_flags
+    from physics.robot import MAX_WHEEL_SPEED, WHEEL_RADIUS
+
+    rng = np.random.default_rng(12)
+    for _ in range(200):
+        n = int(rng.integers(1, 40))
+        left, right = rng.uniform(-25, 25, n), rng.uniform(-25, 25, n)
+        prev = rng.uniform(-1, 1, (n, 2))
+        step = rng.normal(0, 0.004, (n, 2))
+        step[: n // 4] = 0.0
+        xy = prev + step
+        lo, hi = -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED
+        clamped = np.minimum(np.maximum(np.stack([left, right]), lo), hi)
+        forward = 0.5 * (clamped[0] + clamped[1])
+        expected = forward * WHEEL_RADIUS * CONTROL_STEP_S
+        moved = np.hypot(*(xy - prev).T)
+        want = (forward >= STALL_MIN_SPEED) & (moved < STALL_FRACTION * expected)
+        out = np.empty(n, dtype=np.bool_)
+        limits = (MAX_WHEEL_SPEED, WHEEL_RADIUS, CONTROL_STEP_S, STALL_MIN_SPEED, STALL_FRACTION)
+        got = _stall_flags(left, right, xy, prev, *limits, out)
+        np.testing.assert_array_equal(got, want)

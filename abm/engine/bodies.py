@@ -26,6 +26,7 @@ from functools import partial
 from itertools import repeat
 
 import numpy as np
+from numba import njit
 
 from abm.controllers.braitenberg import braitenberg_speeds
 from abm.controllers.io import PieceCommand, PieceSensors, Received, RobotCommand, RobotSensors
@@ -35,6 +36,27 @@ from physics.puzzle import FACE_AXES
 from physics.radio_geometry import report_directions
 from physics.robot import MAX_WHEEL_SPEED, WHEEL_RADIUS
 from reactions.plan import AssemblyPlan
+
+
+@njit(cache=True)
+def _stall_flags(left, right, xy, prev, max_speed, wheel_radius, dt, min_speed, fraction, out):
+    """:meth:`BodyInterface.stalled`'s test for every robot, in one compiled loop.
+
+    The staged wheel speeds clamped to ``+/-max_speed`` (as the world clamps
+    them), ``forward`` their mean; stalled: ``forward >= min_speed`` and the
+    displacement ``hypot(xy - prev)`` below ``fraction`` of ``forward *
+    wheel_radius * dt``. The same operations in the same order as the NumPy
+    expression it replaced (numba's ``hypot`` is libm's, as NumPy's is).
+    """
+    for i in range(left.shape[0]):
+        lv = min(max(left[i], -max_speed), max_speed)
+        rv = min(max(right[i], -max_speed), max_speed)
+        forward = 0.5 * (lv + rv)
+        expected = forward * wheel_radius * dt
+        moved = math.hypot(xy[i, 0] - prev[i, 0], xy[i, 1] - prev[i, 1])
+        out[i] = forward >= min_speed and moved < fraction * expected
+    return out
+
 
 _new = tuple.__new__
 """Builds a named tuple from one tuple of its fields, in C (the sensors)."""
@@ -169,13 +191,10 @@ class BodyInterface:
         prev, self._stall_xy = self._stall_xy, xy
         if prev is None:
             return np.zeros(R, dtype=bool)
-        lo, hi = -MAX_WHEEL_SPEED, MAX_WHEEL_SPEED  # np.clip's values, without its wrapper
-        left = np.minimum(np.maximum(self._left, lo), hi)
-        right = np.minimum(np.maximum(self._right, lo), hi)
-        forward = 0.5 * (left + right)
-        expected = forward * WHEEL_RADIUS * CONTROL_STEP_S
-        moved = np.hypot(*(xy - prev).T)
-        return (forward >= STALL_MIN_SPEED) & (moved < STALL_FRACTION * expected)
+        return _stall_flags(
+            self._left, self._right, xy, prev, MAX_WHEEL_SPEED, WHEEL_RADIUS, CONTROL_STEP_S,
+            STALL_MIN_SPEED, STALL_FRACTION, np.empty(R, dtype=np.bool_),
+        )  # fmt: skip
 
     def _read_servos(self) -> list[float]:
         world = self.world
