@@ -142,30 +142,37 @@ def pose_check(flat, z0, normals, apothem, escape, drift_z, drift_tilt, pose, st
 
 
 @njit(cache=True)
-def drive(v, w, heading, sent, dirty, half_dt, send):
+def drive(left, right, wheel_radius, track, heading, sent, dirty, half_dt, send):
     """Base velocities of the kinematic drive; marks which robots need a Bullet call.
 
     Args:
-        v: (R,) forward speeds.
-        w: (R,) turn rates.
+        left: (R,) left wheel speeds (rad/s, clamped).
+        right: (R,) right wheel speeds.
+        wheel_radius: wheel radius (m).
+        track: distance between the wheels (m).
         heading: (R,) headings at the start of the step.
         sent: (R, 3) velocities Bullet has (updated in place for the robots sent).
         dirty: (R,) robots whose Bullet velocity may differ from ``sent``.
         half_dt: half the control step (midpoint heading).
         send: (R,) output, True where a call is needed.
 
+    The forward speed and turn rate are :func:`physics.robot.wheel_twist`'s,
+    the same operations in the same order.
+
     Returns:
         Number of robots to send.
     """
     n = 0
-    for i in range(v.shape[0]):
-        h = heading[i] + w[i] * half_dt
-        vx = v[i] * math.cos(h)
-        vy = v[i] * math.sin(h)
-        if dirty[i] or vx != sent[i, 0] or vy != sent[i, 1] or w[i] != sent[i, 2]:
+    for i in range(left.shape[0]):
+        v = wheel_radius * (left[i] + right[i]) / 2.0
+        w = wheel_radius * (right[i] - left[i]) / track
+        h = heading[i] + w * half_dt
+        vx = v * math.cos(h)
+        vy = v * math.sin(h)
+        if dirty[i] or vx != sent[i, 0] or vy != sent[i, 1] or w != sent[i, 2]:
             sent[i, 0] = vx
             sent[i, 1] = vy
-            sent[i, 2] = w[i]
+            sent[i, 2] = w
             send[i] = True
             n += 1
         else:

@@ -26,7 +26,13 @@ from physics.magnets import (
     side_candidates_small,
 )
 from physics.puzzle import FACE_AXES, PIECE_SIZE, PIECE_THICKNESS, face_world, snap_pose
-from physics.robot import BAR_LENGTH, BODY_HEIGHT, SERVO_MAX_SPEED, wheel_twist
+from physics.robot import (
+    BAR_LENGTH,
+    BODY_HEIGHT,
+    SERVO_MAX_SPEED,
+    WHEEL_RADIUS,
+    WHEEL_TRACK,
+)
 
 CONTROL_STEP = 0.032
 """The report's control step (s)."""
@@ -120,12 +126,12 @@ class StepMixin:
             for r in moving.tolist():
                 if r in self.bonds.bar:
                     self.bonds.turn_bar(r, float(self._servo[r]))
-        v, w = wheel_twist(self._left, self._right)
         # Midpoint heading (arcs, not chords). Bullet keeps a body's velocity unless a
         # contact or a link changed it, so only robots whose velocity changed or that
         # were disturbed get a call.
         send_mask = np.empty(self.n_robots, dtype=np.bool_)
-        drive(v, w, self._rpose[:, 2], self._sent_vel, self._vel_dirty, CONTROL_STEP / 2, send_mask)
+        drive(self._left, self._right, WHEEL_RADIUS, WHEEL_TRACK, self._rpose[:, 2],
+              self._sent_vel, self._vel_dirty, CONTROL_STEP / 2, send_mask)  # fmt: skip
         send = np.nonzero(send_mask)[0]
         rv = p.resetBaseVelocity
         ids = self.robot_body_ids
