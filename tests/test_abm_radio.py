@@ -365,3 +365,34 @@ def test_pieces_get_robot_packets_only_with_the_same_draws(small):
     assert any(k >= 4 and any(x[0] >= 4 for x in v) for k, v in full.items())  # some were cut
     assert deaf_radio.lost == full_radio.lost
     assert deaf_radio.rng.random() == full_radio.rng.random()  # same draws consumed
+
+
+@pytest.mark.parametrize("small", [False, True])
+def test_silent_receivers_get_nothing_and_leave_every_draw(small):
+    """``silent`` receivers' packets are drawn for but not built: every other inbox
+    is the one of the run where they listen (loss and noise on)."""
+    from physics.radio_geometry import report_directions
+
+    rng = np.random.default_rng(8)
+    pos = rng.uniform(-0.3, 0.3, (9, 2))
+    fwd = rng.uniform(-3, 3, 9)
+    faults = RadioFaults(packet_loss=0.3, direction_noise=0.05)
+
+    def batch(rids, pts):
+        return report_directions(pos[rids], fwd[rids], pts)
+
+    def frame(rid):
+        return float(np.cos(fwd[rid])), float(np.sin(fwd[rid]))
+
+    def run(silent):
+        radio = RadioMedium(np.random.default_rng(2), faults)
+        for s in range(9):
+            radio.send(s, Msg(s))
+        extra = {"frames": frame} if small else {}
+        box = radio.route(pos, list(range(9)), directions=batch, silent=silent, **extra)
+        return radio.lost, {k: [(m.message.sender, m.direction) for m in v] for k, v in box.items()}
+
+    lost, listening = run(())
+    lost_silent, quiet = run({2, 5})
+    assert lost == lost_silent and {2, 5} & listening.keys() == {2, 5}
+    assert quiet == {k: v for k, v in listening.items() if k not in (2, 5)}

@@ -244,3 +244,27 @@ def test_strict_invariants_every_step_same_run():
     a, b = out
     assert a.book.completed() == 1
     assert a.recorder.events_csv() == b.recorder.events_csv()
+
+
+def test_claimed_pieces_doze_and_the_run_is_unchanged():
+    """A CLAIMED piece with a free top magnet dozes (steps saved) until its lock or
+    its timeout; the events equal those of stepping every piece every step."""
+    sc = Scenario(duration_s=12.0, seed=1)
+    runs = []
+    for event_driven in (True, False):
+        sim = Simulation(sc, event_driven=event_driven)
+        dozed = 0
+
+        def count(s, _k, _now):
+            nonlocal dozed
+            dozed += len(s.pieces.dozing_agent_ids())
+
+        sim.step_hooks.append(count)
+        try:
+            sim.run()
+        finally:
+            sim.close()
+        runs.append((sim.recorder.events_csv(), dozed))
+    assert runs[0][0] == runs[1][0]
+    assert "CLAIMED,FREE" in runs[0][0]  # a claim timed out while dozing
+    assert runs[0][1] > 0 and runs[1][1] == 0

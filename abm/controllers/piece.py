@@ -142,6 +142,18 @@ class PieceController:
         return self.state is PS.FREE or self.state is PS.NULL_STATE
 
     @property
+    def wakes_at(self) -> int | None:
+        """The step at which a CLAIMED piece's timeout fires (None in any other state).
+
+        A CLAIMED piece reads no message (3.2.2): until that step only its top
+        magnet locking changes it, so it can sleep until then, repeating its
+        packet, unless a magnet event wakes it first.
+        """
+        if self.state is PS.CLAIMED:
+            return self._entered + CLAIMED_TIMEOUT_STEPS + 1
+        return None
+
+    @property
     def beacon(self) -> Message | None:
         """The message a sleeping FREE piece repeats every step (None otherwise)."""
         return self._free_msg if self.state is PS.FREE else None

@@ -8,7 +8,11 @@ it; NULL_STATE: nothing ever happens), the piece goes to sleep:
   emitted in that step to everyone in range, every step, without calling the
   controller (the FREE state has no clock, so this is exactly what the
   controller would have emitted);
-- a piece that emitted nothing (NULL_STATE) sleeps for good.
+- a piece that emitted nothing (NULL_STATE) sleeps for good;
+- a CLAIMED piece (its controller's ``wakes_at``) whose top magnet is not
+  locked dozes: a beacon of its CLAIMED packet that no robot's packet wakes
+  (the state reads none), woken by a magnet event or at the step its
+  timeout fires.
 
 A beacon wakes, and is stepped from the next step on with the inbox the
 radio delivers to it, when a robot's packet of this step names it
@@ -20,6 +24,7 @@ the run is the same as stepping every piece every step
 
 from __future__ import annotations
 
+import heapq
 from collections.abc import Sequence
 
 import numpy as np
@@ -46,6 +51,8 @@ class PieceAgents:
         self._awake_list: list[int] | None = None
         self._woken: list[int] = []
         self._transitions: list[tuple[int, str, str]] = []
+        self._doze_until: dict[int, int] = {}
+        self._alarms: list[tuple[int, int]] = []  # heap of (wake step, piece)
         self.steps_taken = 0
 
     def awake_pieces(self) -> list[int]:
@@ -59,11 +66,25 @@ class PieceAgents:
         off = self.offset
         return [off + p for p in self.awake_pieces()]
 
+    def listening_agent_ids(self) -> list[int]:
+        """Agent ids of awake and dozing pieces, ascending: the radio's piece receivers
+        (a dozing piece reads nothing, but the radio's draws are made for it)."""
+        if not self._doze_until:
+            return self.awake_agent_ids()
+        off = self.offset
+        return [off + p for p in sorted(set(self.awake_pieces()).union(self._doze_until))]
+
+    def dozing_agent_ids(self) -> set[int]:
+        """Agent ids of dozing pieces (CLAIMED, top magnet free)."""
+        off = self.offset
+        return {off + p for p in self._doze_until}
+
     def _wake(self, p: int) -> None:
         if not self.awake[p] and not self.forever[p]:
             self.awake[p] = True
             self._awake_list = None
             self._woken.append(p)
+            self._doze_until.pop(p, None)
 
     def touch(self, p: int) -> None:
         """A magnet of piece ``p`` locked or unlocked: wake it (unless asleep for good)."""
@@ -86,7 +107,8 @@ class PieceAgents:
         off, n = self.offset, len(self.ctrls)
         for sender, agent in named:
             p = agent - off
-            if 0 <= p < n and not self.awake[p] and not self.forever[p]:
+            dozing = self._doze_until
+            if 0 <= p < n and not self.awake[p] and not self.forever[p] and p not in dozing:
                 dx, dy = positions[agent] - positions[sender]
                 if dx * dx + dy * dy <= radius * radius:
                     self._wake(p)
@@ -102,6 +124,11 @@ class PieceAgents:
             radio: The radio medium.
         """
         off = self.offset
+        alarms = self._alarms
+        while alarms and alarms[0][0] <= k:  # dozing pieces whose timeout fires now
+            t, p = heapq.heappop(alarms)
+            if self._doze_until.get(p) == t:
+                self._wake(p)
         for p in self._woken:
             radio.set_beacon(off + p, None)
         self._woken.clear()
@@ -118,7 +145,15 @@ class PieceAgents:
             cmd = ctrl.step(sensors(k, p, p in holder, inboxes.get(aid, empty)))
             apply_piece(p, cmd)
             if event_driven and ctrl.sleeping:
-                asleep.append((p, cmd.emit))
+                asleep.append((p, cmd.emit, None))
+            elif event_driven and cmd.emit is not None and p not in holder:
+                # a CLAIMED piece whose top magnet is not (yet) locked dozes
+                wake_step = ctrl.wakes_at
+                if wake_step is not None:
+                    asleep.append((p, cmd.emit, wake_step))
+                else:
+                    ids.append(aid)
+                    msgs.append(cmd.emit)
             elif cmd.emit is not None:
                 ids.append(aid)
                 msgs.append(cmd.emit)
@@ -128,13 +163,16 @@ class PieceAgents:
                     self._transitions.append((p, _name(a), _name(b)))
                 tr.clear()
         radio.send_many(ids, msgs)
-        for p, beacon in asleep:
+        for p, beacon, wake_step in asleep:
             self.awake[p] = False
             self._awake_list = None
             if beacon is None:
                 self.forever[p] = True
-            else:  # the beacon carries this step's packet and repeats it
-                radio.set_beacon(off + p, beacon)
+                continue
+            radio.set_beacon(off + p, beacon)  # this step's packet, repeated
+            if wake_step is not None:
+                self._doze_until[p] = wake_step
+                heapq.heappush(self._alarms, (wake_step, p))
 
     def drain_transitions(self) -> list[tuple[int, str, str]]:
         """Piece state transitions since the last call: ``(piece, from, to)``."""

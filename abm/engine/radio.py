@@ -31,7 +31,7 @@ import functools
 import itertools
 import math
 import operator
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -308,7 +308,7 @@ class RadioMedium:
         order = np.lexsort((si, ri))
         return ri[order], si[order]
 
-    def _route_small(self, positions, receivers, sent, frames) -> dict[int, list]:
+    def _route_small(self, positions, receivers, sent, frames, silent=()) -> dict[int, list]:
         """:meth:`route` in plain Python for a few agents (same pairs, order and draws)."""
         xy = positions.tolist()
         r2 = self.radius * self.radius
@@ -351,6 +351,8 @@ class RadioMedium:
         for k, (rid, j, dx, dy) in enumerate(cand):
             if deaf is not None and rid >= deaf and sent[j][0] >= deaf:
                 continue
+            if rid in silent:
+                continue
             if dirs is not None:
                 d = dirs[k]
             else:  # _direction, inlined
@@ -379,6 +381,7 @@ class RadioMedium:
         *,
         directions: BatchDirectionFn | None = None,
         frames: FrameFn | None = None,
+        silent: Collection[int] = (),
     ) -> dict[int, list]:
         """Deliver this step's packets; returns the next step's inboxes.
 
@@ -394,6 +397,10 @@ class RadioMedium:
                 :data:`SMALL_PAIRS` candidate pairs) are routed in plain
                 Python with the same formula (``report_directions``), which
                 is cheaper than NumPy on a handful of agents.
+            silent: Receivers (among ``receivers``) whose packets are drawn
+                for, loss and noise alike, but not built: agents that read
+                none this step (dozing pieces), so every other delivery is
+                the one they would get if these were listening.
 
         Returns:
             ``{receiver_id: (received, ...)}`` for receivers that got packets,
@@ -408,7 +415,7 @@ class RadioMedium:
             if self._beacons:  # merged into sender order as if each emitted once
                 sent.extend(self._beacons.items())
                 sent.sort(key=_first)  # stable: keeps each sender's order
-            return self._route_small(positions, receivers, sent, frames)
+            return self._route_small(positions, receivers, sent, frames, silent)
         sender_arr = np.array(ids, dtype=np.int64)
         if self._beacons:  # beacons kept as arrays: no object per beacon and step
             b_ids, b_msgs = self._beacon_arrays()
@@ -448,6 +455,13 @@ class RadioMedium:
         deaf = self.robot_only_from
         if deaf is not None:  # after every draw: a packet a piece ignores is not built
             wanted = (pair_recv < deaf) | (sender_arr[pair_idx] < deaf)
+            if not wanted.all():
+                pair_idx, pair_recv = pair_idx[wanted], pair_recv[wanted]
+                pts, dirs = pts[wanted], dirs[wanted]
+                if len(pair_idx) == 0:
+                    return {}
+        if silent:  # after every draw, as above
+            wanted = ~np.isin(pair_recv, np.fromiter(silent, np.int64, len(silent)))
             if not wanted.all():
                 pair_idx, pair_recv = pair_idx[wanted], pair_recv[wanted]
                 pts, dirs = pts[wanted], dirs[wanted]

@@ -249,10 +249,11 @@ class Simulation:
         positions = body.positions()
         self.pieces.wake_named(named, positions, radio.radius)
         body.cache_forward()
-        receivers = list(range(self.n_robots)) + self.pieces.awake_agent_ids()
+        receivers = list(range(self.n_robots)) + self.pieces.listening_agent_ids()
         self.inboxes = radio.route(
-            positions, receivers, directions=body.directions, frames=body.frame
-        )
+            positions, receivers, directions=body.directions, frames=body.frame,
+            silent=self.pieces.dozing_agent_ids(),
+        )  # fmt: skip
         if self.animator is not None:
             self.animator.maybe_capture(
                 k, now, self.world, self._robot_state, self.book.species_of
