@@ -24,6 +24,20 @@ class Msg:
     note: str = ""
 
 
+def _report_frames(pos, fwd):
+    """The simulation's two direction callbacks for agents at ``pos`` facing ``fwd``:
+    ``directions`` (vectorised) and ``frames`` (the small path's cos, sin)."""
+    from physics.radio_geometry import report_directions
+
+    def batch(rids, pts):
+        return report_directions(pos[rids], fwd[rids], pts)
+
+    def frame(rid):
+        return float(np.cos(fwd[rid])), float(np.sin(fwd[rid]))
+
+    return batch, frame
+
+
 def ahead(rid, pts):
     """Fake direction: unit vectors in the world frame, z = -x (just a deterministic map)."""
     out = np.zeros((len(pts), 3))
@@ -203,17 +217,11 @@ def test_batch_directions_equal_per_receiver():
     "faults", [RadioFaults(), RadioFaults(packet_loss=0.3, direction_noise=0.05)]
 )
 def test_small_python_path_equals_numpy_path(faults):
-    from physics.radio_geometry import report_directions
-
     rng = np.random.default_rng(9)
     pos = rng.uniform(-0.4, 0.4, (12, 2))
     fwd = rng.uniform(-3, 3, 12)
 
-    def batch(rids, pts):
-        return report_directions(pos[rids], fwd[rids], pts)
-
-    def frame(rid):
-        return float(np.cos(fwd[rid])), float(np.sin(fwd[rid]))
+    batch, frame = _report_frames(pos, fwd)
 
     def run(**kw):
         radio = RadioMedium(np.random.default_rng(3), faults)
@@ -275,16 +283,10 @@ def test_received_packets_are_the_named_tuples_the_constructor_gives(small):
     objects as ``Received(message, direction, distance)``, immutable, by name."""
     from abm.controllers.io import Received
     from abm.engine.radio import Delivery
-    from physics.radio_geometry import report_directions
-
     pos = np.array([[0.0, 0.0], [0.3, 0.0], [0.0, 0.2]])
     fwd = np.array([0.0, 1.0, -2.0])
 
-    def batch(rids, pts):
-        return report_directions(pos[rids], fwd[rids], pts)
-
-    def frame(rid):
-        return float(np.cos(fwd[rid])), float(np.sin(fwd[rid]))
+    batch, frame = _report_frames(pos, fwd)
 
     extra = {"frames": frame} if small else {}
     packets = [Msg(sender) for sender in range(3)]
@@ -333,18 +335,12 @@ def test_frozen_builder_refuses_what_it_cannot_copy():
 def test_pieces_get_robot_packets_only_with_the_same_draws(small):
     """robot_only_from=R: packets between two agents >= R are not handed over; the
     loss and noise draws (and so every other delivery) are those of the unfiltered run."""
-    from physics.radio_geometry import report_directions
-
     rng = np.random.default_rng(4)
     pos = rng.uniform(-0.3, 0.3, (10, 2))
     fwd = rng.uniform(-3, 3, 10)
     faults = RadioFaults(packet_loss=0.2, direction_noise=0.05)
 
-    def batch(rids, pts):
-        return report_directions(pos[rids], fwd[rids], pts)
-
-    def frame(rid):
-        return float(np.cos(fwd[rid])), float(np.sin(fwd[rid]))
+    batch, frame = _report_frames(pos, fwd)
 
     def run(**kw):
         radio = RadioMedium(np.random.default_rng(5), faults, **kw)
@@ -371,18 +367,12 @@ def test_pieces_get_robot_packets_only_with_the_same_draws(small):
 def test_silent_receivers_get_nothing_and_leave_every_draw(small):
     """``silent`` receivers' packets are drawn for but not built: every other inbox
     is the one of the run where they listen (loss and noise on)."""
-    from physics.radio_geometry import report_directions
-
     rng = np.random.default_rng(8)
     pos = rng.uniform(-0.3, 0.3, (9, 2))
     fwd = rng.uniform(-3, 3, 9)
     faults = RadioFaults(packet_loss=0.3, direction_noise=0.05)
 
-    def batch(rids, pts):
-        return report_directions(pos[rids], fwd[rids], pts)
-
-    def frame(rid):
-        return float(np.cos(fwd[rid])), float(np.sin(fwd[rid]))
+    batch, frame = _report_frames(pos, fwd)
 
     def run(silent):
         radio = RadioMedium(np.random.default_rng(2), faults)
