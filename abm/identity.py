@@ -81,11 +81,12 @@ def scenario(name: str) -> Scenario:
 
 
 def _run_one(name: str, out_dir: str) -> str:
-    from abm.results import run
+    from abm.results import run_scenario
 
     _, poses_every = RUNS[name]
-    result = run(scenario(name), frames=False, poses_every_s=poses_every)
-    result.write(Path(out_dir) / name, plot=False)
+    run_dir = Path(out_dir) / name
+    run_dir.mkdir(parents=True, exist_ok=True)
+    run_scenario(scenario(name), run_dir, plot=False, poses_every_s=poses_every)
     return name
 
 

@@ -49,6 +49,7 @@ class PieceAgents:
         self.awake = np.ones(n, dtype=bool)
         self.forever = np.zeros(n, dtype=bool)
         self._awake_list: list[int] | None = None
+        self._listening: tuple[list[int], set[int]] | None = None  # reset with _awake_list
         self._woken: list[int] = []
         self._transitions: list[tuple[int, str, str]] = []
         self._doze_until: dict[int, int] = {}
@@ -69,20 +70,21 @@ class PieceAgents:
     def listening_agent_ids(self) -> list[int]:
         """Agent ids of awake and dozing pieces, ascending: the radio's piece receivers
         (a dozing piece reads nothing, but the radio's draws are made for it)."""
-        if not self._doze_until:
-            return self.awake_agent_ids()
-        off = self.offset
-        return [off + p for p in sorted(set(self.awake_pieces()).union(self._doze_until))]
+        if self._listening is None:
+            off = self.offset
+            pieces = sorted(set(self.awake_pieces()).union(self._doze_until))
+            self._listening = ([off + p for p in pieces], {off + p for p in self._doze_until})
+        return self._listening[0]
 
     def dozing_agent_ids(self) -> set[int]:
         """Agent ids of dozing pieces (CLAIMED, top magnet free)."""
-        off = self.offset
-        return {off + p for p in self._doze_until}
+        self.listening_agent_ids()
+        return self._listening[1]
 
     def _wake(self, p: int) -> None:
         if not self.awake[p] and not self.forever[p]:
             self.awake[p] = True
-            self._awake_list = None
+            self._awake_list = self._listening = None
             self._woken.append(p)
             self._doze_until.pop(p, None)
 
@@ -146,14 +148,13 @@ class PieceAgents:
             apply_piece(p, cmd)
             if event_driven and ctrl.sleeping:
                 asleep.append((p, cmd.emit, None))
-            elif event_driven and cmd.emit is not None and p not in holder:
-                # a CLAIMED piece whose top magnet is not (yet) locked dozes
-                wake_step = ctrl.wakes_at
-                if wake_step is not None:
-                    asleep.append((p, cmd.emit, wake_step))
-                else:
-                    ids.append(aid)
-                    msgs.append(cmd.emit)
+            elif (
+                event_driven
+                and cmd.emit is not None
+                and p not in holder
+                and (wake_step := ctrl.wakes_at) is not None
+            ):
+                asleep.append((p, cmd.emit, wake_step))  # CLAIMED, top magnet free: dozes
             elif cmd.emit is not None:
                 ids.append(aid)
                 msgs.append(cmd.emit)
@@ -165,7 +166,7 @@ class PieceAgents:
         radio.send_many(ids, msgs)
         for p, beacon, wake_step in asleep:
             self.awake[p] = False
-            self._awake_list = None
+            self._awake_list = self._listening = None
             if beacon is None:
                 self.forever[p] = True
                 continue

@@ -174,7 +174,6 @@ class RadioMedium:
         self.radius = float(radius)
         self.budget = int(budget)
         self.make_received = frozen_builder(make_received or Delivery)
-        self._build_many = _bulk_builder(make_received or Delivery)
         self._named = _named_triple(make_received or Delivery)
         self._ids: list[int] = []
         self._msgs: list[object] = []
@@ -355,13 +354,10 @@ class RadioMedium:
                 continue
             if dirs is not None:
                 d = dirs[k]
-            else:  # _direction, inlined
+            else:
                 if rid != last:
                     last, (c, s) = rid, frames(rid)
-                ahead = dx * c + dy * s
-                left = -dx * s + dy * c
-                norm = hypot(ahead, left)
-                d = (-left / norm, 0.0, -ahead / norm) if norm > 0 else (0.0, 0.0, 0.0)
+                d = _direction(c, s, dx, dy)
             if named is not None:
                 rec = new(named, (sent[j][1], d, hypot(dx, dy)))
             else:
@@ -372,6 +368,17 @@ class RadioMedium:
             else:
                 box.append(rec)
         return {rid: tuple(box) for rid, box in inboxes.items()}
+
+    def _build_many(self, messages, directions, distances) -> list:
+        """The packets as received, ``make_received(m, d, x)`` for each triple.
+
+        A named tuple of the three fields (``abm.controllers.io.Received``) is
+        built by ``tuple.__new__`` over ``zip``: no Python call per packet.
+        """
+        if self._named is not None:
+            new = functools.partial(tuple.__new__, self._named)
+            return list(map(new, zip(messages, directions, distances, strict=True)))
+        return list(map(self.make_received, messages, directions, distances))
 
     def route(
         self,
@@ -481,28 +488,6 @@ def _named_triple(make: Callable) -> type | None:
     """``make`` when it is a named tuple of three fields (built by ``tuple.__new__``)."""
     named = isinstance(make, type) and issubclass(make, tuple)
     return make if named and len(getattr(make, "_fields", ())) == 3 else None
-
-
-def _bulk_builder(make: Callable) -> Callable:
-    """``build_many(messages, directions, distances) -> list`` of ``make(m, d, x)``.
-
-    A named tuple of the three fields (``abm.controllers.io.Received``) is
-    built by ``tuple.__new__`` over ``zip``: no Python call per packet. Any
-    other constructor is mapped (through :func:`frozen_builder`).
-    """
-    if _named_triple(make) is not None:
-        new = functools.partial(tuple.__new__, make)
-
-        def build_many(messages, directions, distances) -> list:
-            return list(map(new, zip(messages, directions, distances, strict=True)))
-
-        return build_many
-    one = frozen_builder(make)
-
-    def build_many(messages, directions, distances) -> list:
-        return list(map(one, messages, directions, distances))
-
-    return build_many
 
 
 def _direction(c: float, s: float, dx: float, dy: float) -> tuple[float, float, float]:
