@@ -688,6 +688,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
     merit = evaluate(train, tests, out, t_end, trajectories=trajectories, bootstrap=bootstrap,
                      workers=workers, training=training)
     findings = merit_findings(merit, small)
+    findings += _nominal_gap(out, train, tests, t_end, training, bootstrap, workers, small)
     other, labels = _second_population(config, tests)
     findings.append(locality(train, other[0], out, labels, bootstrap=bootstrap, small=small))
     findings += partner_search(train, out, bootstrap=bootstrap, small=small)
@@ -700,6 +701,8 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                        bootstrap=bootstrap, workers=workers, model_names=STOCHASTIC_MODELS,
                        methods=STOCHASTIC_METHODS, strategy="stochastic", training=training)
     findings += merit_findings(s_merit, small, "stochastic")
+    findings += _nominal_gap(out / "stochastic", s_train, s_tests, s_end, training, bootstrap,
+                             workers, small, "stochastic")
     findings += partner_search(s_train, out / "stochastic", bootstrap=bootstrap, small=small,
                                strategy="stochastic")
     s_other, s_labels = _second_population(config, s_tests, "stochastic, ")
@@ -729,9 +732,10 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                    f"{s_end:.0f} s, tests {s_pops}",
                    findings, metrics, question=QUESTION, small=small, figures=figures,
                    data=existing(out, ["merit.csv", "curves.csv", "locality.csv",
-                                       "partner_hazard.csv", "model.toml",
+                                       "partner_hazard.csv", "nominal_gap.csv", "model.toml",
                                        "stochastic/merit.csv", "stochastic/curves.csv",
                                        "stochastic/partner_hazard.csv",
+                                       "stochastic/nominal_gap.csv",
                                        "stochastic/model.toml"]),
                    configs=existing(out, ["train.toml",
                                           *sorted(p.name for p in out.glob("test_*.toml")),
@@ -739,6 +743,20 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                                           *sorted(p.name for p in
                                                   out.glob("stochastic_test_*.toml"))]))
     return metrics
+
+
+def _nominal_gap(out: Path, train: SweepTables, tests: list, t_end: float,
+                 training: tuple[int, int, float | None], bootstrap: int,
+                 workers: int | None, small: bool, strategy: str = "planned") -> list[dict]:
+    """``nominal_gap.csv`` beside ``out``'s model file, and its findings
+    (:mod:`experiments.nominal_gap`: the geometry-only model's gap, group by group)."""
+    from experiments import nominal_gap
+
+    sims = nominal_gap.populations(train, tests, t_end, training)
+    table = nominal_gap.gap_table(out / "model.toml", sims, strategy, bootstrap=bootstrap,
+                                  workers=workers)
+    nominal_gap.write_gap(table, out)
+    return nominal_gap.gap_findings(table, small, strategy)
 
 
 def _tests_text(config: dict, small: bool) -> str:
@@ -761,6 +779,11 @@ def _second_population(config: dict, tests: list, prefix: str = "") -> tuple[tup
     return other, labels
 
 
+def sweep_name(prefix: str, robots: int, puzzles: int, radius: float | None) -> str:
+    """The folder of a test population's sweep: ``[stochastic_]test_16r_4p[_a1.6]``."""
+    return f"{prefix}test_{robots}r_{puzzles}p" + (f"_a{radius:g}" if radius else "")
+
+
 def _sweeps(config: dict, out: Path, prefix: str,
             populations: Sequence[tuple[int, int, float | None]], workers: int | None,
             scheduler: str | None,
@@ -777,7 +800,7 @@ def _sweeps(config: dict, out: Path, prefix: str,
             over["base.arena_radius"] = radius
         if replicates and (robots, puzzles, radius) in replicates:
             over["replicates"] = replicates[(robots, puzzles, radius)]
-        name = f"{prefix}test_{robots}r_{puzzles}p" + (f"_a{radius:g}" if radius else "")
+        name = sweep_name(prefix, robots, puzzles, radius)
         tables = run_experiment_sweep(with_overrides(config, over), out, name, workers=workers,
                                       scheduler=scheduler)
         tests.append((tables, robots, puzzles, radius))

@@ -101,6 +101,11 @@ def test_exp_models_small(tmp_path):
     assert {"pairing_factor", "contact_factor", "locality", "locality_stochastic",
             "nrmse_floor"} <= quantities
     assert (tmp_path / "stochastic" / "locality.csv").exists()
+    for folder in (tmp_path, tmp_path / "stochastic"):
+        gap = pd.read_csv(folder / "nominal_gap.csv")
+        assert {"geometry only", "calibrated"} <= set(gap["variant"])
+        assert set(gap["role"]) == {"test", "training"}
+    assert "nominal_gap_t_half_ratio" in quantities
     _findings(tmp_path)
     _report(tmp_path)
 
