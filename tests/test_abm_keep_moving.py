@@ -22,6 +22,7 @@ from abm.controllers.states import (
     PAIRING_CLEARANCE_M,
     SEPARATE_BACKUP_STEPS,
     SEPARATE_SPIN_STEPS,
+    WHY_PUT_DOWN,
     RobotState,
 )
 from abm.engine.simulation import Simulation
@@ -79,6 +80,7 @@ def test_put_down_after_timeout_releases_backs_up_and_avoids_the_type():
     for _ in range(SEPARATE_BACKUP_STEPS + SEPARATE_SPIN_STEPS):  # the 3.1.9 manoeuvre
         d(locked=False)
     assert d.c.state is RS.SEARCH_FOR_PIECE
+    assert d.c.transitions[-1][1:] == (RS.SEARCH_FOR_ROBOT, RS.SEARCH_FOR_PIECE, WHY_PUT_DOWN)
     d(Received(_free_piece(40, "1"), AHEAD, 0.1), locked=False)
     assert d.c.state is RS.SEARCH_FOR_PIECE  # the type it put down is not taken again
     d(Received(_free_piece(41, "2"), AHEAD, 0.2), locked=False)

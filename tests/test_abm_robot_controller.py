@@ -27,6 +27,11 @@ from abm.controllers.states import (
     SPIN_SPEED_SLOW,
     SPIN_STALL_STEPS,
     STATE_TIMEOUT_STEPS,
+    WHY_CLAIMED,
+    WHY_PARTNER_LEFT,
+    WHY_PIECE_LOST,
+    WHY_SILENCE,
+    WHY_TIMEOUT,
     RobotState,
 )
 from abm.controllers.strategy import PlannedStrategy
@@ -209,7 +214,7 @@ def test_search_for_piece_free_piece_stops_and_aligns_nearest():
     assert d.state is RS.ALIGN_WITH_PIECE
     assert (cmd.left, cmd.right) == (0.0, 0.0)
     assert (d.c.carried_type, d.c.carried_id) == ("2", 12)
-    assert d.c.transitions == [(1, RS.SEARCH_FOR_PIECE, RS.ALIGN_WITH_PIECE)]
+    assert d.c.transitions == [(1, RS.SEARCH_FOR_PIECE, RS.ALIGN_WITH_PIECE, "")]
 
 
 def test_search_for_piece_ignores_claimed_pieces_and_robots():
@@ -254,6 +259,11 @@ def test_alignment_tolerances_are_the_reports():
     assert not is_aligned((0.0, 0.24, -0.969))
 
 
+def last_why(d) -> str:
+    """The reason recorded with the robot's last transition ("" unless an error check)."""
+    return d.c.transitions[-1][3]
+
+
 def test_align_with_piece_timeout_backs_up_200_then_searches():
     d = Drive()
     to_align_with_piece(d)
@@ -266,6 +276,7 @@ def test_align_with_piece_timeout_backs_up_200_then_searches():
     assert d.state is RS.ALIGN_WITH_PIECE  # still backing up
     d()
     assert d.state is RS.SEARCH_FOR_PIECE and d.c.carried_id == NO_ID
+    assert last_why(d) == WHY_TIMEOUT
 
 
 def test_align_with_piece_no_message_for_30_steps_reverts():
@@ -276,6 +287,7 @@ def test_align_with_piece_no_message_for_30_steps_reverts():
     assert d.state is RS.ALIGN_WITH_PIECE
     d()
     assert d.state is RS.SEARCH_FOR_PIECE
+    assert last_why(d) == WHY_SILENCE
 
 
 def test_align_with_piece_gives_up_a_piece_claimed_by_another_robot():
@@ -283,6 +295,7 @@ def test_align_with_piece_gives_up_a_piece_claimed_by_another_robot():
     to_align_with_piece(d)
     d(rec(piece_msg(PIECE_ID, "CLAIMED", claimed_by=5), RIGHT))
     assert d.state is RS.SEARCH_FOR_PIECE
+    assert last_why(d) == WHY_CLAIMED
 
 
 # --- 3.1.3 APPROACH_PIECE -------------------------------------------------------------
@@ -319,6 +332,7 @@ def test_approach_piece_timeout_backs_up_200_then_searches():
         assert d().left < 0
     d()
     assert d.state is RS.SEARCH_FOR_PIECE
+    assert last_why(d) == WHY_TIMEOUT
 
 
 # --- 3.1.4 ROTATE_PIECE ---------------------------------------------------------------
@@ -359,6 +373,7 @@ def test_rotate_piece_timeout_unlocks_backs_up_then_searches():
     cmds = run_until_state_changes(d, BACKUP_STEPS + 1)
     assert len(cmds) == BACKUP_STEPS
     assert d.state is RS.SEARCH_FOR_PIECE
+    assert last_why(d) == WHY_TIMEOUT
 
 
 # --- 3.1.5 SEARCH_FOR_ROBOT -----------------------------------------------------------
@@ -376,6 +391,7 @@ def test_search_for_robot_lost_piece_reverts_to_search_for_piece():
     cmd = d(locked=False)
     assert d.state is RS.SEARCH_FOR_PIECE and cmd.magnet is False
     assert d.c.carried_type == NO_TYPE
+    assert last_why(d) == WHY_PIECE_LOST
 
 
 def test_search_for_robot_stops_for_compatible_robot():
@@ -495,6 +511,7 @@ def test_align_with_robot_timeout_backs_up_200(me, other):
     cmds = run_until_state_changes(d, BACKUP_STEPS + 2, locked=True)
     assert len(cmds) == BACKUP_STEPS + 1 and all(c.left < 0 for c in cmds[:-1])
     assert d.state is RS.SEARCH_FOR_ROBOT and d.c.partner_id == NO_ID
+    assert last_why(d) == WHY_TIMEOUT
 
 
 def test_align_with_robot_silence_reverts_to_search_for_robot():
@@ -505,6 +522,7 @@ def test_align_with_robot_silence_reverts_to_search_for_robot():
     assert d.state is RS.ALIGN_WITH_ROBOT
     d(locked=True)
     assert d.state is RS.SEARCH_FOR_ROBOT
+    assert last_why(d) == WHY_SILENCE
 
 
 def test_wait_timeout_backs_up_200_then_searches_for_robot():
@@ -518,6 +536,7 @@ def test_wait_timeout_backs_up_200_then_searches_for_robot():
     cmds = run_until_state_changes(d, BACKUP_STEPS + 2, locked=True)
     assert len(cmds) == BACKUP_STEPS + 1
     assert d.state is RS.SEARCH_FOR_ROBOT
+    assert last_why(d) == WHY_TIMEOUT
 
 
 def test_wait_silence_reverts_to_search_for_robot():
@@ -530,6 +549,7 @@ def test_wait_silence_reverts_to_search_for_robot():
     assert d.state is RS.WAIT
     d(locked=True)
     assert d.state is RS.SEARCH_FOR_ROBOT
+    assert last_why(d) == WHY_SILENCE
 
 
 def _backs_up_then_searches_for_robot(d, first):
@@ -539,6 +559,7 @@ def _backs_up_then_searches_for_robot(d, first):
     assert len(cmds) == BACKUP_STEPS
     assert all(c.left < 0 and c.right < 0 for c in cmds[:-1])
     assert d.state is RS.SEARCH_FOR_ROBOT and d.c.carried_type == "1"
+    assert last_why(d) == WHY_PARTNER_LEFT
 
 
 def test_partner_pairing_with_another_robot_breaks_the_pair():
@@ -580,6 +601,7 @@ def test_approach_robot_timeout_backs_up_350():
     assert len(cmds) == APPROACH_ROBOT_BACKUP_STEPS + 1
     assert all(c.left < 0 and c.magnet is None for c in cmds[:-1])
     assert d.state is RS.SEARCH_FOR_ROBOT and d.c.carried_type == "1"
+    assert last_why(d) == WHY_TIMEOUT
 
 
 # --- 3.1.9 SEPARATE_ROBOTS ---------------------------------------------------------------
@@ -607,7 +629,7 @@ def test_robot_carrying_2_3_or_5_detaches_backs_spins_and_searches_for_piece(
     assert all(c.left == -c.right != 0 for c in spin)
     assert len(cmds) == SEPARATE_BACKUP_STEPS + SEPARATE_SPIN_STEPS + 1
     assert d.state is RS.SEARCH_FOR_PIECE and d.c.carried_type == NO_TYPE
-    assert d.c.transitions[-1][1:] == (RS.SEPARATE_ROBOTS, RS.SEARCH_FOR_PIECE)
+    assert d.c.transitions[-1][1:] == (RS.SEPARATE_ROBOTS, RS.SEARCH_FOR_PIECE, "")
 
 
 @pytest.mark.parametrize("ptype,partner_type,product", [("1", "2", "5"), ("4", "3", "6")])
@@ -655,7 +677,7 @@ def test_new_piece_carried_on_to_the_next_bond():
 def test_transitions_are_drained():
     d = Drive()
     to_align_with_piece(d)
-    assert d.c.drain_transitions() == [(1, RS.SEARCH_FOR_PIECE, RS.ALIGN_WITH_PIECE)]
+    assert d.c.drain_transitions() == [(1, RS.SEARCH_FOR_PIECE, RS.ALIGN_WITH_PIECE, "")]
     assert d.c.drain_transitions() == []
 
 

@@ -268,3 +268,20 @@ def test_claimed_pieces_doze_and_the_run_is_unchanged():
     assert runs[0][0] == runs[1][0]
     assert "CLAIMED,FREE" in runs[0][0]  # a claim timed out while dozing
     assert runs[0][1] > 0 and runs[1][1] == 0
+
+
+def test_failed_transitions_name_their_error_check():
+    """``detail`` of a robot_state row: the error check that made it, only on failures."""
+    from abm.controllers.states import FAILURE_REASONS
+
+    summary = run_scenario(Scenario(robots=60, puzzles=12, duration_s=30.0, seed=3), None)
+    rows = summary["events_table"]
+    rows = rows[rows["kind"] == "robot_state"]
+    why = rows[rows["detail"] != ""]
+    assert set(why["detail"]) <= set(FAILURE_REASONS)
+    assert {"claimed", "silence"} <= set(why["detail"])
+    # every reason is on a transition back to a search state
+    assert set(why["to_state"]) <= {"SEARCH_FOR_PIECE", "SEARCH_FOR_ROBOT"}
+    # pick-ups and pairings that went on have no reason
+    forward = rows[rows["to_state"].isin(["ALIGN_WITH_PIECE", "WAIT", "APPROACH_ROBOT"])]
+    assert (forward["detail"] == "").all()

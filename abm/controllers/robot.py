@@ -59,6 +59,12 @@ from abm.controllers.states import (
     SPIN_STALL_STEPS,
     STALL_STEPS,
     STATE_TIMEOUT_STEPS,
+    WHY_CLAIMED,
+    WHY_PARTNER_LEFT,
+    WHY_PIECE_LOST,
+    WHY_PUT_DOWN,
+    WHY_SILENCE,
+    WHY_TIMEOUT,
     PieceState,
     RobotState,
 )
@@ -185,7 +191,7 @@ class RobotController:
         self.plan = strategy.plan
         self.strategy = strategy
         self.state = RS.SEARCH_FOR_PIECE
-        self.transitions: list[tuple[int, RobotState, RobotState]] = []
+        self.transitions: list[tuple[int, RobotState, RobotState, str]] = []
         self.carried_type = NO_TYPE
         self.carried_id = NO_ID
         self.partner_id = NO_ID
@@ -208,6 +214,7 @@ class RobotController:
         self._stall_ref: tuple[float, int] | None = None
         self._maneuver: deque[list] = deque()
         self._after: RobotState | None = None
+        self._after_why = ""
         self._message: Message | None = None
         self._message_key: tuple | None = None
         self._handler_of: RobotState | None = None
@@ -230,8 +237,8 @@ class RobotController:
             command = self._next_maneuver_command()
         else:
             if self._after is not None:
-                self._enter(self._after)
-                self._after = None
+                self._enter(self._after, self._after_why)
+                self._after, self._after_why = None, ""
             state = self.state
             if state is not self._handler_of:  # the state's handler, looked up on a change
                 self._handler_of, self._handler = state, self._HANDLERS[state]
@@ -239,8 +246,10 @@ class RobotController:
         command.emit = self._emit()
         return command
 
-    def drain_transitions(self) -> list[tuple[int, RobotState, RobotState]]:
-        """Return and clear the transitions recorded since the last call."""
+    def drain_transitions(self) -> list[tuple[int, RobotState, RobotState, str]]:
+        """Return and clear the transitions recorded since the last call:
+        ``(step, from, to, why)``, ``why`` one of FAILURE_REASONS for a transition
+        made by an error check, else empty."""
         out, self.transitions = self.transitions, []
         return out
 
@@ -274,14 +283,15 @@ class RobotController:
         if rec is not None:
             m = rec.message
             if m.state in _CLAIM_STATES and m.claimed_by not in (NO_ID, self.robot_id):
-                return self._give_up_piece()  # another robot claimed it first
+                return self._give_up_piece(why=WHY_CLAIMED)  # another robot claimed it first
             if is_aligned(rec.direction):
                 self._enter(RS.APPROACH_PIECE)
                 return RobotCommand(0.0, 0.0, magnet=True)
         if self.elapsed > STATE_TIMEOUT_STEPS:
-            return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_PIECE, forget_piece=True)
+            return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_PIECE, forget_piece=True,
+                                 why=WHY_TIMEOUT)
         if self._silent():
-            return self._give_up_piece()
+            return self._give_up_piece(why=WHY_SILENCE)
         return self._spin()
 
     # --- 3.1.3 ----------------------------------------------------------------
@@ -291,7 +301,8 @@ class RobotController:
             self._enter(RS.ROTATE_PIECE)
             return _stop()
         if self.elapsed > STATE_TIMEOUT_STEPS:
-            return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_PIECE, forget_piece=True)
+            return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_PIECE, forget_piece=True,
+                                 why=WHY_TIMEOUT)
         return self._forward(self._heard(s, self.carried_id))
 
     # --- 3.1.4 ----------------------------------------------------------------
@@ -308,13 +319,14 @@ class RobotController:
                 self._rested_since = None
                 command.servo_target = self._servo_hold
         if self.elapsed > STATE_TIMEOUT_STEPS:
-            return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_PIECE, forget_piece=True, release=True)
+            return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_PIECE, forget_piece=True, release=True,
+                                 why=WHY_TIMEOUT)
         return command
 
     # --- 3.1.5 ----------------------------------------------------------------
     def _search_for_robot(self, s: RobotSensors) -> RobotCommand:
         if not s.magnet_locked:
-            return self._give_up_piece(release=True)  # the piece has come off
+            return self._give_up_piece(release=True, why=WHY_PIECE_LOST)  # it has come off
         rec = self._compatible_robot(s) if self.strategy.pairs_robots else None
         if rec is None:
             if self._put_down_due():
@@ -391,7 +403,8 @@ class RobotController:
                 self._enter(RS.SEPARATE_ROBOTS)
                 return _stop()
         if self.elapsed > STATE_TIMEOUT_STEPS:
-            return self._back_up(APPROACH_ROBOT_BACKUP_STEPS, RS.SEARCH_FOR_ROBOT)
+            return self._back_up(APPROACH_ROBOT_BACKUP_STEPS, RS.SEARCH_FOR_ROBOT,
+                                 why=WHY_TIMEOUT)
         rec = self._heard(s, self.partner_id)
         if rec is not None:
             self._x_target = self._pair_target(rec)
@@ -418,7 +431,7 @@ class RobotController:
         self._avoid_type = self.carried_type
         self._avoid_until = self._now + self.options.put_down_steps
         self.n_put_downs += 1
-        return self.detach_and_leave()
+        return self.detach_and_leave(why=WHY_PUT_DOWN)
 
     # --- 3.1.9 ----------------------------------------------------------------
     def _separate_robots(self, s: RobotSensors) -> RobotCommand:
@@ -450,8 +463,10 @@ class RobotController:
             command.servo_target = self._servo_hold
         return command
 
-    def detach_and_leave(self) -> RobotCommand:
-        """Unlock, back up 25 steps, spin 25 steps, then SEARCH_FOR_PIECE (3.1.9)."""
+    def detach_and_leave(self, why: str = "") -> RobotCommand:
+        """Unlock, back up 25 steps, spin 25 steps, then SEARCH_FOR_PIECE (3.1.9).
+
+        ``why``: the transition's reason where an error check made it (the put-down)."""
         self._forget_piece()
         self._clear_partner()
         self._maneuver.extend(
@@ -460,7 +475,7 @@ class RobotController:
                 [SEPARATE_SPIN_STEPS, -SEPARATE_SPIN_SPEED, SEPARATE_SPIN_SPEED],
             ]
         )
-        self._after = RS.SEARCH_FOR_PIECE
+        self._after, self._after_why = RS.SEARCH_FOR_PIECE, why
         command = self._next_maneuver_command()
         command.magnet, command.servo_target = False, 0.0
         return command
@@ -478,8 +493,8 @@ class RobotController:
     }
 
     # --- helpers ----------------------------------------------------------------
-    def _enter(self, new: RobotState) -> None:
-        self.transitions.append((self._now, self.state, new))
+    def _enter(self, new: RobotState, why: str = "") -> None:
+        self.transitions.append((self._now, self.state, new, why))
         self.state = new
         self._entered = self._last_heard = self._now
         self._begun = False
@@ -593,7 +608,7 @@ class RobotController:
     def _robot_checks(self) -> RobotCommand | None:
         """Error checks of ALIGN_WITH_ROBOT and WAIT (3.1.6, 3.1.7)."""
         if self.elapsed > STATE_TIMEOUT_STEPS:
-            return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_ROBOT)
+            return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_ROBOT, why=WHY_TIMEOUT)
         if self._silent():
             return self._leave_pairing()
         return None
@@ -630,26 +645,27 @@ class RobotController:
         """
         if self._silent():
             self._clear_partner()
-            self._enter(RS.SEARCH_FOR_ROBOT)
+            self._enter(RS.SEARCH_FOR_ROBOT, WHY_SILENCE)
             return _stop()
-        return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_ROBOT)
+        return self._back_up(BACKUP_STEPS, RS.SEARCH_FOR_ROBOT, why=WHY_PARTNER_LEFT)
 
-    def _give_up_piece(self, release: bool = False) -> RobotCommand:
+    def _give_up_piece(self, release: bool = False, why: str = "") -> RobotCommand:
         self._forget_piece()
-        self._enter(RS.SEARCH_FOR_PIECE)
+        self._enter(RS.SEARCH_FOR_PIECE, why)
         command = _stop()
         if release:
             command.magnet, command.servo_target = False, 0.0
         return command
 
     def _back_up(
-        self, steps: int, then: RobotState, forget_piece: bool = False, release: bool = False
+        self, steps: int, then: RobotState, forget_piece: bool = False, release: bool = False,
+        why: str = "",
     ) -> RobotCommand:
         if forget_piece:
             self._forget_piece()
         self._clear_partner()
         self._maneuver.append([steps, -BACKUP_SPEED, -BACKUP_SPEED])
-        self._after = then
+        self._after, self._after_why = then, why
         command = self._next_maneuver_command()
         if forget_piece:
             command.magnet = False

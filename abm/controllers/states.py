@@ -95,6 +95,30 @@ SEPARATE_BACKUP_STEPS = 25
 SEPARATE_SPIN_STEPS = 25
 """... and then spins for 25 steps (report 3.1.9)."""
 
+# --- Why a robot left a state by an error check (``detail`` of ``robot_state``) --
+WHY_TIMEOUT = "timeout"
+"""More than STATE_TIMEOUT_STEPS in the state (3.1.2 - 3.1.8)."""
+
+WHY_SILENCE = "silence"
+"""No message from the piece or partner for more than MESSAGE_SILENCE_STEPS."""
+
+WHY_CLAIMED = "claimed"
+"""ALIGN_WITH_PIECE: another robot claimed the piece first."""
+
+WHY_PARTNER_LEFT = "partner_left"
+"""ALIGN_WITH_ROBOT / WAIT: the partner pairs with another robot or with none
+(the pairing handshake)."""
+
+WHY_PIECE_LOST = "piece_lost"
+"""SEARCH_FOR_ROBOT: the carried piece has come off the magnet."""
+
+WHY_PUT_DOWN = "put_down"
+"""SEARCH_FOR_ROBOT: the put-down timeout released the base piece."""
+
+FAILURE_REASONS = (WHY_TIMEOUT, WHY_SILENCE, WHY_CLAIMED, WHY_PARTNER_LEFT, WHY_PIECE_LOST,
+                   WHY_PUT_DOWN)
+"""Every ``detail`` a ``robot_state`` event can carry (empty: not an error check)."""
+
 # --- Stall escape (not in the report; on by default, docs/controllers.md) ------
 STALL_STEPS = 50
 """Consecutive stalled steps (1.6 s) in a wander state before the escape manoeuvre

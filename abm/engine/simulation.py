@@ -284,8 +284,9 @@ class Simulation:
         for r, ctrl in enumerate(self.robots):
             tr = ctrl.transitions
             if tr:
-                for _step, a, b in tr:
-                    rec.event(now, "robot_state", robot=r, from_state=_name(a), to_state=_name(b))
+                for _step, a, b, why in tr:
+                    rec.event(now, "robot_state", robot=r, from_state=_name(a), to_state=_name(b),
+                              detail=why)
                 tr.clear()
                 self._robot_state[r] = ctrl.state.value
                 if self.gui:

@@ -29,7 +29,8 @@ from_state    str       state before a ``robot_state``/``piece_state``/``fault``
 to_state      str       state after it
 reactants     str       the plan bond's two reactants, ``"1+2"``
 product       str       the plan bond's product, ``"5"``
-detail        str       what else the row says (faults: ``name`` or ``name:value``)
+detail        str       what else the row says (faults: ``name`` or ``name:value``;
+                        a robot's error check: its reason)
 ============  ========  ====================================================
 
 Which kinds fill which columns:
@@ -40,7 +41,12 @@ Which kinds fill which columns:
   plan bond ``reactants -> product``: a bond forms the product, an unbond
   splits it back into the reactants;
 - ``robot_state``/``piece_state``: ``robot`` or ``piece``, ``from_state``,
-  ``to_state``;
+  ``to_state``; a robot's transition made by one of the report's error
+  checks has ``detail``: ``timeout``, ``silence``, ``claimed`` (another robot
+  claimed the piece), ``partner_left`` (the pairing handshake),
+  ``piece_lost`` (the load came off) or ``put_down`` (the put-down timeout)
+  (``abm.controllers.states.FAILURE_REASONS``; after a back-up the reason is
+  on the transition the back-up ends in);
 - ``fault``: ``robot`` and/or ``piece``, ``detail`` (``breakdown:7`` with
   ``to_state = BROKEN``; ``magnet_bar:7`` with ``magnet = bar``;
   ``magnet_side:7->5+6`` with ``magnet = side``; ``packets_lost:12``, the
