@@ -489,6 +489,38 @@ def locality(train: SweepTables, other: SweepTables, out_dir: str | Path, labels
                       quantity=quantity)
 
 
+def failures(train: SweepTables, out_dir: str | Path, bootstrap: int = BOOTSTRAP,
+             seed: int = 0, small: bool = False, strategy: str = "planned") -> list[dict]:
+    """Why the training runs' pick-ups and pairings failed: ``failures.csv``
+    (:func:`reactions.failure_causes.failure_causes`) and one finding per attempt and
+    cause (every state of the attempt together)."""
+    from reactions.failure_causes import ANY, failure_causes
+
+    events = train.events if train.events is not None else pd.DataFrame(columns=["run"])
+    table = failure_causes([g for _, g in events.groupby("run", sort=True)],
+                           bootstrap=bootstrap, seed=seed)
+    table.to_csv(Path(out_dir) / "failures.csv", index=False)
+    method = f"share of the robots' attempts; percentile bootstrap over runs, {bootstrap} resamples"
+    out = []
+    for row in table[table["state"] == ANY].itertuples():
+        what = "failed" if row.cause == ANY else f"failed by {row.cause}"
+        claim = (f"{strategy}, training runs: {row.attempt.replace('_', '-')} attempts that "
+                 f"{what} ({row.failures} of {row.attempts})")
+        extra = {"quantity": "failure_share", "attempt": row.attempt, "cause": row.cause,
+                 "strategy": strategy}
+        if small or row.runs < st.MIN_REPLICATES:
+            why = st.SMOKE if small else "too few replicates for an interval"
+            out.append(st.finding(f"{claim}: {st.fmt(row.share)} (n={row.runs} runs); {why}, "
+                                  "not a result.", row.share, row.share_lo, row.share_hi,
+                                  row.runs, method, why, **extra))
+        else:
+            out.append(st.finding(f"{claim}: {st.fmt(row.share)} (95% CI "
+                                  f"{st.fmt(row.share_lo)} to {st.fmt(row.share_hi)}; "
+                                  f"n={row.runs} runs).", row.share, row.share_lo,
+                                  row.share_hi, row.runs, method, st.OK, **extra))
+    return out
+
+
 def partner_search(train: SweepTables, out_dir: str | Path, bootstrap: int = BOOTSTRAP,
                    seed: int = 0, small: bool = False, strategy: str = "planned") -> list[dict]:
     """The search for a partner in the training runs: is it well mixed?
@@ -692,6 +724,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
     other, labels = _second_population(config, tests)
     findings.append(locality(train, other[0], out, labels, bootstrap=bootstrap, small=small))
     findings += partner_search(train, out, bootstrap=bootstrap, small=small)
+    findings += failures(train, out, bootstrap=bootstrap, small=small)
     s_config = with_overrides(config, SMALL_STOCHASTIC if small else STOCHASTIC)
     s_end = float(s_config["base"]["duration_s"])
     s_train, s_tests = _sweeps(s_config, out, "stochastic_",
@@ -705,6 +738,8 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                              workers, small, "stochastic")
     findings += partner_search(s_train, out / "stochastic", bootstrap=bootstrap, small=small,
                                strategy="stochastic")
+    findings += failures(s_train, out / "stochastic", bootstrap=bootstrap, small=small,
+                         strategy="stochastic")
     s_other, s_labels = _second_population(config, s_tests, "stochastic, ")
     findings.append(locality(s_train, s_other[0], out / "stochastic", s_labels,
                              bootstrap=bootstrap, small=small, quantity="locality_stochastic"))
@@ -732,10 +767,10 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                    f"{s_end:.0f} s, tests {s_pops}",
                    findings, metrics, question=QUESTION, small=small, figures=figures,
                    data=existing(out, ["merit.csv", "curves.csv", "locality.csv",
-                                       "partner_hazard.csv", "nominal_gap.csv", "model.toml",
-                                       "stochastic/merit.csv", "stochastic/curves.csv",
-                                       "stochastic/partner_hazard.csv",
-                                       "stochastic/nominal_gap.csv",
+                                       "partner_hazard.csv", "nominal_gap.csv", "failures.csv",
+                                       "model.toml", "stochastic/merit.csv",
+                                       "stochastic/curves.csv", "stochastic/partner_hazard.csv",
+                                       "stochastic/nominal_gap.csv", "stochastic/failures.csv",
                                        "stochastic/model.toml"]),
                    configs=existing(out, ["train.toml",
                                           *sorted(p.name for p in out.glob("test_*.toml")),

@@ -105,7 +105,10 @@ def test_exp_models_small(tmp_path):
         gap = pd.read_csv(folder / "nominal_gap.csv")
         assert {"geometry only", "calibrated"} <= set(gap["variant"])
         assert set(gap["role"]) == {"test", "training"}
-    assert "nominal_gap_t_half_ratio" in quantities
+    assert {"nominal_gap_t_half_ratio", "failure_share"} <= quantities
+    for folder in (tmp_path, tmp_path / "stochastic"):
+        why = pd.read_csv(folder / "failures.csv")
+        assert set(why["attempt"]) <= {"pick_up", "pairing"} and (why["attempts"] > 0).all()
     _findings(tmp_path)
     _report(tmp_path)
 

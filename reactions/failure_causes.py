@@ -1,0 +1,97 @@
+"""Why pick-ups and pairings fail, counted from event logs.
+
+A robot's transition back to a search state made by one of the controller's
+error checks names the check in the ``detail`` of its ``robot_state`` row
+(``timeout``, ``silence``, ``claimed``, ``partner_left``, ...; see
+``abm/outputs/recorder.py``). :func:`failure_causes` counts them per attempt
+(a pick-up begins SEARCH_FOR_PIECE -> ALIGN_WITH_PIECE, a pairing
+SEARCH_FOR_ROBOT -> ALIGN_WITH_ROBOT, each robot's own), per state the
+attempt failed in and per cause, as a share of the attempts with a run
+bootstrap 95% interval. Event logs written before the reasons were recorded
+count their failures as ``unrecorded``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+
+ATTEMPTS: dict[str, tuple[str, str, tuple[str, ...]]] = {
+    "pick_up": ("SEARCH_FOR_PIECE", "ALIGN_WITH_PIECE",
+                ("ALIGN_WITH_PIECE", "APPROACH_PIECE", "ROTATE_PIECE")),
+    "pairing": ("SEARCH_FOR_ROBOT", "ALIGN_WITH_ROBOT",
+                ("ALIGN_WITH_ROBOT", "WAIT", "APPROACH_ROBOT")),
+}
+"""Per attempt: the search state it begins in and falls back to on a failure, the
+state it begins with, and the states it can fail in."""
+UNRECORDED = "unrecorded"
+ANY = "any"
+COLUMNS = ("attempt", "state", "cause", "failures", "attempts", "share", "share_lo",
+           "share_hi", "runs")
+
+
+def _counts(events: pd.DataFrame) -> tuple[dict[str, int], dict[tuple[str, str, str], int]]:
+    """One run: attempts per kind, failures per (attempt, state, cause)."""
+    rows = events[events["kind"] == "robot_state"]
+    frm, to = rows["from_state"].astype(str), rows["to_state"].astype(str)
+    detail = (rows["detail"].astype(str).replace({"nan": "", "<NA>": ""})
+              if "detail" in rows else pd.Series("", index=rows.index))
+    attempts, failures = {}, {}
+    for attempt, (begin, first, states) in ATTEMPTS.items():
+        attempts[attempt] = int(((frm == begin) & (to == first)).sum())
+        failed = frm.isin(states) & (to == begin)
+        for (state, cause), n in (pd.DataFrame({"state": frm[failed], "cause": detail[failed]})
+                                  .replace({"cause": {"": UNRECORDED}})
+                                  .value_counts().items()):
+            failures[(attempt, state, cause)] = int(n)
+    return attempts, failures
+
+
+def failure_causes(event_tables: Sequence[pd.DataFrame], bootstrap: int = 1000,
+                   seed: int = 0) -> pd.DataFrame:
+    """Failed pick-ups and pairings by state and cause, as shares of the attempts.
+
+    Args:
+        event_tables: One ``events`` table per run (``abm.read_events``).
+        bootstrap: Run-bootstrap resamples of the intervals.
+        seed: Seed of the bootstrap.
+
+    Returns:
+        One row per (attempt, state, cause) seen, plus ``state = any`` rows
+        (every state of the attempt) per cause and ``cause = any`` rows (every
+        cause) per state and for the attempt as a whole; :data:`COLUMNS`.
+    """
+    runs = [_counts(e) for e in event_tables]
+    n = len(runs)
+    if not n:
+        return pd.DataFrame(columns=list(COLUMNS))
+    keys = sorted({k for _, f in runs for k in f})
+    groups: dict[tuple[str, str, str], list[tuple[str, str, str]]] = {}
+    for attempt, state, cause in keys:
+        for key in ((attempt, state, cause), (attempt, ANY, cause), (attempt, state, ANY),
+                    (attempt, ANY, ANY)):
+            groups.setdefault(key, []).append((attempt, state, cause))
+    att = np.array([[r[0].get(a, 0) for a in ATTEMPTS] for r in runs], float)
+    fail = np.array([[r[1].get(k, 0) for k in keys] for r in runs], float).reshape(n, len(keys))
+    index = {k: i for i, k in enumerate(keys)}
+    column = {a: i for i, a in enumerate(ATTEMPTS)}
+    rng = np.random.default_rng(seed)
+    draws = rng.integers(0, n, (bootstrap, n))
+    out = []
+    for key in sorted(groups, key=lambda k: (list(ATTEMPTS).index(k[0]), k[1] == ANY, k[1],
+                                             k[2] == ANY, k[2])):
+        cols = [index[k] for k in groups[key]]
+        f_run = fail[:, cols].sum(axis=1)
+        a_run = att[:, column[key[0]]]
+        total_a = float(a_run.sum())
+        share = float(f_run.sum()) / total_a if total_a else float("nan")
+        num, den = f_run[draws].sum(axis=1), a_run[draws].sum(axis=1)
+        boot = np.divide(num, den, out=np.full(num.shape, np.nan), where=den > 0)
+        boot = boot[np.isfinite(boot)]
+        lo, hi = (np.quantile(boot, [0.025, 0.975]) if boot.size else (np.nan, np.nan))
+        out.append({"attempt": key[0], "state": key[1], "cause": key[2],
+                    "failures": int(f_run.sum()), "attempts": int(total_a), "share": share,
+                    "share_lo": float(lo), "share_hi": float(hi), "runs": n})
+    return pd.DataFrame(out, columns=list(COLUMNS))

@@ -1,0 +1,55 @@
+"""Failed pick-ups and pairings counted from event logs, by state and cause."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+
+from reactions.failure_causes import ANY, UNRECORDED, failure_causes
+
+
+def _events(rows):
+    return pd.DataFrame([(t, "robot_state", r, a, b, why) for t, r, a, b, why in rows],
+                        columns=["time_s", "kind", "robot", "from_state", "to_state", "detail"])
+
+
+def _run(silent: bool):
+    """Two pairing attempts of one robot (one fails by silence or timeout), one pick-up."""
+    rows = [(1.0, 0, "SEARCH_FOR_PIECE", "ALIGN_WITH_PIECE", ""),
+            (2.0, 0, "ALIGN_WITH_PIECE", "APPROACH_PIECE", ""),
+            (3.0, 0, "APPROACH_PIECE", "ROTATE_PIECE", ""),
+            (4.0, 0, "ROTATE_PIECE", "SEARCH_FOR_ROBOT", ""),  # a success, not a failure
+            (5.0, 0, "SEARCH_FOR_ROBOT", "ALIGN_WITH_ROBOT", ""),
+            (6.0, 0, "ALIGN_WITH_ROBOT", "WAIT", ""),
+            (7.0, 0, "WAIT", "SEARCH_FOR_ROBOT", "silence" if silent else "timeout"),
+            (8.0, 0, "SEARCH_FOR_ROBOT", "ALIGN_WITH_ROBOT", ""),
+            (9.0, 0, "ALIGN_WITH_ROBOT", "APPROACH_ROBOT", ""),
+            (10.0, 0, "APPROACH_ROBOT", "SEPARATE_ROBOTS", "")]
+    return _events(rows)
+
+
+def test_shares_by_state_and_cause_with_run_intervals():
+    table = failure_causes([_run(True), _run(True), _run(False)], bootstrap=200, seed=1)
+    rows = table.set_index(["attempt", "state", "cause"])
+    assert rows.loc[("pairing", "WAIT", "silence"), "failures"] == 2
+    assert rows.loc[("pairing", "WAIT", "silence"), "attempts"] == 6
+    assert rows.loc[("pairing", "WAIT", "silence"), "share"] == pytest.approx(1 / 3)
+    assert rows.loc[("pairing", ANY, "timeout"), "share"] == pytest.approx(1 / 6)
+    assert rows.loc[("pairing", ANY, ANY), "share"] == pytest.approx(0.5)
+    lo, hi = rows.loc[("pairing", ANY, "silence"), ["share_lo", "share_hi"]]
+    assert 0.0 <= lo <= 1 / 3 <= hi <= 0.5  # a run holds 0 or 1 of its 2 attempts
+    assert ("pick_up", ANY, ANY) not in rows.index  # the pick-up went on: no failure row
+    assert set(table["runs"]) == {3}
+
+
+def test_logs_without_reasons_count_as_unrecorded():
+    old = _run(True).drop(columns="detail")
+    table = failure_causes([old], bootstrap=10)
+    assert set(table["cause"]) == {UNRECORDED, ANY}
+    table = failure_causes([_run(True).assign(detail=lambda d: d["detail"].replace("silence", ""))],
+                           bootstrap=10)
+    assert UNRECORDED in set(table["cause"])
+
+
+def test_no_runs_gives_an_empty_table():
+    assert failure_causes([], bootstrap=10).empty
