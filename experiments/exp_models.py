@@ -508,8 +508,9 @@ def failures(train: SweepTables, out_dir: str | Path, bootstrap: int = BOOTSTRAP
                  f"{what} ({row.failures} of {row.attempts})")
         extra = {"quantity": "failure_share", "attempt": row.attempt, "cause": row.cause,
                  "strategy": strategy}
-        if small or row.runs < st.MIN_REPLICATES:
-            why = st.SMOKE if small else "too few replicates for an interval"
+        if small or row.runs < st.MIN_REPLICATES or not row.attempts:
+            why = (st.SMOKE if small else "no attempts" if not row.attempts
+                   else "too few replicates for an interval")
             out.append(st.finding(f"{claim}: {st.fmt(row.share)} (n={row.runs} runs); {why}, "
                                   "not a result.", row.share, row.share_lo, row.share_hi,
                                   row.runs, method, why, **extra))

@@ -61,14 +61,16 @@ def failure_causes(event_tables: Sequence[pd.DataFrame], bootstrap: int = 1000,
     Returns:
         One row per (attempt, state, cause) seen, plus ``state = any`` rows
         (every state of the attempt) per cause and ``cause = any`` rows (every
-        cause) per state and for the attempt as a whole; :data:`COLUMNS`.
+        cause) per state and for the attempt as a whole (always there, with no
+        failures too); :data:`COLUMNS`.
     """
     runs = [_counts(e) for e in event_tables]
     n = len(runs)
     if not n:
         return pd.DataFrame(columns=list(COLUMNS))
     keys = sorted({k for _, f in runs for k in f})
-    groups: dict[tuple[str, str, str], list[tuple[str, str, str]]] = {}
+    groups: dict[tuple[str, str, str], list[tuple[str, str, str]]] = {
+        (attempt, ANY, ANY): [] for attempt in ATTEMPTS}
     for attempt, state, cause in keys:
         for key in ((attempt, state, cause), (attempt, ANY, cause), (attempt, state, ANY),
                     (attempt, ANY, ANY)):

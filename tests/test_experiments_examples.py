@@ -108,7 +108,9 @@ def test_exp_models_small(tmp_path):
     assert {"nominal_gap_t_half_ratio", "failure_share"} <= quantities
     for folder in (tmp_path, tmp_path / "stochastic"):
         why = pd.read_csv(folder / "failures.csv")
-        assert set(why["attempt"]) <= {"pick_up", "pairing"} and (why["attempts"] > 0).all()
+        assert set(why["attempt"]) == {"pick_up", "pairing"}
+        assert why.set_index(["attempt", "state", "cause"]).loc[("pick_up", "any", "any"),
+                                                                "attempts"] > 0
     _findings(tmp_path)
     _report(tmp_path)
 

@@ -38,7 +38,8 @@ def test_shares_by_state_and_cause_with_run_intervals():
     assert rows.loc[("pairing", ANY, ANY), "share"] == pytest.approx(0.5)
     lo, hi = rows.loc[("pairing", ANY, "silence"), ["share_lo", "share_hi"]]
     assert 0.0 <= lo <= 1 / 3 <= hi <= 0.5  # a run holds 0 or 1 of its 2 attempts
-    assert ("pick_up", ANY, ANY) not in rows.index  # the pick-up went on: no failure row
+    assert rows.loc[("pick_up", ANY, ANY), ["failures", "attempts"]].tolist() == [0, 3]
+    assert len(rows.loc["pick_up"]) == 1  # the pick-ups went on: no other row
     assert set(table["runs"]) == {3}
 
 
