@@ -9,11 +9,17 @@ SEARCH_FOR_ROBOT -> ALIGN_WITH_ROBOT, each robot's own), per state the
 attempt failed in and per cause, as a share of the attempts with a run
 bootstrap 95% interval. Event logs written before the reasons were recorded
 count their failures as ``unrecorded``.
+
+``python -m reactions.failure_causes RUN_OR_SWEEP_DIR... [--bootstrap N] [--out CSV]``
+prints the table of run folders or sweep folders written with ``events = true``
+(one population: their runs are pooled), or writes it to a CSV file.
 """
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -97,3 +103,40 @@ def failure_causes(event_tables: Sequence[pd.DataFrame], bootstrap: int = 1000,
                     "failures": int(f_run.sum()), "attempts": int(total_a), "share": share,
                     "share_lo": float(lo), "share_hi": float(hi), "runs": n})
     return pd.DataFrame(out, columns=list(COLUMNS))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry (exit 2 with one line for bad input)."""
+    import argparse
+
+    from reactions.errors import ReactionsError
+    from reactions.phase_calibrate import read_runs
+    from reactions.phase_model import arena_radius_for
+
+    parser = argparse.ArgumentParser(prog="python -m reactions.failure_causes",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("folders", nargs="+", help="run folders or sweep folders (events kept)")
+    parser.add_argument("--bootstrap", type=int, default=1000, help="resamples (1000)")
+    parser.add_argument("--seed", type=int, default=0, help="bootstrap seed (0)")
+    parser.add_argument("--out", default=None, help="CSV file to write (default: print)")
+    args = parser.parse_args(argv)
+    try:
+        if args.bootstrap < 1:
+            raise ReactionsError(f"--bootstrap {args.bootstrap}; valid: an integer >= 1")
+        runs = read_runs(args.folders, arena_radius_for)
+        table = failure_causes([r.events for r in runs], args.bootstrap, args.seed)
+        if args.out is None:
+            with pd.option_context("display.width", 200, "display.max_rows", 500):
+                print(table.round(4).to_string(index=False))
+        else:
+            from reactions.sbml import write_text_atomic
+
+            write_text_atomic(Path(args.out), table.to_csv(index=False))
+    except (ReactionsError, OSError) as err:
+        print(f"error: {str(err).splitlines()[0]}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

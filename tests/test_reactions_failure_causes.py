@@ -54,3 +54,27 @@ def test_logs_without_reasons_count_as_unrecorded():
 
 def test_no_runs_gives_an_empty_table():
     assert failure_causes([], bootstrap=10).empty
+
+
+def test_command_reads_run_folders_and_writes_the_table(tmp_path, capsys):
+    import json
+
+    from reactions.failure_causes import main
+
+    for i in range(2):
+        run = tmp_path / f"run{i}"
+        run.mkdir()
+        _run(i == 0).to_csv(run / "events.csv", index=False)
+        (run / "summary.json").write_text(json.dumps(
+            {"robots": 1, "pieces": {"1": 1, "2": 1, "3": 1, "4": 1}, "arena_radius": 0.9}))
+    assert main([str(tmp_path / "run0"), str(tmp_path / "run1"), "--bootstrap", "20"]) == 0
+    assert "silence" in capsys.readouterr().out
+    out = tmp_path / "why.csv"
+    assert main([str(tmp_path / "run0"), str(tmp_path / "run1"), "--out", str(out)]) == 0
+    table = pd.read_csv(out)
+    assert table.set_index(["attempt", "state", "cause"]).loc[("pairing", "any", "any"),
+                                                             "failures"] == 2
+    assert main([str(tmp_path / "missing")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1
+    assert main([str(tmp_path / "run0"), "--out", str(tmp_path / "no" / "x.csv")]) == 2
