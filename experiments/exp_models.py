@@ -493,16 +493,20 @@ def failures(train: SweepTables, out_dir: str | Path, bootstrap: int = BOOTSTRAP
              seed: int = 0, small: bool = False, strategy: str = "planned") -> list[dict]:
     """Why the training runs' pick-ups and pairings failed: ``failures.csv``
     (:func:`reactions.failure_causes.failure_causes`) and one finding per attempt and
-    cause (every state of the attempt together)."""
+    cause (every state of the attempt together; the stochastic strategy's robots do
+    not pair, so its findings are the pick-ups')."""
     from reactions.failure_causes import ANY, failure_causes
 
     events = train.events if train.events is not None else pd.DataFrame(columns=["run"])
+    from reactions.sbml import write_text_atomic
+
     table = failure_causes([g for _, g in events.groupby("run", sort=True)],
                            bootstrap=bootstrap, seed=seed)
-    table.to_csv(Path(out_dir) / "failures.csv", index=False)
+    write_text_atomic(Path(out_dir) / "failures.csv", table.to_csv(index=False))
     method = f"share of the robots' attempts; percentile bootstrap over runs, {bootstrap} resamples"
     out = []
-    for row in table[table["state"] == ANY].itertuples():
+    kinds = ("pick_up",) if strategy == "stochastic" else ("pick_up", "pairing")
+    for row in table[(table["state"] == ANY) & table["attempt"].isin(kinds)].itertuples():
         what = "failed" if row.cause == ANY else f"failed by {row.cause}"
         claim = (f"{strategy}, training runs: {row.attempt.replace('_', '-')} attempts that "
                  f"{what} ({row.failures} of {row.attempts})")

@@ -7,8 +7,9 @@ partner) reaches half yield sooner than the robots. Each row of
 (:data:`reactions.phase_groups.GROUPS`) taken from the calibrated model into
 the geometry-only one (``geometry only + group``), or from the geometry-only
 model into the calibrated one (``calibrated - group``), against the same
-simulated replicates as ``merit.csv`` (same figures and bootstrap intervals,
-:func:`experiments.exp_models.merit_with_intervals`). A group whose taking
+simulated replicates as ``merit.csv`` (the same figures and percentile
+bootstrap, :func:`experiments.exp_models.merit_with_intervals`, on resamples
+of its own that every variant of a population shares). A group whose taking
 moves the time to half yield most is what the geometry-only model misses.
 
 ``python -m experiments.nominal_gap RESULTS [--method ode|ssa] [--workers N]``
@@ -79,12 +80,13 @@ def gap_table(model_file: str | Path, sims: Sequence[tuple[exp_models.SimPopulat
               trajectories)
              for i, (sim, _) in enumerate(sims) for _, base, taken in rows for method in methods]
     predictions = iter(map_in_processes(gap_job, calls, workers))
-    rng = np.random.default_rng(seed)
     out = []
-    for sim, role in sims:
+    for i, (sim, role) in enumerate(sims):
         for label, base, taken in rows:
             for method in methods:
                 mean, sd, _ = next(predictions)
+                # every variant of a population is judged on the same resamples
+                rng = np.random.default_rng([seed, i])
                 merit = exp_models.merit_with_intervals(sim, mean, sd, None, rng, bootstrap)
                 out.append({"population": sim.label, "role": role, "robots": sim.pop.robots,
                             "puzzles": sim.pop.puzzles, "arena_radius": sim.pop.circumradius,
@@ -107,15 +109,29 @@ def populations(train, tests, t_end: float, training: tuple[int, int, float | No
 
 
 def experiment_sims(folder: Path, strategy: str) -> list[tuple[exp_models.SimPopulation, str]]:
-    """The test populations of a finished experiment 4 folder, then its training runs."""
+    """The test populations of a finished experiment 4 folder (full settings, or
+    ``--small`` ones as its ``findings.json`` says), then its training runs."""
+    import json
+
     from experiments.exp_common import load_config, with_overrides
     from experiments.model_evaluate import sweep_tables
 
+    try:
+        small = bool(json.loads((folder / "findings.json").read_text(encoding="utf-8"))
+                     .get("smoke"))
+    except (OSError, ValueError, AttributeError):
+        raise ValueError(f"{str(folder / 'findings.json')!r} cannot be read; valid: a "
+                         "finished experiment 4 folder (python -m experiments.exp_models)"
+                         ) from None
     config = load_config(exp_models.NAME)
-    prefix, tests = "", exp_models.TEST_POPULATIONS
+    if small:
+        config = with_overrides(config, exp_models.SMALL)
+    prefix, tests = "", exp_models.SMALL_TESTS if small else exp_models.TEST_POPULATIONS
     if strategy == "stochastic":
-        config = with_overrides(config, exp_models.STOCHASTIC)
-        prefix, tests = "stochastic_", exp_models.STOCHASTIC_TESTS
+        config = with_overrides(config, exp_models.SMALL_STOCHASTIC if small
+                                else exp_models.STOCHASTIC)
+        prefix = "stochastic_"
+        tests = exp_models.SMALL_STOCHASTIC_TESTS if small else exp_models.STOCHASTIC_TESTS
     tables = [(sweep_tables(folder / exp_models.sweep_name(prefix, r, k, a)), r, k, a)
               for r, k, a in tests]
     training = (int(config["grid"]["robots"][0]), int(config["grid"]["puzzles"][0]), None)
@@ -172,17 +188,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
     args = parser.parse_args(argv)
     try:
-        if args.trajectories < 2 or (args.workers is not None and args.workers < 1):
-            raise ValueError(f"--trajectories {args.trajectories} / --workers {args.workers}; "
-                             "valid: trajectories >= 2, workers >= 1")
+        if args.trajectories < 2:
+            raise ValueError(f"--trajectories {args.trajectories}; valid: an integer >= 2")
+        if args.workers is not None and args.workers < 1:
+            raise ValueError(f"--workers {args.workers}; valid: an integer >= 1")
+        jobs = []  # every input read before anything is written
         for strategy, sub in (("planned", ""), ("stochastic", "stochastic")):
-            out = args.results / sub
-            model_file = out / "model.toml"
+            model_file = args.results / sub / "model.toml"
             if not model_file.is_file():
                 raise ValueError(f"{str(model_file)!r} is not a file; valid: a finished "
                                  "experiment 4 folder (python -m experiments.exp_models)")
-            table = gap_table(model_file, experiment_sims(args.results, strategy), strategy,
-                              (args.method,), args.trajectories, workers=args.workers)
+            jobs.append((strategy, model_file, experiment_sims(args.results, strategy)))
+        tables = [(strategy, model_file.parent,
+                   gap_table(model_file, sims, strategy, (args.method,), args.trajectories,
+                             workers=args.workers))
+                  for strategy, model_file, sims in jobs]
+        for strategy, out, table in tables:
             write_gap(table, out)
             print(summary(table, strategy))
     except ValueError as err:

@@ -5,10 +5,12 @@ error checks names the check in the ``detail`` of its ``robot_state`` row
 (``timeout``, ``silence``, ``claimed``, ``partner_left``, ...; see
 ``abm/outputs/recorder.py``). :func:`failure_causes` counts them per attempt
 (a pick-up begins SEARCH_FOR_PIECE -> ALIGN_WITH_PIECE, a pairing
-SEARCH_FOR_ROBOT -> ALIGN_WITH_ROBOT, each robot's own), per state the
-attempt failed in and per cause, as a share of the attempts with a run
-bootstrap 95% interval. Event logs written before the reasons were recorded
-count their failures as ``unrecorded``.
+SEARCH_FOR_ROBOT -> ALIGN_WITH_ROBOT, each robot's own: a pairing of two
+robots is two attempts), per state the attempt failed in and per cause, as a
+share of the attempts that ended (in success or failure), with a run
+bootstrap 95% interval. ``piece_lost`` and ``put_down`` end a search for a
+partner, not an attempt, and are not counted here. Event logs written before
+the reasons were recorded count their failures as ``unrecorded``.
 
 ``python -m reactions.failure_causes RUN_OR_SWEEP_DIR... [--bootstrap N] [--out CSV]``
 prints the table of run folders or sweep folders written with ``events = true``
@@ -24,34 +26,55 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-ATTEMPTS: dict[str, tuple[str, str, tuple[str, ...]]] = {
+from reactions.errors import ReactionsError
+
+ATTEMPTS: dict[str, tuple[str, str, tuple[str, ...], str]] = {
     "pick_up": ("SEARCH_FOR_PIECE", "ALIGN_WITH_PIECE",
-                ("ALIGN_WITH_PIECE", "APPROACH_PIECE", "ROTATE_PIECE")),
+                ("ALIGN_WITH_PIECE", "APPROACH_PIECE", "ROTATE_PIECE"), "SEARCH_FOR_ROBOT"),
     "pairing": ("SEARCH_FOR_ROBOT", "ALIGN_WITH_ROBOT",
-                ("ALIGN_WITH_ROBOT", "WAIT", "APPROACH_ROBOT")),
+                ("ALIGN_WITH_ROBOT", "WAIT", "APPROACH_ROBOT"), "SEPARATE_ROBOTS"),
 }
 """Per attempt: the search state it begins in and falls back to on a failure, the
-state it begins with, and the states it can fail in."""
+state it begins with, the states it can fail in, and the state its success leads to.
+An attempt that ends otherwise (a breakdown) or not by the end of its run is
+not counted."""
 UNRECORDED = "unrecorded"
 ANY = "any"
 COLUMNS = ("attempt", "state", "cause", "failures", "attempts", "share", "share_lo",
            "share_hi", "runs")
+NEEDED = ("kind", "robot", "from_state", "to_state")
 
 
 def _counts(events: pd.DataFrame) -> tuple[dict[str, int], dict[tuple[str, str, str], int]]:
-    """One run: attempts per kind, failures per (attempt, state, cause)."""
+    """One run: attempts that ended (in success or failure) per kind, failures per
+    (attempt, state, cause); each robot's transitions followed in their order."""
+    missing = [c for c in NEEDED if c not in events.columns]
+    if missing:
+        raise ReactionsError(f"an event table lacks the columns {missing}; valid: an "
+                             "events.csv of the simulation (abm.read_events)")
     rows = events[events["kind"] == "robot_state"]
-    frm, to = rows["from_state"].astype(str), rows["to_state"].astype(str)
-    detail = (rows["detail"].astype(str).replace({"nan": "", "<NA>": ""})
-              if "detail" in rows else pd.Series("", index=rows.index))
-    attempts, failures = {}, {}
-    for attempt, (begin, first, states) in ATTEMPTS.items():
-        attempts[attempt] = int(((frm == begin) & (to == first)).sum())
-        failed = frm.isin(states) & (to == begin)
-        for (state, cause), n in (pd.DataFrame({"state": frm[failed], "cause": detail[failed]})
-                                  .replace({"cause": {"": UNRECORDED}})
-                                  .value_counts().items()):
-            failures[(attempt, state, cause)] = int(n)
+    detail = rows["detail"] if "detail" in rows else pd.Series("", index=rows.index)
+    detail = detail.astype(str).replace({"nan": "", "<NA>": "", "None": ""})
+    frame = pd.DataFrame({"robot": rows["robot"].astype("Int64"),
+                          "frm": rows["from_state"].astype(str),
+                          "to": rows["to_state"].astype(str), "why": detail})
+    attempts = dict.fromkeys(ATTEMPTS, 0)
+    failures: dict[tuple[str, str, str], int] = {}
+    for _, robot in frame.groupby("robot", sort=True):
+        open_kind = None
+        for frm, to, why in zip(robot["frm"], robot["to"], robot["why"], strict=True):
+            if open_kind is not None:
+                begin, _, states, success = ATTEMPTS[open_kind]
+                if frm in states and to not in states:
+                    if to == begin:
+                        key = (open_kind, frm, why or UNRECORDED)
+                        failures[key] = failures.get(key, 0) + 1
+                    if to in (begin, success):
+                        attempts[open_kind] += 1
+                    open_kind = None
+            for kind, (begin, first, _, _) in ATTEMPTS.items():
+                if frm == begin and to == first:
+                    open_kind = kind
     return attempts, failures
 
 
@@ -109,7 +132,6 @@ def main(argv: list[str] | None = None) -> int:
     """Command-line entry (exit 2 with one line for bad input)."""
     import argparse
 
-    from reactions.errors import ReactionsError
     from reactions.phase_calibrate import read_runs
     from reactions.phase_model import arena_radius_for
 
@@ -134,6 +156,11 @@ def main(argv: list[str] | None = None) -> int:
             write_text_atomic(Path(args.out), table.to_csv(index=False))
     except (ReactionsError, OSError) as err:
         print(f"error: {str(err).splitlines()[0]}", file=sys.stderr)
+        return 2
+    except (ValueError, KeyError) as err:  # files that are not the simulation's
+        what = f"lacks {err}" if isinstance(err, KeyError) else str(err).splitlines()[0]
+        print(f"error: a run's files cannot be read ({what}); valid: run or sweep folders "
+              "written by the simulation", file=sys.stderr)
         return 2
     return 0
 

@@ -106,6 +106,7 @@ def test_exp_models_small(tmp_path):
         assert {"geometry only", "calibrated"} <= set(gap["variant"])
         assert set(gap["role"]) == {"test", "training"}
     assert {"nominal_gap_t_half_ratio", "failure_share"} <= quantities
+    _nominal_gap_command(tmp_path)
     for folder in (tmp_path, tmp_path / "stochastic"):
         why = pd.read_csv(folder / "failures.csv")
         assert set(why["attempt"]) == {"pick_up", "pairing"}
@@ -113,6 +114,20 @@ def test_exp_models_small(tmp_path):
                                                                 "attempts"] > 0
     _findings(tmp_path)
     _report(tmp_path)
+
+
+def _nominal_gap_command(folder):
+    """The command on a finished (small) folder; with an input missing it writes nothing."""
+    from experiments import nominal_gap
+
+    planned = (folder / "nominal_gap.csv").read_bytes()
+    assert nominal_gap.main([str(folder), "--workers", "1"]) == 0
+    assert (folder / "nominal_gap.csv").read_bytes() != planned  # 1000 resamples, not 100
+    planned = (folder / "nominal_gap.csv").read_bytes()
+    (folder / "stochastic" / "model.toml").rename(folder / "stochastic" / "moved.toml")
+    assert nominal_gap.main([str(folder), "--workers", "1"]) == 2
+    assert (folder / "nominal_gap.csv").read_bytes() == planned
+    (folder / "stochastic" / "moved.toml").rename(folder / "stochastic" / "model.toml")
 
 
 @pytest.mark.parametrize("module", ["exp_strategies", "exp_optimise"])

@@ -5,6 +5,7 @@ from __future__ import annotations
 import pandas as pd
 import pytest
 
+from reactions.errors import ReactionsError
 from reactions.failure_causes import ANY, UNRECORDED, failure_causes
 
 
@@ -43,6 +44,23 @@ def test_shares_by_state_and_cause_with_run_intervals():
     assert set(table["runs"]) == {3}
 
 
+def test_attempts_that_did_not_end_are_not_counted():
+    """A pairing still under way at the end, and one cut off by a breakdown."""
+    rows = [(1.0, 0, "SEARCH_FOR_ROBOT", "ALIGN_WITH_ROBOT", ""),
+            (2.0, 0, "ALIGN_WITH_ROBOT", "SEARCH_FOR_ROBOT", "silence"),
+            (3.0, 0, "SEARCH_FOR_ROBOT", "ALIGN_WITH_ROBOT", ""),
+            (4.0, 0, "ALIGN_WITH_ROBOT", "BROKEN", ""),
+            (1.0, 1, "SEARCH_FOR_ROBOT", "ALIGN_WITH_ROBOT", ""),
+            (2.0, 1, "ALIGN_WITH_ROBOT", "WAIT", "")]
+    table = failure_causes([_events(rows)], bootstrap=10).set_index(["attempt", "state", "cause"])
+    assert table.loc[("pairing", ANY, ANY), ["failures", "attempts"]].tolist() == [1, 1]
+
+
+def test_an_event_table_without_its_columns_is_named():
+    with pytest.raises(ReactionsError, match="lacks the columns"):
+        failure_causes([pd.DataFrame({"time_s": [1.0]})])
+
+
 def test_logs_without_reasons_count_as_unrecorded():
     old = _run(True).drop(columns="detail")
     table = failure_causes([old], bootstrap=10)
@@ -78,3 +96,9 @@ def test_command_reads_run_folders_and_writes_the_table(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("error: ") and err.count("\n") == 1
     assert main([str(tmp_path / "run0"), "--out", str(tmp_path / "no" / "x.csv")]) == 2
+    (tmp_path / "run1" / "summary.json").write_text("{not json")
+    assert main([str(tmp_path / "run1")]) == 2
+    (tmp_path / "run1" / "summary.json").write_text("{}")
+    assert main([str(tmp_path / "run1")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 3 and "Traceback" not in err
