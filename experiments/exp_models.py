@@ -496,10 +496,9 @@ def failures(train: SweepTables, out_dir: str | Path, bootstrap: int = BOOTSTRAP
     cause (every state of the attempt together; the stochastic strategy's robots do
     not pair, so its findings are the pick-ups')."""
     from reactions.failure_causes import ANY, failure_causes
-
-    events = train.events if train.events is not None else pd.DataFrame(columns=["run"])
     from reactions.sbml import write_text_atomic
 
+    events = train.events if train.events is not None else pd.DataFrame(columns=["run"])
     table = failure_causes([g for _, g in events.groupby("run", sort=True)],
                            bootstrap=bootstrap, seed=seed)
     write_text_atomic(Path(out_dir) / "failures.csv", table.to_csv(index=False))
@@ -509,20 +508,11 @@ def failures(train: SweepTables, out_dir: str | Path, bootstrap: int = BOOTSTRAP
     for row in table[(table["state"] == ANY) & table["attempt"].isin(kinds)].itertuples():
         what = "failed" if row.cause == ANY else f"failed by {row.cause}"
         claim = (f"{strategy}, training runs: {row.attempt.replace('_', '-')} attempts that "
-                 f"{what} ({row.failures} of {row.attempts})")
-        extra = {"quantity": "failure_share", "attempt": row.attempt, "cause": row.cause,
-                 "strategy": strategy}
-        if small or row.runs < st.MIN_REPLICATES or not row.attempts:
-            why = (st.SMOKE if small else "no attempts" if not row.attempts
-                   else "too few replicates for an interval")
-            out.append(st.finding(f"{claim}: {st.fmt(row.share)} (n={row.runs} runs); {why}, "
-                                  "not a result.", row.share, row.share_lo, row.share_hi,
-                                  row.runs, method, why, **extra))
-        else:
-            out.append(st.finding(f"{claim}: {st.fmt(row.share)} (95% CI "
-                                  f"{st.fmt(row.share_lo)} to {st.fmt(row.share_hi)}; "
-                                  f"n={row.runs} runs).", row.share, row.share_lo,
-                                  row.share_hi, row.runs, method, st.OK, **extra))
+                 f"{what} ({row.failures} of {row.attempts}; n counts runs)")
+        out.append(st.interval_finding(
+            claim, row.share, row.share_lo, row.share_hi, int(row.runs), method, smoke=small,
+            why_undefined="no attempts", quantity="failure_share", attempt=row.attempt,
+            cause=row.cause, strategy=strategy))
     return out
 
 

@@ -161,18 +161,10 @@ def gap_findings(table: pd.DataFrame, small: bool, strategy: str = "planned") ->
     for row in rows.itertuples():
         claim = (f"{strategy}, {row.population}, {row.variant} ({row.method.upper()}): "
                  "time to half yield, model / simulation")
-        v, lo, hi, n = row.t_half_ratio, row.t_half_ratio_lo, row.t_half_ratio_hi, row.replicates
-        extra = {"quantity": "nominal_gap_t_half_ratio", "population": row.population,
-                 "variant": row.variant, "strategy": strategy, "role": "test"}
-        if not np.isfinite(v) or small or n < st.MIN_REPLICATES:
-            why = "smoke run" if small else ("undefined" if not np.isfinite(v)
-                                             else "too few replicates for an interval")
-            out.append(st.finding(f"{claim}: {st.fmt(v)} (n={n}); {why}, not a result.",
-                                  v, lo, hi, n, method, why, **extra))
-        else:
-            out.append(st.finding(f"{claim}: {st.fmt(v)} (95% CI {st.fmt(lo)} to "
-                                  f"{st.fmt(hi)}; n={n}).", v, lo, hi, n, method, st.OK,
-                                  **extra))
+        out.append(st.interval_finding(
+            claim, row.t_half_ratio, row.t_half_ratio_lo, row.t_half_ratio_hi,
+            int(row.replicates), method, smoke=small, quantity="nominal_gap_t_half_ratio",
+            population=row.population, variant=row.variant, strategy=strategy, role="test"))
     return out
 
 

@@ -124,6 +124,22 @@ def _stated(claim: str, est: float, lo: float, hi: float, n: int, method: str, s
     return finding(f"{text}.", est, lo, hi, n, method, OK, **extra)
 
 
+def interval_finding(claim: str, est: float, lo: float, hi: float, n: int, method: str, *,
+                     smoke: bool = False, why_undefined: str = "undefined", **extra) -> dict:
+    """A figure whose 95% interval was computed elsewhere (a bootstrap over ``n``).
+
+    Stated with its interval; not a result where the figure is not finite
+    (``why_undefined``), in a smoke run, or from fewer than MIN_REPLICATES.
+    """
+    if est is None or not math.isfinite(est):
+        return _not_a_result(claim, n, why_undefined, smoke, method, **extra)
+    if smoke or n < MIN_REPLICATES:
+        why = SMOKE if smoke else "too few replicates for an interval"
+        return finding(f"{claim}: {fmt(est)} (n={n}); {why}, not a result.", est, lo, hi, n,
+                       method, why, **extra)
+    return _stated(claim, est, lo, hi, n, method, False, **extra)
+
+
 def mean_finding(claim: str, values: Sequence[float], *, bounded: tuple[float, float] | None
                  = None, smoke: bool = False, completions: bool = True, unit: str = "",
                  **extra) -> dict:

@@ -106,3 +106,17 @@ def test_median_and_proportion():
     assert m["ci_low"] < m["estimate"] < m["ci_high"]
     p = st.proportion_finding("completed", 28, 30)
     assert p["estimate"] == pytest.approx(28 / 30) and "28 of 30" in p["text"]
+
+
+def test_interval_finding_states_its_interval_or_why_it_is_not_a_result():
+    ok = st.interval_finding("a ratio", 0.9, 0.8, 1.0, 30, "bootstrap", quantity="q")
+    assert ok["status"] == st.OK and "95% CI 0.8 to 1; n=30" in ok["text"]
+    assert ok["quantity"] == "q" and (ok["ci_low"], ok["ci_high"]) == (0.8, 1.0)
+    few = st.interval_finding("a ratio", 0.9, 0.8, 1.0, 3, "bootstrap")
+    assert few["status"] != st.OK and "not a result" in few["text"]
+    smoke = st.interval_finding("a ratio", 0.9, 0.8, 1.0, 30, "bootstrap", smoke=True)
+    assert smoke["status"] == st.SMOKE
+    none = st.interval_finding("a share", math.nan, math.nan, math.nan, 30, "bootstrap",
+                               why_undefined="no attempts")
+    assert none["estimate"] is None and "no attempts" in none["text"]
+    assert not st.is_result(none) and st.is_result(ok)
