@@ -508,10 +508,11 @@ def failures(train: SweepTables, out_dir: str | Path, bootstrap: int = BOOTSTRAP
     for row in table[(table["state"] == ANY) & table["attempt"].isin(kinds)].itertuples():
         what = "failed" if row.cause == ANY else f"failed by {row.cause}"
         claim = (f"{strategy}, training runs: {row.attempt.replace('_', '-')} attempts that "
-                 f"{what} ({row.failures} of {row.attempts}; n counts runs)")
+                 f"{what} ({row.failures} of {row.attempts})")
         out.append(st.interval_finding(
             claim, row.share, row.share_lo, row.share_hi, int(row.runs), method, smoke=small,
-            why_undefined="no attempts", quantity="failure_share", attempt=row.attempt,
+            why_undefined="no attempts", n_of="runs", quantity="failure_share",
+            attempt=row.attempt,
             cause=row.cause, strategy=strategy))
     return out
 

@@ -125,19 +125,23 @@ def _stated(claim: str, est: float, lo: float, hi: float, n: int, method: str, s
 
 
 def interval_finding(claim: str, est: float, lo: float, hi: float, n: int, method: str, *,
-                     smoke: bool = False, why_undefined: str = "undefined", **extra) -> dict:
+                     smoke: bool = False, why_undefined: str = "undefined", n_of: str = "",
+                     **extra) -> dict:
     """A figure whose 95% interval was computed elsewhere (a bootstrap over ``n``).
 
     Stated with its interval; not a result where the figure is not finite
     (``why_undefined``), in a smoke run, or from fewer than MIN_REPLICATES.
+    ``n_of`` names what ``n`` counts where it is not replicates (``"runs"``).
     """
+    count = f"n={n} {n_of}" if n_of else f"n={n}"
     if est is None or not math.isfinite(est):
         return _not_a_result(claim, n, why_undefined, smoke, method, **extra)
     if smoke or n < MIN_REPLICATES:
         why = SMOKE if smoke else "too few replicates for an interval"
-        return finding(f"{claim}: {fmt(est)} (n={n}); {why}, not a result.", est, lo, hi, n,
+        return finding(f"{claim}: {fmt(est)} ({count}); {why}, not a result.", est, lo, hi, n,
                        method, why, **extra)
-    return _stated(claim, est, lo, hi, n, method, False, **extra)
+    return finding(f"{claim}: {fmt(est)} (95% CI {fmt(lo)} to {fmt(hi)}; {count}).", est, lo,
+                   hi, n, method, OK, **extra)
 
 
 def mean_finding(claim: str, values: Sequence[float], *, bounded: tuple[float, float] | None
