@@ -12,7 +12,7 @@ bootstrap, :func:`experiments.exp_models.merit_with_intervals`, on resamples
 of its own that every variant of a population shares). A group whose taking
 moves the time to half yield most is what the geometry-only model misses.
 
-``python -m experiments.nominal_gap RESULTS [--method ode|ssa] [--workers N]``
+``python -m experiments.nominal_gap RESULTS [--method ode|ssa] [--bootstrap N] [--workers N]``
 reads a finished experiment 4 folder (``python -m experiments.exp_models
 RESULTS``: its model files and sweeps) and writes ``nominal_gap.csv`` (and
 ``stochastic/nominal_gap.csv``) there; experiment 4 writes them itself.
@@ -177,11 +177,15 @@ def main(argv: list[str] | None = None) -> int:
                         help="solver of every variant (default ode)")
     parser.add_argument("--trajectories", type=int, default=exp_models.SSA_TRAJECTORIES,
                         help=f"SSA trajectories (default {exp_models.SSA_TRAJECTORIES})")
+    parser.add_argument("--bootstrap", type=int, default=GAP_BOOTSTRAP,
+                        help=f"resamples of the replicates (default {GAP_BOOTSTRAP})")
     parser.add_argument("--workers", type=int, default=None, help="processes (default: cores)")
     args = parser.parse_args(argv)
     try:
         if args.trajectories < 2:
             raise ValueError(f"--trajectories {args.trajectories}; valid: an integer >= 2")
+        if args.bootstrap < 1:
+            raise ValueError(f"--bootstrap {args.bootstrap}; valid: an integer >= 1")
         if args.workers is not None and args.workers < 1:
             raise ValueError(f"--workers {args.workers}; valid: an integer >= 1")
         jobs = []  # every input read before anything is written
@@ -193,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
             jobs.append((strategy, model_file, experiment_sims(args.results, strategy)))
         tables = [(strategy, model_file.parent,
                    gap_table(model_file, sims, strategy, (args.method,), args.trajectories,
-                             workers=args.workers))
+                             bootstrap=args.bootstrap, workers=args.workers))
                   for strategy, model_file, sims in jobs]
         for strategy, out, table in tables:
             write_gap(table, out)

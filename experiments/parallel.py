@@ -30,12 +30,18 @@ def map_in_processes(fn: Callable[..., Any], calls: Iterable[Sequence[Any]],
     Args:
         fn: A module-level function (picklable), as are its arguments and results.
         calls: The positional arguments of each call.
-        workers: Processes (default: all cores); 1, or a single call, runs here.
+        workers: Processes (default: all cores); 1, or a single call, runs here,
+            with one BLAS thread as in a worker (a matrix product summed by
+            several threads can differ in its last bits), so the results do not
+            depend on ``workers``.
     """
+    from threadpoolctl import threadpool_limits
+
     calls = [tuple(c) for c in calls]
     n = min(workers or os.cpu_count() or 1, len(calls))
     if n <= 1:
-        return [fn(*args) for args in calls]
+        with threadpool_limits(limits=1):
+            return [fn(*args) for args in calls]
     executor = ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context("spawn"),
                                    initializer=_pool_worker_init, initargs=(os.getpid(),))
     finished = False

@@ -121,11 +121,11 @@ def _nominal_gap_command(folder):
     from experiments import nominal_gap
 
     planned = (folder / "nominal_gap.csv").read_bytes()
-    assert nominal_gap.main([str(folder), "--workers", "1"]) == 0
-    assert (folder / "nominal_gap.csv").read_bytes() != planned  # 1000 resamples, not 100
+    assert nominal_gap.main([str(folder), "--workers", "2", "--bootstrap", "20"]) == 0
+    assert (folder / "nominal_gap.csv").read_bytes() != planned  # 20 resamples, not 100
     planned = (folder / "nominal_gap.csv").read_bytes()
     (folder / "stochastic" / "model.toml").rename(folder / "stochastic" / "moved.toml")
-    assert nominal_gap.main([str(folder), "--workers", "1"]) == 2
+    assert nominal_gap.main([str(folder), "--workers", "2", "--bootstrap", "20"]) == 2
     assert (folder / "nominal_gap.csv").read_bytes() == planned
     (folder / "stochastic" / "moved.toml").rename(folder / "stochastic" / "model.toml")
 

@@ -27,3 +27,19 @@ def test_workers_run_one_blas_thread_each_and_the_caller_keeps_its_environment(m
     assert not any(v in os.environ for v in THREAD_VARIABLES)
     monkeypatch.setenv("OMP_NUM_THREADS", "3")  # a setting of the user's is kept
     assert map_in_processes(os.getenv, [("OMP_NUM_THREADS",)] * 2, workers=2) == ["3", "3"]
+
+
+def _blas_threads(_call: int) -> list[int]:
+    """The thread count of every BLAS library loaded here (numpy's among them)."""
+    import numpy as np  # noqa: F401  (loads numpy's BLAS)
+    from threadpoolctl import threadpool_info
+
+    return [lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"]
+
+
+def test_a_serial_run_uses_one_blas_thread_as_a_worker_does():
+    """So results that sum in BLAS do not depend on ``workers`` (last bits of a product)."""
+    serial = map_in_processes(_blas_threads, [(0,), (1,)], workers=1)
+    assert serial and all(t == [1] * len(t) and t for t in serial)
+    assert map_in_processes(_blas_threads, [(0,), (1,)], workers=2) == serial
+    assert _blas_threads(0)  # the caller keeps its own thread count afterwards
