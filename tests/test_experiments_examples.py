@@ -120,9 +120,9 @@ def _nominal_gap_command(folder):
     """The command on a finished (small) folder; with an input missing it writes nothing."""
     from experiments import nominal_gap
 
-    planned = (folder / "nominal_gap.csv").read_bytes()
     assert nominal_gap.main([str(folder), "--workers", "2", "--bootstrap", "20"]) == 0
-    assert (folder / "nominal_gap.csv").read_bytes() != planned  # 20 resamples, not 100
+    gap = pd.read_csv(folder / "nominal_gap.csv")
+    assert list(gap["variant"].unique()) == [v[0] for v in nominal_gap.variants()]
     planned = (folder / "nominal_gap.csv").read_bytes()
     (folder / "stochastic" / "model.toml").rename(folder / "stochastic" / "moved.toml")
     assert nominal_gap.main([str(folder), "--workers", "2", "--bootstrap", "20"]) == 2

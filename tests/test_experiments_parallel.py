@@ -39,7 +39,7 @@ def _blas_threads(_call: int) -> list[int]:
 
 def test_a_serial_run_uses_one_blas_thread_as_a_worker_does():
     """So results that sum in BLAS do not depend on ``workers`` (last bits of a product)."""
-    serial = map_in_processes(_blas_threads, [(0,), (1,)], workers=1)
-    assert serial and all(t == [1] * len(t) and t for t in serial)
-    assert map_in_processes(_blas_threads, [(0,), (1,)], workers=2) == serial
+    for workers in (1, 2):  # each process has loaded its own BLAS libraries
+        got = map_in_processes(_blas_threads, [(0,), (1,)], workers=workers)
+        assert all(t and set(t) == {1} for t in got), (workers, got)
     assert _blas_threads(0)  # the caller keeps its own thread count afterwards
