@@ -512,8 +512,7 @@ def failures(train: SweepTables, out_dir: str | Path, bootstrap: int = BOOTSTRAP
         out.append(st.interval_finding(
             claim, row.share, row.share_lo, row.share_hi, int(row.runs), method, smoke=small,
             why_undefined="no attempts", n_of="runs", quantity="failure_share",
-            attempt=row.attempt,
-            cause=row.cause, strategy=strategy))
+            attempt=row.attempt, cause=row.cause, strategy=strategy))
     return out
 
 
@@ -700,15 +699,25 @@ QUESTION = ("How well do rate equations calibrated on one population's event log
             "fitted to a yield curve) predict the yield curves of other populations?")
 
 
+def settings(small: bool, strategy: str = "planned"
+             ) -> tuple[dict, str, tuple[tuple[int, int, float | None], ...]]:
+    """A strategy's sweep config, folder prefix and test populations (full or small)."""
+    config = load_config(NAME)
+    if small:
+        config = with_overrides(config, SMALL)
+    if strategy == "stochastic":
+        return (with_overrides(config, SMALL_STOCHASTIC if small else STOCHASTIC),
+                "stochastic_", SMALL_STOCHASTIC_TESTS if small else STOCHASTIC_TESTS)
+    return config, "", SMALL_TESTS if small else TEST_POPULATIONS
+
+
 def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
         scheduler: str | None = None) -> dict:
     """Run experiment 4 into ``out_dir`` and return its metrics."""
     out = Path(out_dir)
-    config = load_config(NAME)
-    if small:
-        config = with_overrides(config, SMALL)
+    config, prefix, populations = settings(small)
     t_end = float(config["base"]["duration_s"])
-    train, tests = _sweeps(config, out, "", SMALL_TESTS if small else TEST_POPULATIONS,
+    train, tests = _sweeps(config, out, prefix, populations,
                            workers, scheduler, None if small else TEST_REPLICATES)
     trajectories = SMALL_TRAJECTORIES if small else SSA_TRAJECTORIES
     bootstrap = 100 if small else BOOTSTRAP
@@ -721,10 +730,9 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
     findings.append(locality(train, other[0], out, labels, bootstrap=bootstrap, small=small))
     findings += partner_search(train, out, bootstrap=bootstrap, small=small)
     findings += failures(train, out, bootstrap=bootstrap, small=small)
-    s_config = with_overrides(config, SMALL_STOCHASTIC if small else STOCHASTIC)
+    s_config, s_prefix, s_populations = settings(small, "stochastic")
     s_end = float(s_config["base"]["duration_s"])
-    s_train, s_tests = _sweeps(s_config, out, "stochastic_",
-                               SMALL_STOCHASTIC_TESTS if small else STOCHASTIC_TESTS, workers,
+    s_train, s_tests = _sweeps(s_config, out, s_prefix, s_populations, workers,
                                scheduler)
     s_merit = evaluate(s_train, s_tests, out / "stochastic", s_end, trajectories=trajectories,
                        bootstrap=bootstrap, workers=workers, model_names=STOCHASTIC_MODELS,
@@ -754,7 +762,7 @@ def run(out_dir: str | Path, small: bool = False, workers: int | None = None,
                                               else None),
                "merit_rows": int((merit["role"] == "test").sum()),
                "merit_rows_training": int((merit["role"] == "training").sum())}
-    s_pops = list(SMALL_STOCHASTIC_TESTS if small else STOCHASTIC_TESTS)
+    s_pops = list(s_populations)
     figures = [*sorted(p.name for p in out.glob("models_*.png")),
                *sorted(f"stochastic/{p.name}" for p in (out / "stochastic").glob("models_*.png"))]
     write_findings(out, "Experiment 4: phase-resolved reaction models against the simulation",

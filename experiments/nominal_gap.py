@@ -113,7 +113,6 @@ def experiment_sims(folder: Path, strategy: str) -> list[tuple[exp_models.SimPop
     ``--small`` ones as its ``findings.json`` says), then its training runs."""
     import json
 
-    from experiments.exp_common import load_config, with_overrides
     from experiments.model_evaluate import sweep_tables
 
     try:
@@ -123,15 +122,7 @@ def experiment_sims(folder: Path, strategy: str) -> list[tuple[exp_models.SimPop
         raise ValueError(f"{str(folder / 'findings.json')!r} cannot be read; valid: a "
                          "finished experiment 4 folder (python -m experiments.exp_models)"
                          ) from None
-    config = load_config(exp_models.NAME)
-    if small:
-        config = with_overrides(config, exp_models.SMALL)
-    prefix, tests = "", exp_models.SMALL_TESTS if small else exp_models.TEST_POPULATIONS
-    if strategy == "stochastic":
-        config = with_overrides(config, exp_models.SMALL_STOCHASTIC if small
-                                else exp_models.STOCHASTIC)
-        prefix = "stochastic_"
-        tests = exp_models.SMALL_STOCHASTIC_TESTS if small else exp_models.STOCHASTIC_TESTS
+    config, prefix, tests = exp_models.settings(small, strategy)
     tables = [(sweep_tables(folder / exp_models.sweep_name(prefix, r, k, a)), r, k, a)
               for r, k, a in tests]
     training = (int(config["grid"]["robots"][0]), int(config["grid"]["puzzles"][0]), None)
