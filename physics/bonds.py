@@ -75,6 +75,15 @@ class BondBook:
         """Counts link changes (cache key for users of the link structure)."""
         self._disabled: dict[tuple[int, int], tuple[str, int, str, int]] = {}
         self._ghosts: dict[tuple[int, int], tuple[str, int, str, int]] = {}
+        self._changed: set[int] = set()
+        """Pieces whose links changed since the last :meth:`refresh_filters`."""
+        self._group_pairs: dict[int, tuple[set[int], dict]] = {}
+        """Smallest member -> (members, the group's non-colliding pairs), for groups with any."""
+        self._group_key: dict[int, int] = {}
+        """Piece -> the key of its group in ``_group_pairs``."""
+        self._disabled_seq: dict[tuple[int, int], int] = {}
+        """Pair in ``_disabled`` -> when it entered (pairs become ghosts in this order)."""
+        self._n_disabled = 0
 
     # ---- groups -------------------------------------------------------------
     def group(self, piece: int) -> set[int]:
@@ -128,6 +137,7 @@ class BondBook:
         self.version += 1
         self.bar[robot] = BarLink(piece, cid, offset)
         self.top[piece] = robot
+        self._changed.add(piece)
 
     def turn_bar(self, robot: int, servo: float) -> None:
         """Set the held piece's yaw relative to the robot to ``servo + offset``."""
@@ -145,6 +155,7 @@ class BondBook:
         p.removeConstraint(link.constraint, physicsClientId=self._client)
         del self.top[link.piece]
         self.version += 1
+        self._changed.add(link.piece)
         return link.piece
 
     def lock_side(self, a: int, fa: str, b: int, fb: str, rel: np.ndarray) -> None:
@@ -163,6 +174,7 @@ class BondBook:
         self.side[(b, fb)] = SideLink(a, fa, cid)
         self._adj.setdefault(a, set()).add(b)
         self._adj.setdefault(b, set()).add(a)
+        self._changed.update((a, b))
 
     def unlock_side(self, piece: int) -> list[tuple[int, int]]:
         """Remove every side link of piece; returns the (piece, other) pairs released."""
@@ -183,37 +195,65 @@ class BondBook:
         p.removeConstraint(link.constraint, physicsClientId=self._client)
         self.refractory.add(frozenset({key, (link.other, link.other_face)}))
         self.version += 1
+        self._changed.update((piece, link.other))
         return [(piece, link.other)]
 
     # ---- collision filters -------------------------------------------------
-    def _wanted(self) -> dict[tuple[int, int], tuple[str, int, str, int]]:
+    def _group_filter_pairs(self, g: set[int]) -> dict[tuple[int, int], tuple]:
+        """The body pairs of one group that must not collide: its pieces, and its carriers."""
         want = {}
-        linked = set(self.top) | {q for q, _ in self.side}
+        members = sorted(g)
+        for i, a in enumerate(members):
+            for b in members[i + 1 :]:
+                want[(self._pieces[a], self._pieces[b])] = ("piece", a, "piece", b)
+        for r in self.carriers(g):
+            for q in members:
+                want[(self._robots[r], self._pieces[q])] = ("robot", r, "piece", q)
+        return want
+
+    def refresh_filters(self) -> None:
+        """Switch collisions off for pairs that must not collide; ghost the rest.
+
+        Only the groups of pieces whose links changed since the last call are
+        derived again (their old groups dropped, their new ones built, each once,
+        by smallest member); every other group's pairs stand.
+        """
+        changed, self._changed = self._changed, set()
+        if not changed:
+            return
+        todo = set(changed)
+        old: dict[tuple[int, int], tuple] = {}
+        for key in {self._group_key[q] for q in changed if q in self._group_key}:
+            members, pairs = self._group_pairs.pop(key)
+            todo |= members
+            for q in members:
+                del self._group_key[q]
+            old.update(pairs)
+        new: dict[tuple[int, int], tuple] = {}
         seen: set[int] = set()
-        for q0 in sorted(linked):
+        for q0 in sorted(todo):  # a group's members are all in todo: q0 is its smallest
             if q0 in seen:
                 continue
             g = self.group(q0)
             seen |= g
-            members = sorted(g)
-            for i, a in enumerate(members):
-                for b in members[i + 1 :]:
-                    want[(self._pieces[a], self._pieces[b])] = ("piece", a, "piece", b)
-            for r in self.carriers(g):
-                for q in members:
-                    want[(self._robots[r], self._pieces[q])] = ("robot", r, "piece", q)
-        return want
-
-    def refresh_filters(self) -> None:
-        """Switch collisions off for pairs that must not collide; ghost the rest."""
+            pairs = self._group_filter_pairs(g)
+            if pairs:
+                self._group_pairs[q0] = (g, pairs)
+                for q in g:
+                    self._group_key[q] = q0
+                new.update(pairs)
         c = self._client
-        want = self._wanted()
-        for key, who in want.items():
+        for key, who in new.items():
             if key not in self._disabled:
                 self._ghosts.pop(key, None)
                 p.setCollisionFilterPair(key[0], key[1], -1, -1, 0, physicsClientId=c)
                 self._disabled[key] = who
-        for key in [k for k in self._disabled if k not in want]:
+                self._n_disabled += 1
+                self._disabled_seq[key] = self._n_disabled
+        # ghosts keep the order their pairs were disabled in: the order of clear_ghosts'
+        # calls to Bullet changes a run (measured: the identity runs differ without it)
+        gone = [k for k in old if k not in new and k in self._disabled]
+        for key in sorted(gone, key=self._disabled_seq.pop):
             self._ghosts[key] = self._disabled.pop(key)
 
     def clear_ghosts(self, robot_xy: np.ndarray, piece_xy: np.ndarray) -> None:
