@@ -81,6 +81,8 @@ class BondBook:
         """Smallest member -> (members, the group's non-colliding pairs), for groups with any."""
         self._group_key: dict[int, int] = {}
         """Piece -> the key of its group in ``_group_pairs``."""
+        self._held_groups: dict[int, set[int]] = {}
+        """The groups of ``_group_pairs`` that a robot holds, by the same key."""
         self._disabled_seq: dict[tuple[int, int], int] = {}
         """Pair in ``_disabled`` -> when it entered (pairs become ghosts in this order)."""
         self._n_disabled = 0
@@ -111,7 +113,13 @@ class BondBook:
         return {self.top[q] for q in pieces if q in self.top}
 
     def carried_pieces(self) -> set[int]:
-        """Pieces in a group that some robot holds."""
+        """Pieces in a group that some robot holds.
+
+        From the groups :meth:`refresh_filters` keeps, when no link changed since
+        its last call; else derived from every held piece's group.
+        """
+        if not self._changed:
+            return set().union(*self._held_groups.values())
         out: set[int] = set()
         for q in self.top:
             out |= self.group(q)
@@ -225,6 +233,7 @@ class BondBook:
         old: dict[tuple[int, int], tuple] = {}
         for key in {self._group_key[q] for q in changed if q in self._group_key}:
             members, pairs = self._group_pairs.pop(key)
+            self._held_groups.pop(key, None)
             todo |= members
             for q in members:
                 del self._group_key[q]
@@ -239,6 +248,8 @@ class BondBook:
             pairs = self._group_filter_pairs(g)
             if pairs:
                 self._group_pairs[q0] = (g, pairs)
+                if not g.isdisjoint(self.top):
+                    self._held_groups[q0] = g
                 for q in g:
                     self._group_key[q] = q0
                 new.update(pairs)

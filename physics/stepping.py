@@ -399,7 +399,7 @@ class StepMixin:
     def _lock_bar(self, r: int, q: int) -> None:
         group = self.bonds.group(q)
         if not self.bonds.carriers(group):
-            tip = self.bar_tips()[r]
+            tip = self.bar_tips(r)[0]
             self._move_rigidly(group, set(), self._ppose[q, :2].copy(), tip, 0.0)
         offset = _wrap(float(self._ppose[q, 2] - self._rpose[r, 2] - self._servo[r]))
         self.bonds.lock_bar(r, q, offset, float(self._servo[r]), ROBOT_Z, PIECE_Z)

@@ -532,10 +532,11 @@ class World(StepMixin):
         d[:, 2] = _wrap(d[:, 2])
         return d / CONTROL_STEP
 
-    def bar_tips(self) -> np.ndarray:
-        """World positions of the bar magnets, shape (R, 2)."""
-        h = self._rpose[:, 2]
-        return self._rpose[:, :2] + BAR_LENGTH * np.stack([np.cos(h), np.sin(h)], axis=1)
+    def bar_tips(self, robot: int | None = None) -> np.ndarray:
+        """World positions of the bar magnets, shape (R, 2); of one robot's, shape (1, 2)."""
+        pose = self._rpose if robot is None else self._rpose[robot : robot + 1]
+        h = pose[:, 2]
+        return pose[:, :2] + BAR_LENGTH * np.stack([np.cos(h), np.sin(h)], axis=1)
 
     def ir_distances(self) -> np.ndarray:
         """Distance along each IR ray to the first obstacle (m, inf if none), shape (R, 9)."""

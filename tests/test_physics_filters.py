@@ -37,7 +37,8 @@ def world():
 
 def test_random_link_changes_keep_the_filters_of_a_full_derivation(world):
     """Locks and releases in random order: after every refresh the disabled pairs are
-    exactly those of a derivation from scratch, and released pairs become ghosts."""
+    exactly those of a derivation from scratch, released pairs become ghosts, and
+    the carried pieces are those of the held pieces' groups."""
     book = world.bonds
     rng = np.random.default_rng(7)
     n_pieces, n_robots = world.n_pieces, world.n_robots
@@ -63,7 +64,10 @@ def test_random_link_changes_keep_the_filters_of_a_full_derivation(world):
         elif op == 3 and book.bar:
             book.unlock_bar(sorted(book.bar)[rng.integers(len(book.bar))])
         before = dict(book._disabled)
+        held = set().union(*(book.group(q) for q in book.top))
+        assert book.carried_pieces() == held  # derived: a link changed
         book.refresh_filters()
+        assert book.carried_pieces() == held  # from the kept groups
         want = _from_scratch(book)
         assert book._disabled == want
         for key in before.keys() - want.keys():
