@@ -1,8 +1,9 @@
-"""Numba kernels: the IR ray caster and the per-step pose checks.
+"""Numba kernels: the IR ray caster, the per-step pose checks and the bar magnets' search.
 
-Private to :mod:`physics.ir` and :mod:`physics.stepping`. For the IR, robots
-are binned in a uniform grid of cells as wide as the cull radius, so each ray is
-tested only against robots in the 3 x 3 cells around its robot; the result
+Private to :mod:`physics.ir`, :mod:`physics.stepping` and :mod:`physics.magnets`.
+For the IR, robots are binned in a uniform grid of cells as wide as the cull
+radius, so each ray is tested only against robots in the 3 x 3 cells around its
+robot; the result
 equals :func:`physics.ir.ir_distances_numpy` to rounding (~1e-15 m).
 """
 
@@ -190,3 +191,59 @@ def predict(pose, sent, dt, n_sub):
             pose[i, 1] += sent[i, 1] * dt
             pose[i, 2] += sent[i, 2] * dt
         pose[i, 2] = (pose[i, 2] + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@njit(cache=True)
+def nearest_within(tips, tops, distance, best_j):
+    """For each tip, the nearest top if the root of its squared distance is below ``distance``.
+
+    The nearest is the top of least ``dx * dx + dy * dy`` (the lowest index on a
+    tie), as :func:`physics.magnets.bar_candidates_small` and the k-d tree query
+    compute it; tops are binned in cells a little wider than ``distance``, so a
+    tip is tested against the 3 x 3 cells around it only (a top outside them is
+    farther than ``distance``).
+
+    Args:
+        tips: (A, 2) bar magnet positions.
+        tops: (K, 2) free top magnet positions.
+        distance: distance tolerance (m).
+        best_j: (A,) int64 output: the top's index, or -1 for no hit.
+
+    Returns:
+        The number of hits.
+    """
+    a = tips.shape[0]
+    k = tops.shape[0]
+    if k == 0:
+        best_j[:] = -1
+        return 0
+    cell = distance * (1.0 + 1e-9) + 1e-12
+    lo_x, lo_y, nx, ny, _cell_of, start, members = grid_bins(tops, cell)
+    hits = 0
+    for i in range(a):
+        tx = tips[i, 0]
+        ty = tips[i, 1]
+        best_j[i] = -1
+        fx = (tx - lo_x) / cell
+        fy = (ty - lo_y) / cell
+        if fx < -1.0 or fy < -1.0 or fx >= nx + 1.0 or fy >= ny + 1.0:
+            continue  # farther than a cell from every top
+        cx = int(np.floor(fx))
+        cy = int(np.floor(fy))
+        best = np.inf
+        bj = -1
+        for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
+            for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+                c = gx * ny + gy
+                for t in range(start[c], start[c + 1]):
+                    j = members[t]
+                    dx = tx - tops[j, 0]
+                    dy = ty - tops[j, 1]
+                    d2 = dx * dx + dy * dy
+                    if d2 < best or (d2 == best and j < bj):
+                        best = d2
+                        bj = j
+        if bj >= 0 and math.sqrt(best) < distance:
+            best_j[i] = bj
+            hits += 1
+    return hits

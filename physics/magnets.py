@@ -3,8 +3,9 @@
 Two magnets are *in position* when their origins are closer than the rule's
 distance tolerance and their outward axes are anti-parallel within its axis
 tolerance (docs/domain_notes.md section 3); a pair locks only if the rule also calls it
-compatible. The search is pure NumPy/SciPy: the world turns the pairs it
-returns into Bullet constraints.
+compatible. The search is NumPy, SciPy's k-d tree and, for the bar magnets, a
+numba grid (:func:`physics._kernels.nearest_within`): the world turns the pairs
+it returns into Bullet constraints.
 """
 
 from __future__ import annotations
@@ -14,6 +15,8 @@ from collections.abc import Callable
 
 import numpy as np
 from scipy.spatial import cKDTree
+
+from physics._kernels import nearest_within
 
 DISTANCE_TOLERANCE = 0.02
 """Report: magnets lock within 2 cm (m)."""
@@ -93,6 +96,29 @@ def bar_candidates(
     dist, idx = tops.query(tips, k=1, distance_upper_bound=distance)
     hit = np.nonzero(dist < distance)[0]
     return [(int(i), int(idx[i])) for i in hit]
+
+
+def bar_candidates_grid(
+    tips: np.ndarray, tops: np.ndarray, distance: float
+) -> list[tuple[int, int]]:
+    """:func:`bar_candidates` by a grid of the tops (no k-d tree to build): the same pairs.
+
+    Args:
+        tips: bar magnet positions, shape (A, 2).
+        tops: free top magnet positions, shape (K, 2).
+        distance: distance tolerance (m).
+
+    Returns:
+        ``(i, j)`` index pairs into ``tips`` and ``tops``, ordered by i.
+    """
+    if len(tips) == 0 or len(tops) == 0:
+        return []
+    best = np.empty(len(tips), dtype=np.int64)
+    tips = np.ascontiguousarray(tips, dtype=float)
+    if not nearest_within(tips, np.ascontiguousarray(tops, dtype=float), float(distance), best):
+        return []
+    hit = np.nonzero(best >= 0)[0]
+    return list(zip(hit.tolist(), best[hit].tolist(), strict=True))
 
 
 def bar_candidates_small(

@@ -12,7 +12,6 @@ from itertools import chain
 
 import numpy as np
 import pybullet as p
-from scipy.spatial import cKDTree
 
 from physics._kernels import drive, pose_check, predict
 from physics.arena import WALL_THICKNESS
@@ -20,7 +19,7 @@ from physics.errors import PhysicsError
 from physics.magnets import (
     SMALL_BAR_SEARCH,
     SMALL_SIDE_SEARCH,
-    bar_candidates,
+    bar_candidates_grid,
     bar_candidates_small,
     side_candidates,
     side_candidates_small,
@@ -301,8 +300,8 @@ class StepMixin:
                 pairs = bar_candidates_small(tips, self._ppose[free, :2].tolist(), self._dist_tol)
             else:
                 tips = self._rpose[cand, :2] + BAR_LENGTH * np.stack([cos_h, sin_h], axis=1)
-                free, tree = self._free_tops()
-                pairs = bar_candidates(tips, tree, self._dist_tol)
+                free, tops = self._free_tops()
+                pairs = bar_candidates_grid(tips, tops, self._dist_tol)
             cand = cand.tolist()
             for i, j in pairs:
                 r, q = cand[i], int(free[j])
@@ -359,17 +358,17 @@ class StepMixin:
             if math.dist(pa, pb) >= self._dist_tol or -(xa @ xb) < cos_tol:
                 self.bonds.refractory.discard(pair)
 
-    def _free_tops(self) -> tuple[np.ndarray, cKDTree]:
-        """Pieces whose top magnet a bar may take, and a k-d tree of their centres.
+    def _free_tops(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pieces whose top magnet a bar may take, and their centres, shape (K, 2).
 
         Those are the pieces of groups no robot holds (a piece of a carried group
-        hangs from its carrier's bar and is out of other bars' reach). Rebuilt only
-        when such a piece moved or a link changed since the last call.
+        hangs from its carrier's bar and is out of other bars' reach). Taken again
+        only when such a piece moved or a link changed since the last call.
         """
         key = (self._pose_version, self.bonds.version, self.n_pieces)
         if self._tops_cache is None or self._tops_cache[0] != key:
             free = np.nonzero(~self._carried)[0]
-            self._tops_cache = (key, free, cKDTree(self._ppose[free, :2]) if len(free) else None)
+            self._tops_cache = (key, free, np.ascontiguousarray(self._ppose[free, :2]))
         return self._tops_cache[1], self._tops_cache[2]
 
     def _move_rigidly(self, pieces: set[int], robots: set[int], src: np.ndarray, dst: np.ndarray,

@@ -273,3 +273,43 @@ def test_a_pushed_assembly_moves_as_one_in_the_pose_cache():
         assert moved.min() > 0.0  # the assembly was pushed east
         for q in range(2):  # the cache is Bullet's state, for the piece never touched too
             assert np.allclose(world.piece_poses()[q, :2], _bullet_xy(world, q), atol=1e-6)
+
+
+def test_bar_candidates_grid_equals_kdtree_search():
+    """The grid bar search returns the k-d tree query's pairs (crowds, tips outside
+    the tops' extent, hits at the tolerance); on an exact tie, co-located tops that
+    solid pieces never are, it takes the lowest index, as the plain-Python search
+    does (the tree's pick there is its own)."""
+    from scipy.spatial import cKDTree
+
+    from physics.magnets import bar_candidates, bar_candidates_grid, bar_candidates_small
+
+    rng = np.random.default_rng(3)
+    hits = 0
+    for trial in range(600):
+        n_tops = int(rng.integers(1, 400))
+        span = float(rng.choice([0.05, 0.3, 2.0]))
+        tops = rng.uniform(-span, span, (n_tops, 2))
+        tips = np.vstack([
+            tops[rng.integers(len(tops), size=20)] + rng.normal(0.0, 0.015, (20, 2)),
+            rng.uniform(-span - 0.1, span + 0.1, (10, 2)),
+        ])  # fmt: skip
+        ref = bar_candidates(tips, cKDTree(tops), 0.02)
+        assert bar_candidates_grid(tips, tops, 0.02) == ref
+        if trial % 50 == 0:
+            small = bar_candidates_small([tuple(t) for t in tips.tolist()], tops.tolist(), 0.02)
+            assert small == ref
+        hits += len(ref)
+    assert hits > 5000
+    tops = rng.uniform(-0.05, 0.05, (40, 2))
+    tops = np.vstack([tops, tops])  # every top twice
+    tips = tops[:40] + rng.normal(0.0, 0.005, (40, 2))
+    got = bar_candidates_grid(tips, tops, 0.02)
+    assert got == bar_candidates_small([tuple(t) for t in tips.tolist()], tops.tolist(), 0.02)
+    assert len(got) > 30 and all(j < 40 for _, j in got)
+    # a top exactly at the tolerance is no hit, just inside it is
+    tops = np.array([[0.0, 0.0], [1.0, 0.0]])
+    assert bar_candidates_grid(np.array([[0.02, 0.0]]), tops, 0.02) == []
+    assert bar_candidates_grid(np.array([[0.0199, 0.0]]), tops, 0.02) == [(0, 0)]
+    assert bar_candidates_grid(np.zeros((0, 2)), tops, 0.02) == []
+    assert bar_candidates_grid(np.zeros((1, 2)), np.zeros((0, 2)), 0.02) == []
