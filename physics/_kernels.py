@@ -199,9 +199,9 @@ def nearest_within(tips, tops, distance, best_j):
 
     The nearest is the top of least ``dx * dx + dy * dy`` (the lowest index on a
     tie), as :func:`physics.magnets.bar_candidates_small` and the k-d tree query
-    compute it; tops are binned in cells a little wider than ``distance``, so a
-    tip is tested against the 3 x 3 cells around it only (a top outside them is
-    farther than ``distance``).
+    compute it; tops are binned in cells wider than ``distance`` (about one top
+    a cell), so a tip is tested against the 3 x 3 cells around it only (a top
+    outside them is farther than ``distance``).
 
     Args:
         tips: (A, 2) bar magnet positions.
@@ -217,7 +217,9 @@ def nearest_within(tips, tops, distance, best_j):
     if k == 0:
         best_j[:] = -1
         return 0
-    cell = distance * (1.0 + 1e-9) + 1e-12
+    # cells at least a little wider than the tolerance, and about one top a cell
+    span = max(tops[:, 0].max() - tops[:, 0].min(), tops[:, 1].max() - tops[:, 1].min())
+    cell = max(distance * (1.0 + 1e-9) + 1e-12, span / math.sqrt(k))
     lo_x, lo_y, nx, ny, _cell_of, start, members = grid_bins(tops, cell)
     hits = 0
     for i in range(a):
