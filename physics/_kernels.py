@@ -249,3 +249,64 @@ def nearest_within(tips, tops, distance, best_j):
             best_j[i] = bj
             hits += 1
     return hits
+
+
+@njit(cache=True)
+def take_robot_poses(fetched, rows, pose, dirty, tol):
+    """Put fetched robot poses into the predicted ``pose``; mark those that were disturbed.
+
+    A robot whose fetched pose differs from its prediction by more than ``tol``
+    (metres, or radians of heading the short way round) kept no velocity it was
+    sent: ``dirty[r]`` is set so the next step sends it again.
+
+    Args:
+        fetched: (K, 3) poses from Bullet.
+        rows: (K,) robot index of each fetched row.
+        pose: (R, 3) predicted poses, updated in place with the fetched rows.
+        dirty: (R,) bool, set in place.
+        tol: the largest difference that counts as undisturbed.
+    """
+    two_pi = 2 * np.pi
+    for k in range(rows.shape[0]):
+        r = rows[k]
+        oh = abs(fetched[k, 2] - pose[r, 2])
+        off = max(abs(fetched[k, 0] - pose[r, 0]), abs(fetched[k, 1] - pose[r, 1]),
+                  min(oh, two_pi - oh))  # fmt: skip
+        if off > tol:
+            dirty[r] = True
+        pose[r, 0] = fetched[k, 0]
+        pose[r, 1] = fetched[k, 1]
+        pose[r, 2] = fetched[k, 2]
+
+
+@njit(cache=True)
+def take_piece_poses(fetched, rows, ppose, pprev, carried, settled_m, moved, settling):
+    """Put fetched piece poses into ``ppose``; list the free ones that moved.
+
+    Args:
+        fetched: (K, 3) poses from Bullet.
+        rows: (K,) piece index of each fetched row.
+        ppose: (P, 3) the pose cache, updated in place.
+        pprev: (P, 3) the poses before this step.
+        carried: (P,) bool, pieces a robot holds (they move with it: not listed).
+        settled_m: a step shorter than this (m) means the piece came to rest.
+        moved: (K,) output: row numbers ``k`` of the free pieces that moved, first.
+        settling: (K,) output: for each of those, whether it moved ``settled_m`` or more.
+
+    Returns:
+        How many free pieces moved.
+    """
+    n = 0
+    for k in range(rows.shape[0]):
+        q = rows[k]
+        ppose[q, 0] = fetched[k, 0]
+        ppose[q, 1] = fetched[k, 1]
+        ppose[q, 2] = fetched[k, 2]
+        if carried[q]:
+            continue
+        if ppose[q, 0] != pprev[q, 0] or ppose[q, 1] != pprev[q, 1] or ppose[q, 2] != pprev[q, 2]:
+            moved[n] = k
+            step = max(abs(ppose[q, 0] - pprev[q, 0]), abs(ppose[q, 1] - pprev[q, 1]))
+            settling[n] = step > settled_m
+            n += 1
+    return n

@@ -13,7 +13,7 @@ from itertools import chain
 import numpy as np
 import pybullet as p
 
-from physics._kernels import drive, pose_check, predict
+from physics._kernels import drive, pose_check, predict, take_piece_poses, take_robot_poses
 from physics.arena import WALL_THICKNESS
 from physics.errors import PhysicsError
 from physics.magnets import (
@@ -64,9 +64,6 @@ SETTLED_M = 1e-9
 from Bullet until something touches it."""
 UNDISTURBED = 1e-9
 """A fetched robot pose this close to the predicted one (m, rad) means its velocity held."""
-SMALL_REFRESH = 16
-"""Up to this many fetched bodies of a kind, the pose cache's disturbance tests
-run in plain Python (NumPy's per-call overhead dominates on a handful)."""
 
 _flatten = chain.from_iterable
 
@@ -208,21 +205,8 @@ class StepMixin:
                     [self.robot_body_ids[r] for r in ridx], ROBOT_Z, "robot", ridx
                 )
                 # a robot whose pose is the predicted one kept the velocity it was sent
-                if len(ridx) <= SMALL_REFRESH:  # the same test in plain Python
-                    dirty = self._vel_dirty
-                    two_pi = 2 * np.pi
-                    for r, (fx, fy, fh), (px, py, ph) in zip(
-                        ridx, fetched.tolist(), pose[ridx].tolist(), strict=True
-                    ):
-                        oh = abs(fh - ph)
-                        if max(abs(fx - px), abs(fy - py), min(oh, two_pi - oh)) > UNDISTURBED:
-                            dirty[r] = True
-                else:
-                    off = np.abs(fetched - pose[ridx])
-                    off[:, 2] = np.minimum(off[:, 2], 2 * np.pi - off[:, 2])
-                    moved_off = off.max(axis=1) > UNDISTURBED
-                    self._vel_dirty[np.asarray(ridx)[moved_off]] = True
-                pose[ridx] = fetched
+                take_robot_poses(fetched, np.array(ridx, dtype=np.int64), pose, self._vel_dirty,
+                                 UNDISTURBED)  # fmt: skip
             self._rpose = pose
         if not self.n_pieces:
             return
@@ -232,7 +216,6 @@ class StepMixin:
             # side links move a pushed piece's whole assembly: fetch it all, and stop it all
             group = self.bonds.group
             pushed = set().union(*(group(q) for q in pushed))
-        carried = self._carried
         settling = self._settling
         if not pushed and not self._carried_list and not settling:
             return
@@ -241,33 +224,22 @@ class StepMixin:
         touched.update(settling)
         idx = sorted(touched)
         ids = [self.piece_body_ids[i] for i in idx]
-        self._ppose[idx] = self._fetch(ids, PIECE_Z, "piece", idx)
-        if len(idx) <= SMALL_REFRESH:  # the same test in plain Python
-            # only free pieces can have been pushed; carried ones move with their carrier
-            free = [k for k, q in enumerate(idx) if not carried[q]]
-            if not free:
-                self._settling = set()
-                return
-            fq = [idx[k] for k in free]
-            moved = [
-                k for k, a, b in zip(
-                    free, self._ppose[fq].tolist(), self._pprev[fq].tolist(), strict=True
-                ) if a != b
-            ]  # fmt: skip
-        else:
-            moved_mask = (self._ppose[idx] != self._pprev[idx]).any(axis=1) & ~carried[idx]
-            moved = np.nonzero(moved_mask)[0].tolist()
-        if not moved:
+        fetched = self._fetch(ids, PIECE_Z, "piece", idx)
+        # only free pieces can have been pushed; carried ones move with their carrier
+        moved = np.empty(len(idx), dtype=np.int64)
+        far = np.empty(len(idx), dtype=np.bool_)
+        n_moved = take_piece_poses(fetched, np.array(idx, dtype=np.int64), self._ppose,
+                                   self._pprev, self._carried, SETTLED_M, moved, far)  # fmt: skip
+        if not n_moved:
             self._settling = set()
             return
         self._pose_version += 1
+        moved = moved[:n_moved].tolist()
         for k in moved:  # floor friction: a pushed piece stops
             p.resetBaseVelocity(ids[k], (0, 0, 0), (0, 0, 0), physicsClientId=c)
         # a piece that moved is fetched again next step, until it rests: its side links
         # can still be pulling it into place (their error correction), unseen by contacts
-        mq = [idx[k] for k in moved]
-        step_m = np.abs(self._ppose[mq, :2] - self._pprev[mq, :2]).max(axis=1, initial=0.0)
-        self._settling = {q for q, d in zip(mq, step_m.tolist(), strict=True) if d > SETTLED_M}
+        self._settling = {idx[k] for k, f in zip(moved, far[:n_moved].tolist(), strict=True) if f}
 
     def resync(self) -> None:
         """Re-read every body's pose from Bullet, with the guards.
