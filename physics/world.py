@@ -183,6 +183,8 @@ class World(StepMixin):
         self._right = np.zeros(0)
         self._servo = np.zeros(0)
         self._servo_target = np.zeros(0)
+        self._servo_busy = False
+        """Whether a servo may still be short of its target (set by a new target)."""
         self._armed = np.zeros(0, dtype=bool)
         self._holding = np.zeros(0, dtype=bool)
         self._outward: list[str | None] = []
@@ -362,6 +364,7 @@ class World(StepMixin):
         if not math.isfinite(angle):
             raise PhysicsConfigError(f"servo angle must be finite, got {angle!r}")
         self._servo_target[r] = float(angle)
+        self._servo_busy = True
 
     def servo_angle(self, r: int) -> float:
         """Robot r's current servo angle (rad)."""
