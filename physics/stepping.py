@@ -134,7 +134,7 @@ class StepMixin:
         rv = p.resetBaseVelocity
         ids = self.robot_body_ids
         for r, (a, b, om) in zip(send.tolist(), self._sent_vel[send].tolist(), strict=True):
-            rv(ids[r], (a, b, 0.0), (0.0, 0.0, om), physicsClientId=c)
+            rv(ids[r], (a, b, 0.0), (0.0, 0.0, om), c)  # positional: cheaper to parse
         p.stepSimulation(physicsClientId=c)
         self._step += 1
         self._refresh_poses()
@@ -149,7 +149,8 @@ class StepMixin:
         if not ids:
             return np.zeros((0, 3))
         gp = p.getBasePositionAndOrientation
-        rows = [gp(b, physicsClientId=c) for b in ids]  # ((x, y, z), (qx, qy, qz, qw))
+        # ((x, y, z), (qx, qy, qz, qw)); the client id positional: cheaper to parse
+        rows = [gp(b, c) for b in ids]
         flat = np.fromiter(_flatten(_flatten(rows)), float, 7 * len(ids)).reshape(-1, 7)
         pose = np.empty((len(ids), 3))
         status = np.empty(len(ids), dtype=np.int64)
@@ -238,7 +239,7 @@ class StepMixin:
         self._pose_version += 1
         moved = moved[:n_moved].tolist()
         for k in moved:  # floor friction: a pushed piece stops
-            p.resetBaseVelocity(ids[k], (0, 0, 0), (0, 0, 0), physicsClientId=c)
+            p.resetBaseVelocity(ids[k], (0, 0, 0), (0, 0, 0), c)
         # a piece that moved is fetched again next step, until it rests: its side links
         # can still be pulling it into place (their error correction), unseen by contacts
         self._settling = {idx[k] for k, f in zip(moved, far[:n_moved].tolist(), strict=True) if f}
