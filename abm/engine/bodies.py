@@ -24,6 +24,7 @@ import math
 from collections.abc import Callable, Sequence
 from functools import partial
 from itertools import repeat
+from operator import attrgetter
 
 import numpy as np
 from numba import njit
@@ -60,6 +61,9 @@ def _stall_flags(left, right, xy, prev, max_speed, wheel_radius, dt, min_speed, 
 
 _new = tuple.__new__
 """Builds a named tuple from one tuple of its fields, in C (the sensors)."""
+_LEFT = attrgetter("left")
+_RIGHT = attrgetter("right")
+"""A command's wheel speeds, read in C (``apply_robots``)."""
 
 FACE_ANGLE = {f: math.atan2(a[1], a[0]) for f, a in FACE_AXES.items()}
 """Angle of each face's outward axis in the piece frame (rad)."""
@@ -215,8 +219,9 @@ class BodyInterface:
     # -- commands ----------------------------------------------------------
     def apply_robots(self, commands: Sequence[RobotCommand]) -> None:
         """Stage every robot's wheels; apply the servo and magnet commands given."""
-        self._left = np.array([c.left for c in commands], dtype=float)
-        self._right = np.array([c.right for c in commands], dtype=float)
+        n = len(commands)
+        self._left = np.fromiter(map(_LEFT, commands), float, n)
+        self._right = np.fromiter(map(_RIGHT, commands), float, n)
         for r, cmd in enumerate(commands):
             if cmd.servo_target is not None or cmd.magnet is not None:
                 self._apply_actuators(r, cmd)
