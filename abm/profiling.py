@@ -33,7 +33,7 @@ def _timed(sim, until_ms: int) -> None:
 
 
 def run(robots: int, steps: int, warmup: int, seed: int = 0) -> float:
-    """Run the workload; returns the CPU milliseconds a timed step."""
+    """Run the workload; returns the CPU milliseconds a timed step (0.0 for no step)."""
     from abm.bench import population
     from abm.engine.scheduler import CONTROL_STEP_MS
     from abm.engine.simulation import Simulation
@@ -44,6 +44,8 @@ def run(robots: int, steps: int, warmup: int, seed: int = 0) -> float:
     try:
         sim.clock.every_step(sim.step)
         sim.clock.run(warmup * CONTROL_STEP_MS)
+        if not steps:
+            return 0.0
         t0 = time.process_time()
         _timed(sim, (warmup + steps) * CONTROL_STEP_MS)
         return 1e3 * (time.process_time() - t0) / steps
@@ -97,12 +99,16 @@ def main(argv: list[str] | None = None) -> int:
     t.add_argument("--k", type=int, default=20)
     a = ap.parse_args(argv)
     if a.command == "run":
-        if a.robots < 1 or a.steps < 1 or a.warmup < 0:
-            print("error: --robots and --steps must be >= 1, --warmup >= 0", file=sys.stderr)
+        if a.robots < 1 or a.steps < 0 or a.warmup < 0:
+            print(f"error: --robots must be >= 1 (got {a.robots}), --steps >= 0 (got "
+                  f"{a.steps}) and --warmup >= 0 (got {a.warmup})", file=sys.stderr)  # fmt: skip
             return 2
         from abm.engine.scheduler import CONTROL_STEP_MS
 
         ms = run(a.robots, a.steps, a.warmup, a.seed)
+        if a.steps == 0:  # the baseline of an instruction count (docs/performance.md)
+            print(f"robots {a.robots}: built and warmed up, no step timed")
+            return 0
         print(f"robots {a.robots}: {ms:.3f} ms a step (CPU), "
               f"{CONTROL_STEP_MS / ms:.2f}x real time")
         return 0

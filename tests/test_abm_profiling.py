@@ -26,3 +26,12 @@ def test_top_without_timed_samples_is_an_error(tmp_path, capsys):
     assert profiling.top(str(raw)) == []
     assert profiling.main(["top", str(raw)]) == 2
     assert "no samples" in capsys.readouterr().err
+
+
+def test_zero_steps_is_the_warm_up_only_and_bad_counts_are_one_line_errors(capsys):
+    assert profiling.run(robots=4, steps=0, warmup=2) == 0.0
+    assert profiling.main(["run", "--robots", "4", "--steps", "0", "--warmup", "1"]) == 0
+    assert "no step timed" in capsys.readouterr().out
+    assert profiling.main(["run", "--steps", "-1"]) == 2
+    err = capsys.readouterr().err
+    assert "--steps >= 0 (got -1)" in err and len(err.strip().splitlines()) == 1

@@ -11,6 +11,8 @@ from physics import HexArena, World
 ROOT = Path(__file__).resolve().parents[1]
 CLIENT_FREE = {"connect"}
 """PyBullet functions that take no client (they make one)."""
+CLIENT_POSITION = {"getBasePositionAndOrientation": 1, "resetBaseVelocity": 3}
+"""Functions the step loop passes the client by position (cheaper to parse): its index."""
 
 
 def _pybullet_calls_without_client(path: Path):
@@ -24,12 +26,12 @@ def _pybullet_calls_without_client(path: Path):
     }
     if not imported:
         return
-    aliases = set(imported)
+    aliases = {}  # local name -> the pybullet function it stands for
     for node in ast.walk(tree):
         if isinstance(node, ast.Assign) and isinstance(node.value, ast.Attribute):
             value = node.value
             if isinstance(value.value, ast.Name) and value.value.id in imported:
-                aliases |= {t.id for t in node.targets if isinstance(t, ast.Name)}
+                aliases |= {t.id: value.attr for t in node.targets if isinstance(t, ast.Name)}
     for node in ast.walk(tree):
         if not isinstance(node, ast.Call):
             continue
@@ -38,13 +40,16 @@ def _pybullet_calls_without_client(path: Path):
             if fn.value.id not in imported or fn.attr in CLIENT_FREE:
                 continue
             name = fn.attr
-        elif isinstance(fn, ast.Name) and fn.id in aliases - imported:
-            name = fn.id
+        elif isinstance(fn, ast.Name) and fn.id in aliases and fn.id not in imported:
+            name = aliases[fn.id]
         else:
             continue
         keywords = {k.arg for k in node.keywords}
-        if "physicsClientId" not in keywords and None not in keywords:
-            yield f"{path.relative_to(ROOT)}:{node.lineno} {name}"
+        if "physicsClientId" in keywords or None in keywords:
+            continue
+        if name in CLIENT_POSITION and len(node.args) > CLIENT_POSITION[name]:
+            continue
+        yield f"{path.relative_to(ROOT)}:{node.lineno} {name}"
 
 
 def test_every_pybullet_call_passes_its_client():
