@@ -26,10 +26,14 @@ from __future__ import annotations
 
 import heapq
 from collections.abc import Sequence
+from operator import itemgetter
 
 import numpy as np
 
 from abm.engine.radio import RADIO_RANGE_M
+
+SMALL_WAKE = 16
+"""Up to this many named pieces a step, the wake test runs in plain Python."""
 
 
 class PieceAgents:
@@ -107,6 +111,23 @@ class PieceAgents:
             radius: Radio range.
         """
         off, n = self.offset, len(self.ctrls)
+        if len(named) > SMALL_WAKE:  # the same tests on arrays, then the wakes in order
+            senders = np.fromiter(map(itemgetter(0), named), np.int64, len(named))
+            agents = np.fromiter(map(itemgetter(1), named), np.int64, len(named))
+            p = agents - off
+            ok = (p >= 0) & (p < n)
+            q = np.where(ok, p, 0)
+            ok &= ~self.awake[q] & ~self.forever[q]
+            if self._doze_until:
+                dozing = np.zeros(n, dtype=bool)
+                dozing[np.fromiter(self._doze_until, np.int64, len(self._doze_until))] = True
+                ok &= ~dozing[q]
+            idx = np.flatnonzero(ok)
+            d = positions[agents[idx]] - positions[senders[idx]]
+            near = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] <= radius * radius
+            for piece in p[idx[near]].tolist():
+                self._wake(piece)  # a piece named twice wakes once, at its first packet
+            return
         for sender, agent in named:
             p = agent - off
             dozing = self._doze_until
