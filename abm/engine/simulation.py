@@ -23,6 +23,8 @@ from __future__ import annotations
 import math
 import time
 from importlib import metadata
+from itertools import compress
+from operator import attrgetter
 
 import numpy as np
 
@@ -281,7 +283,15 @@ class Simulation:
     def _log_transitions(self, now: int) -> None:
         rec = self.recorder
         stall = self.options.stall_escape
-        for r, ctrl in enumerate(self.robots):
+        robots = self.robots
+        # the robots with something to log, in robot order (the filter runs in C)
+        active = list(compress(range(len(robots)), map(_TRANSITIONS, robots)))
+        if stall:
+            escaped = list(compress(range(len(robots)), map(_ESCAPES, robots)))
+            if escaped:
+                active = sorted(set(active).union(escaped))
+        for r in active:
+            ctrl = robots[r]
             tr = ctrl.transitions
             if tr:
                 for _step, a, b, why in tr:
@@ -471,6 +481,10 @@ def _paced(step):
         return done
 
     return paced
+
+
+_TRANSITIONS = attrgetter("transitions")
+_ESCAPES = attrgetter("escapes")
 
 
 def _name(state) -> str:
