@@ -86,6 +86,8 @@ class BondBook:
         self._disabled_seq: dict[tuple[int, int], int] = {}
         """Pair in ``_disabled`` -> when it entered (pairs become ghosts in this order)."""
         self._n_disabled = 0
+        self._rebuild = False
+        """Whether the last :meth:`refresh_filters` failed part way."""
 
     # ---- groups -------------------------------------------------------------
     def group(self, piece: int) -> set[int]:
@@ -224,13 +226,25 @@ class BondBook:
 
         Only the groups of pieces whose links changed since the last call are
         derived again (their old groups dropped, their new ones built, each once,
-        by smallest member); every other group's pairs stand.
+        by smallest member); every other group's pairs stand. A call that fails
+        part way (a Bullet error) leaves the next call to derive every group.
         """
-        changed, self._changed = self._changed, set()
-        if not changed:
+        rebuild = self._rebuild
+        if rebuild:  # the last call failed part way: derive every group, re-check every pair
+            self._group_pairs.clear()
+            self._group_key.clear()
+            self._held_groups.clear()
+            self._changed |= set(self.top) | {q for q, _ in self.side}
+        elif not self._changed:
             return
+        self._rebuild = True  # until this call completes
+        self._refresh_groups(self._changed, dict(self._disabled) if rebuild else {})
+        self._changed = set()
+        self._rebuild = False
+
+    def _refresh_groups(self, changed: set[int], old: dict) -> None:
+        """:meth:`refresh_filters` for the groups of ``changed``; ``old``: pairs to re-check."""
         todo = set(changed)
-        old: dict[tuple[int, int], tuple] = {}
         for key in {self._group_key[q] for q in changed if q in self._group_key}:
             members, pairs = self._group_pairs.pop(key)
             self._held_groups.pop(key, None)

@@ -1,8 +1,9 @@
 """Whole-world behaviour: determinism, placement, contacts, pictures."""
 
 import numpy as np
+import pytest
 
-from physics import HexArena, World
+from physics import HexArena, PhysicsConfigError, World
 from physics.bench import braitenberg
 from physics.render import render_scene
 
@@ -54,3 +55,14 @@ def test_contacts_and_render():
         img = render_scene(world.scene())
         assert img.shape == (600, 600, 3) and img.dtype == np.uint8
         assert len(world.groups()) == 1
+
+
+def test_one_robots_bar_tip_is_its_row_of_all_tips():
+    with World(HexArena(1.2), rng=np.random.default_rng(0)) as world:
+        for i, h in enumerate(np.linspace(-3.1, 3.1, 7)):
+            world.add_robot(-0.6 + 0.2 * i, 0.1 * (i % 3), float(h))
+        tips = world.bar_tips()
+        for r in range(world.n_robots):
+            assert np.array_equal(world.bar_tips(r), tips[r : r + 1])
+        with pytest.raises(PhysicsConfigError, match="robot index"):
+            world.bar_tips(-1)
