@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from physics.grid import grid_bins
+from physics.grid import grid_bins, neighbour_cells
 
 
 @njit(cache=True)
@@ -226,16 +226,11 @@ def nearest_within(tips, tops, distance, best_j):
         tx = tips[i, 0]
         ty = tips[i, 1]
         best_j[i] = -1
-        fx = (tx - lo_x) / cell
-        fy = (ty - lo_y) / cell
-        if fx < -1.0 or fy < -1.0 or fx >= nx + 1.0 or fy >= ny + 1.0:
-            continue  # farther than a cell from every top
-        cx = int(np.floor(fx))
-        cy = int(np.floor(fy))
+        x0, x1, y0, y1 = neighbour_cells(tx, ty, lo_x, lo_y, cell, nx, ny)
         best = np.inf
         bj = -1
-        for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
-            for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+        for gx in range(x0, x1):
+            for gy in range(y0, y1):
                 c = gx * ny + gy
                 for t in range(start[c], start[c + 1]):
                     j = members[t]

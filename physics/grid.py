@@ -1,9 +1,10 @@
 """A uniform grid of points for neighbour searches (numba).
 
-The IR ray caster (:mod:`physics._kernels`) and the radio's pairs in range
-(:mod:`abm.engine.radio_pairs`) bin points the same way: square cells of a
-given side over the points' bounding box, filled by a stable counting sort,
-so a search visits the 3 x 3 cells around a query point only.
+The IR ray caster and the bar magnets' search (:mod:`physics._kernels`) and
+the radio's pairs in range (:mod:`abm.engine.radio_pairs`) bin points the
+same way: square cells of a given side over the points' bounding box, filled
+by a stable counting sort, so a search visits the 3 x 3 cells around a query
+point only (:func:`neighbour_cells`).
 """
 
 from __future__ import annotations
@@ -50,3 +51,20 @@ def grid_bins(xy, side):
         members[fill[cell_of[i]]] = i
         fill[cell_of[i]] += 1
     return lo_x, lo_y, nx, ny, cell_of, start, members
+
+
+@njit(cache=True)
+def neighbour_cells(x, y, lo_x, lo_y, side, nx, ny):
+    """The 3 x 3 cells around point (x, y) of a :func:`grid_bins` grid, as index ranges.
+
+    Returns:
+        ``(x0, x1, y0, y1)``: visit ``cx * ny + cy`` for ``x0 <= cx < x1`` and
+        ``y0 <= cy < y1``; empty ranges for a point farther than a cell from the grid.
+    """
+    fx = (x - lo_x) / side
+    fy = (y - lo_y) / side
+    if fx < -1.0 or fy < -1.0 or fx >= nx + 1.0 or fy >= ny + 1.0:
+        return 0, 0, 0, 0
+    cx = int(np.floor(fx))
+    cy = int(np.floor(fy))
+    return max(cx - 1, 0), min(cx + 2, nx), max(cy - 1, 0), min(cy + 2, ny)

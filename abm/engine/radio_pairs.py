@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from physics.grid import grid_bins
+from physics.grid import grid_bins, neighbour_cells
 
 
 @njit(cache=True)
@@ -43,15 +43,10 @@ def pairs_in_range(recv_xy, send_xy, radius, r2):
     for i in range(m):
         rx = recv_xy[i, 0]
         ry = recv_xy[i, 1]
-        fx = (rx - lo_x) / cell
-        fy = (ry - lo_y) / cell
-        if fx < -1.0 or fy < -1.0 or fx >= nx + 1.0 or fy >= ny + 1.0:
-            continue  # farther than a cell from every sender
-        cx = int(np.floor(fx))
-        cy = int(np.floor(fy))
+        x0, x1, y0, y1 = neighbour_cells(rx, ry, lo_x, lo_y, cell, nx, ny)
         nf = 0
-        for gx in range(max(cx - 1, 0), min(cx + 2, nx)):
-            for gy in range(max(cy - 1, 0), min(cy + 2, ny)):
+        for gx in range(x0, x1):
+            for gy in range(y0, y1):
                 c = gx * ny + gy
                 for t in range(start[c], start[c + 1]):
                     j = members[t]
