@@ -80,6 +80,10 @@ def bar_candidates(
 ) -> list[tuple[int, int]]:
     """For each bar magnet, the nearest top magnet if it lies within ``distance``.
 
+    The reference search, by SciPy's k-d tree: the world uses
+    :func:`bar_candidates_grid` and, for a few magnets,
+    :func:`bar_candidates_small`, both tested against it.
+
     In the planar world both axes are vertical and opposed (the bar magnet faces
     down, the top magnet up), so only the distance decides.
 

@@ -114,16 +114,17 @@ class StepMixin:
         events = StepEvents(self._step + 1, unlocks=self._pending_unlocks)
         self._pending_unlocks = []
         # finite doubles: target - servo is nonzero exactly where they differ
-        if self._servo_busy and (self._servo_target != self._servo).any():
-            diff = self._servo_target - self._servo
-            moving = np.nonzero(np.abs(diff) > 0.0)[0]
-            lim = SERVO_MAX_SPEED * CONTROL_STEP
-            self._servo[moving] += np.minimum(np.maximum(diff[moving], -lim), lim)
-            for r in moving.tolist():
-                if r in self.bonds.bar:
-                    self.bonds.turn_bar(r, float(self._servo[r]))
-        else:
-            self._servo_busy = False  # every servo at its target: no test until a new one
+        if self._servo_busy:  # a servo may be short of its target
+            if (self._servo_target != self._servo).any():
+                diff = self._servo_target - self._servo
+                moving = np.nonzero(np.abs(diff) > 0.0)[0]
+                lim = SERVO_MAX_SPEED * CONTROL_STEP
+                self._servo[moving] += np.minimum(np.maximum(diff[moving], -lim), lim)
+                for r in moving.tolist():
+                    if r in self.bonds.bar:
+                        self.bonds.turn_bar(r, float(self._servo[r]))
+            else:
+                self._servo_busy = False  # every servo at its target: no test until a new one
         # Midpoint heading (arcs, not chords). Bullet keeps a body's velocity unless a
         # contact or a link changed it, so only robots whose velocity changed or that
         # were disturbed get a call.

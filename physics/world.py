@@ -537,9 +537,11 @@ class World(StepMixin):
 
     def bar_tips(self, robot: int | None = None) -> np.ndarray:
         """World positions of the bar magnets, shape (R, 2); of one robot's, shape (1, 2)."""
-        if robot is not None:
-            robot = self._robot(robot)
-        pose = self._rpose if robot is None else self._rpose[robot : robot + 1]
+        if robot is None:
+            pose = self._rpose
+        else:
+            r = self._robot(robot)
+            pose = self._rpose[r : r + 1]
         h = pose[:, 2]
         return pose[:, :2] + BAR_LENGTH * np.stack([np.cos(h), np.sin(h)], axis=1)
 

@@ -468,9 +468,9 @@ class RadioMedium:
                 if len(pair_idx) == 0:
                     return {}
         if silent:  # after every draw, as above
-            deaf_now = np.zeros(len(positions), dtype=bool)
-            deaf_now[np.fromiter(silent, np.int64, len(silent))] = True
-            wanted = ~deaf_now[pair_recv]
+            is_silent = np.zeros(len(positions), dtype=bool)
+            is_silent[np.fromiter(silent, np.int64, len(silent))] = True
+            wanted = ~is_silent[pair_recv]
             if not wanted.all():
                 pair_idx, pair_recv = pair_idx[wanted], pair_recv[wanted]
                 pts, dirs = pts[wanted], dirs[wanted]
