@@ -35,3 +35,16 @@ def test_zero_steps_is_the_warm_up_only_and_bad_counts_are_one_line_errors(capsy
     assert profiling.main(["run", "--steps", "-1"]) == 2
     err = capsys.readouterr().err
     assert "--steps >= 0 (got -1)" in err and len(err.strip().splitlines()) == 1
+
+
+def test_functions_times_the_chosen_functions_and_puts_them_back(capsys):
+    import pybullet
+
+    original = pybullet.stepSimulation
+    rows = {name: (ms, n) for name, ms, n in profiling.functions(robots=4, steps=20, warmup=5)}
+    assert rows["pybullet.stepSimulation"][1] == 1.0  # one Bullet step a control step
+    assert rows["world._refresh_poses"][1] == 1.0 and rows["world._refresh_poses"][0] > 0
+    assert pybullet.stepSimulation is original
+    assert profiling.main(["functions", "--steps", "5", "--warmup", "1"]) == 0
+    assert "`body.robot_sensors`" in capsys.readouterr().out
+    assert profiling.main(["functions", "--steps", "0"]) == 2
