@@ -1,4 +1,4 @@
-"""Numba kernels: the IR ray caster, the per-step pose checks and the bar magnets' search.
+"""Numba kernels: the IR ray caster, the per-step pose checks and the magnets' searches.
 
 Private to :mod:`physics.ir`, :mod:`physics.stepping` and :mod:`physics.magnets`.
 For the IR, robots are binned in a uniform grid of cells as wide as the cull
@@ -244,6 +244,80 @@ def nearest_within(tips, tops, distance, best_j):
             best_j[i] = bj
             hits += 1
     return hits
+
+
+@njit(cache=True)
+def side_pairs_within(centre, cos_yaw, sin_yaw, local_pos, local_axis, distance, cos_tol):
+    """Side magnets in position: origins closer than ``distance``, axes opposed.
+
+    Each magnet's world origin is ``centre + R(yaw) local_pos`` and its axis
+    ``R(yaw) local_axis``, computed with the operations, in the order, of the
+    world's NumPy rotation; ``d`` is ``sqrt(dx * dx + dy * dy)`` of ``i``'s
+    origin minus ``j``'s, as ``np.linalg.norm`` computes it, and a pair is kept
+    when ``d < distance`` and ``-(axis_i . axis_j) >= cos_tol``. Magnets are
+    binned in cells wider than ``distance`` (about one a cell), so each is
+    tested against the 3 x 3 cells around it only.
+
+    Args:
+        centre: (K, 2) each magnet's piece centre.
+        cos_yaw, sin_yaw: (K,) cosine and sine of each magnet's piece yaw.
+        local_pos, local_axis: (K, 2) origin and outward axis in the piece frame.
+        distance: distance tolerance (m).
+        cos_tol: cosine of the axis tolerance.
+
+    Returns:
+        ``(i, j, d)``: the pairs with ``i < j``, unordered, and their distances.
+    """
+    k = centre.shape[0]
+    pos = np.empty((k, 2))
+    axis = np.empty((k, 2))
+    for m in range(k):
+        cs = cos_yaw[m]
+        sn = sin_yaw[m]
+        lx = local_pos[m, 0]
+        ly = local_pos[m, 1]
+        pos[m, 0] = centre[m, 0] + (cs * lx - sn * ly)
+        pos[m, 1] = centre[m, 1] + (sn * lx + cs * ly)
+        ux = local_axis[m, 0]
+        uy = local_axis[m, 1]
+        axis[m, 0] = cs * ux - sn * uy
+        axis[m, 1] = sn * ux + cs * uy
+    out_i = np.empty(0, dtype=np.int64)
+    out_j = np.empty(0, dtype=np.int64)
+    out_d = np.empty(0)
+    if k < 2:
+        return out_i, out_j, out_d
+    span = max(pos[:, 0].max() - pos[:, 0].min(), pos[:, 1].max() - pos[:, 1].min())
+    cell = max(distance * (1.0 + 1e-9) + 1e-12, span / math.sqrt(k))
+    lo_x, lo_y, nx, ny, _cell_of, start, members = grid_bins(pos, cell)
+    for rnd in range(2):  # count, then fill
+        n = 0
+        for i in range(k):
+            x0, x1, y0, y1 = neighbour_cells(pos[i, 0], pos[i, 1], lo_x, lo_y, cell, nx, ny)
+            for gx in range(x0, x1):
+                for gy in range(y0, y1):
+                    c = gx * ny + gy
+                    for t in range(start[c], start[c + 1]):
+                        j = members[t]
+                        if j <= i:
+                            continue
+                        dx = pos[i, 0] - pos[j, 0]
+                        dy = pos[i, 1] - pos[j, 1]
+                        d = math.sqrt(dx * dx + dy * dy)
+                        opposed = -(axis[i, 0] * axis[j, 0] + axis[i, 1] * axis[j, 1])
+                        if d < distance and opposed >= cos_tol:
+                            if rnd == 1:
+                                out_i[n] = i
+                                out_j[n] = j
+                                out_d[n] = d
+                            n += 1
+        if rnd == 0:
+            if n == 0:
+                break
+            out_i = np.empty(n, dtype=np.int64)
+            out_j = np.empty(n, dtype=np.int64)
+            out_d = np.empty(n)
+    return out_i, out_j, out_d
 
 
 @njit(cache=True)

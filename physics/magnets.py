@@ -3,9 +3,10 @@
 Two magnets are *in position* when their origins are closer than the rule's
 distance tolerance and their outward axes are anti-parallel within its axis
 tolerance (docs/domain_notes.md section 3); a pair locks only if the rule also calls it
-compatible. The search is NumPy, SciPy's k-d tree and, for the bar magnets, a
-numba grid (:func:`physics._kernels.nearest_within`): the world turns the pairs
-it returns into Bullet constraints.
+compatible. The world searches by numba grids (:mod:`physics._kernels`) and,
+for a few magnets, in plain Python; SciPy's k-d tree searches are the
+references they are tested against. The world turns the pairs found into
+Bullet constraints.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.spatial import cKDTree
 
-from physics._kernels import nearest_within
+from physics._kernels import nearest_within, side_pairs_within
 
 DISTANCE_TOLERANCE = 0.02
 """Report: magnets lock within 2 cm (m)."""
@@ -164,6 +165,10 @@ def side_candidates(
 ) -> list[tuple[int, int]]:
     """Pairs of side magnets in position: close origins and opposed axes.
 
+    The reference search, by SciPy's k-d tree: the world uses
+    :func:`side_candidates_grid` and, for a few magnets,
+    :func:`side_candidates_small`, both tested against it.
+
     Args:
         pos: magnet origins, shape (K, 2).
         axis: outward unit axes, shape (K, 2).
@@ -184,6 +189,51 @@ def side_candidates(
     ok = (d < distance) & (cos_opp >= np.cos(axis_tolerance))
     order = np.lexsort((j[ok], i[ok], d[ok]))
     return [(int(a), int(b)) for a, b in zip(i[ok][order], j[ok][order], strict=True)]
+
+
+def side_candidates_grid(
+    centre: np.ndarray,
+    cos_yaw: np.ndarray,
+    sin_yaw: np.ndarray,
+    local_pos: np.ndarray,
+    local_axis: np.ndarray,
+    distance: float,
+    axis_tolerance: float,
+) -> list[tuple[int, int]]:
+    """:func:`side_candidates` from piece frames by a numba grid: the same pairs, in order.
+
+    The magnets' world origins and axes are computed as the world's NumPy
+    rotation computes them (``centre + R(yaw) local``), then binned in cells
+    wider than ``distance`` (:func:`physics._kernels.side_pairs_within`); the
+    kept pairs are those of ``d < distance`` and opposed axes, ``d`` and the
+    axis cosine computed as :func:`side_candidates` does (its k-d tree only
+    preselects a superset, see :func:`side_candidates_small`), sorted by
+    distance, then indices.
+
+    Args:
+        centre: per magnet, its piece's (x, y), shape (K, 2).
+        cos_yaw: per magnet, ``np.cos`` of its piece's yaw, shape (K,).
+        sin_yaw: per magnet, ``np.sin`` of its piece's yaw, shape (K,).
+        local_pos: per magnet, its origin in the piece frame, shape (K, 2).
+        local_axis: per magnet, its outward unit axis in the piece frame, shape (K, 2).
+        distance: distance tolerance (m).
+        axis_tolerance: axis tolerance (rad).
+
+    Returns:
+        ``(i, j)`` with i < j, sorted by distance then indices.
+    """
+    if len(centre) < 2:
+        return []
+    i, j, d = side_pairs_within(
+        np.ascontiguousarray(centre, dtype=float), np.ascontiguousarray(cos_yaw, dtype=float),
+        np.ascontiguousarray(sin_yaw, dtype=float), np.ascontiguousarray(local_pos, dtype=float),
+        np.ascontiguousarray(local_axis, dtype=float), float(distance),
+        float(np.cos(axis_tolerance)),
+    )  # fmt: skip
+    if len(i) == 0:
+        return []
+    order = np.lexsort((j, i, d))
+    return list(zip(i[order].tolist(), j[order].tolist(), strict=True))
 
 
 def side_candidates_small(

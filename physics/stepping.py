@@ -21,7 +21,7 @@ from physics.magnets import (
     SMALL_SIDE_SEARCH,
     bar_candidates_grid,
     bar_candidates_small,
-    side_candidates,
+    side_candidates_grid,
     side_candidates_small,
 )
 from physics.puzzle import FACE_AXES, PIECE_SIZE, PIECE_THICKNESS, face_world, snap_pose
@@ -287,32 +287,20 @@ class StepMixin:
                 events.locks.append(("bar", r, q))
         if bonds.refractory:
             self._clear_refractory()
-        key = (self._faces_version, bonds.version)
-        if self._armed_cache is None or self._armed_cache[0] != key:
-            faces = sorted(self._armed_faces.items())
-            armed = [(q, f) for q, f in faces if (q, f) not in bonds.side]
-            self._armed_cache = (key, armed)
-        armed = self._armed_cache[1]
+        armed, idx, lpos, laxis = self._armed_side_magnets()
         if len(armed) < 2:
             return
-        idx = np.array([q for q, _ in armed])
         yaw = self._ppose[idx, 2]
         cs, sn = np.cos(yaw), np.sin(yaw)
         if len(armed) <= SMALL_SIDE_SEARCH:
             pairs = side_candidates_small(
-                self._ppose[idx, :2].tolist(), cs.tolist(), sn.tolist(),
-                [_FACE_POS_T[f] for _, f in armed], [_FACE_AXIS_T[f] for _, f in armed],
+                self._ppose[idx, :2].tolist(), cs.tolist(), sn.tolist(), lpos, laxis,
                 self._dist_tol, self._axis_tol,
             )  # fmt: skip
         else:
-            lpos = np.array([_FACE_POS[f] for _, f in armed])
-            laxis = np.array([_FACE_AXIS[f] for _, f in armed])
-
-            def rot(v: np.ndarray) -> np.ndarray:
-                return np.stack([cs * v[:, 0] - sn * v[:, 1], sn * v[:, 0] + cs * v[:, 1]], axis=1)
-
-            wpos = self._ppose[idx, :2] + rot(lpos)
-            pairs = side_candidates(wpos, rot(laxis), self._dist_tol, self._axis_tol)
+            pairs = side_candidates_grid(
+                self._ppose[idx, :2], cs, sn, lpos, laxis, self._dist_tol, self._axis_tol
+            )
         for i, j in pairs:
             (a, fa), (b, fb) = armed[i], armed[j]
             if (a, fa) in bonds.side or (b, fb) in bonds.side or b in bonds.group(a):
@@ -323,6 +311,28 @@ class StepMixin:
                 continue
             self._lock_side(a, fa, b, fb)
             events.locks.append(("side", a, b))
+
+    def _armed_side_magnets(self) -> tuple[list[tuple[int, str]], np.ndarray, object, object]:
+        """The armed side magnets not locked, ``(piece, face)`` by piece, and their frames.
+
+        Returns ``(armed, pieces, local origins, local axes)``: the origins and
+        axes as tuples for the plain-Python search (up to
+        :data:`~physics.magnets.SMALL_SIDE_SEARCH` magnets), else as arrays of
+        shape (K, 2). Taken again only when a face was armed or a link changed.
+        """
+        key = (self._faces_version, self.bonds.version)
+        if self._armed_cache is None or self._armed_cache[0] != key:
+            side = self.bonds.side
+            armed = [(q, f) for q, f in sorted(self._armed_faces.items()) if (q, f) not in side]
+            idx = np.array([q for q, _ in armed], dtype=np.int64)
+            if len(armed) <= SMALL_SIDE_SEARCH:
+                lpos = [_FACE_POS_T[f] for _, f in armed]
+                laxis = [_FACE_AXIS_T[f] for _, f in armed]
+            else:
+                lpos = np.array([_FACE_POS[f] for _, f in armed])
+                laxis = np.array([_FACE_AXIS[f] for _, f in armed])
+            self._armed_cache = (key, armed, idx, lpos, laxis)
+        return self._armed_cache[1:]
 
     def _clear_refractory(self) -> None:
         """Forget released magnet pairs that have been out of position."""

@@ -198,7 +198,8 @@ class World(StepMixin):
         """Free pieces that moved in the last step: fetched again until they rest."""
         self._bar_cand: np.ndarray | None = None
         self._faces_version = 0
-        self._armed_cache: tuple[tuple[int, int], list[tuple[int, str]]] | None = None
+        self._armed_cache: tuple | None = None
+        """``(key, armed, pieces, local origins, local axes)``: the armed side magnets."""
         self._pending_unlocks: list[tuple[str, int, int]] = []
         self._step = 0
         self._ir_cache: tuple[int, np.ndarray] | None = None

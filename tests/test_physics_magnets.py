@@ -313,3 +313,52 @@ def test_bar_candidates_grid_equals_kdtree_search():
     assert bar_candidates_grid(np.array([[0.0199, 0.0]]), tops, 0.02) == [(0, 0)]
     assert bar_candidates_grid(np.zeros((0, 2)), tops, 0.02) == []
     assert bar_candidates_grid(np.zeros((1, 2)), np.zeros((0, 2)), 0.02) == []
+
+
+def test_side_candidates_grid_equals_kdtree_search():
+    """The numba grid search returns the k-d tree search's pairs, in its order.
+
+    Crowds of magnets, near ties at the tolerance and repeated origins included;
+    the axes are mostly opposed, so many pairs qualify on both tests.
+    """
+    from physics.magnets import side_candidates, side_candidates_grid
+    from physics.stepping import _FACE_AXIS, _FACE_POS
+
+    rng = np.random.default_rng(7)
+    faces = list(_FACE_POS)
+    hits = 0
+    for trial in range(600):
+        k = int(rng.integers(2, 400))
+        half = float(rng.choice([0.05, 0.3, 2.0]))
+        c = rng.uniform(-half, half, (k, 2))
+        if trial % 5 == 0:  # pieces side by side on a lattice: exact ties in distance
+            c = np.round(c / 0.04) * 0.04
+        yaw = rng.choice([0.0, np.pi, np.pi / 2, -np.pi / 2], k) + rng.normal(0.0, 0.1, k)
+        fs = rng.choice(faces, k)
+        cs, sn = np.cos(yaw), np.sin(yaw)
+        lpos = np.array([_FACE_POS[f] for f in fs])
+        lax = np.array([_FACE_AXIS[f] for f in fs])
+
+        def rot(v, cs=cs, sn=sn):
+            return np.stack([cs * v[:, 0] - sn * v[:, 1], sn * v[:, 0] + cs * v[:, 1]], axis=1)
+
+        ref = side_candidates(c + rot(lpos), rot(lax), 0.02, 0.2)
+        got = side_candidates_grid(c, cs, sn, lpos, lax, 0.02, 0.2)
+        assert got == ref
+        hits += len(ref)
+    assert hits > 1000
+    # origins on a 1 cm lattice: many pairs at exactly (or a rounding from) the tolerance
+    boundary = 0
+    for _ in range(200):
+        k = int(rng.integers(2, 60))
+        c = rng.integers(-6, 6, (k, 2)) * 0.01
+        ax = np.zeros((k, 2))
+        ax[:, 0] = rng.choice([-1.0, 1.0], k)
+        zero = np.zeros((k, 2))
+        ref = side_candidates(c, ax, 0.02, 0.2)
+        assert side_candidates_grid(c, np.ones(k), np.zeros(k), zero, ax, 0.02, 0.2) == ref
+        d = np.hypot(*(c[:, None, :] - c[None, :, :]).transpose(2, 0, 1))
+        boundary += int((d == 0.02).sum())
+    assert boundary > 100
+    assert side_candidates_grid(np.zeros((1, 2)), [1.0], [0.0], [[0.02, 0.0]], [[1.0, 0.0]],
+                                0.02, 0.2) == []  # fmt: skip
