@@ -331,14 +331,21 @@ def test_frozen_builder_refuses_what_it_cannot_copy():
         assert frozen_builder(cls) is cls
 
 
+UNREAD_FAULTS = [
+    RadioFaults(packet_loss=0.2, direction_noise=0.05),
+    RadioFaults(packet_loss=0.2),  # no noise: unread packets are dropped before their geometry
+    RadioFaults(),
+]
+
+
+@pytest.mark.parametrize("faults", UNREAD_FAULTS)
 @pytest.mark.parametrize("small", [False, True])
-def test_pieces_get_robot_packets_only_with_the_same_draws(small):
+def test_pieces_get_robot_packets_only_with_the_same_draws(small, faults):
     """robot_only_from=R: packets between two agents >= R are not handed over; the
     loss and noise draws (and so every other delivery) are those of the unfiltered run."""
     rng = np.random.default_rng(4)
     pos = rng.uniform(-0.3, 0.3, (10, 2))
     fwd = rng.uniform(-3, 3, 10)
-    faults = RadioFaults(packet_loss=0.2, direction_noise=0.05)
 
     batch, frame = _report_frames(pos, fwd)
 
@@ -363,14 +370,14 @@ def test_pieces_get_robot_packets_only_with_the_same_draws(small):
     assert deaf_radio.rng.random() == full_radio.rng.random()  # same draws consumed
 
 
+@pytest.mark.parametrize("faults", UNREAD_FAULTS)
 @pytest.mark.parametrize("small", [False, True])
-def test_silent_receivers_get_nothing_and_leave_every_draw(small):
+def test_silent_receivers_get_nothing_and_leave_every_draw(small, faults):
     """``silent`` receivers' packets are drawn for but not built: every other inbox
-    is the one of the run where they listen (loss and noise on)."""
+    is the one of the run where they listen (with and without loss and noise)."""
     rng = np.random.default_rng(8)
     pos = rng.uniform(-0.3, 0.3, (9, 2))
     fwd = rng.uniform(-3, 3, 9)
-    faults = RadioFaults(packet_loss=0.3, direction_noise=0.05)
 
     batch, frame = _report_frames(pos, fwd)
 

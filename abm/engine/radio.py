@@ -293,7 +293,7 @@ class RadioMedium:
             d = recv_xy[:, None, :] - send_xy[None, :, :]
             ri, si = np.nonzero(d[..., 0] ** 2 + d[..., 1] ** 2 <= r2)
             return ri, si
-        ext = np.ptp(send_xy, axis=0) / self.radius + 1.0
+        ext = (send_xy.max(axis=0) - send_xy.min(axis=0)) / self.radius + 1.0  # np.ptp's
         if ext[0] * ext[1] <= GRID_CELLS_PER_AGENT * (len(recv_xy) + len(send_xy)):
             return pairs_in_range(
                 np.ascontiguousarray(recv_xy), np.ascontiguousarray(send_xy), self.radius, r2
@@ -369,6 +369,26 @@ class RadioMedium:
                 box.append(rec)
         return {rid: tuple(box) for rid, box in inboxes.items()}
 
+    def _unread(self, pair_idx, pair_recv, sender_arr, silent, n_agents) -> np.ndarray | None:
+        """Which deliveries nobody reads (None: all are read).
+
+        A piece hears robots only (``robot_only_from``), and a silent receiver
+        (a dozing piece) reads nothing this step. Dropped after every random
+        draw, so every other delivery is the one it would be with them built.
+        """
+        unread = None
+        deaf = self.robot_only_from
+        if deaf is not None:
+            unread = (pair_recv >= deaf) & (sender_arr[pair_idx] >= deaf)
+        if silent:
+            is_silent = np.zeros(n_agents, dtype=bool)
+            is_silent[np.fromiter(silent, np.int64, len(silent))] = True
+            quiet = is_silent[pair_recv]
+            unread = quiet if unread is None else unread | quiet
+        if unread is None or not unread.any():
+            return None
+        return unread
+
     def _build_many(self, messages, directions, distances) -> list:
         """The packets as received, ``make_received(m, d, x)`` for each triple.
 
@@ -442,6 +462,11 @@ class RadioMedium:
             alive = self.rng.random(int(keep.sum())) >= loss
             self.lost += int((~alive).sum())
             keep[np.flatnonzero(keep)[~alive]] = False
+        noise = self.faults.direction_noise
+        if noise == 0.0:  # no draw left: drop the packets nobody reads before their geometry
+            unread = self._unread(pair_idx, pair_recv, sender_arr, silent, len(positions))
+            if unread is not None:
+                keep &= ~unread
         pair_idx, pair_recv = pair_idx[keep], pair_recv[keep]
         if len(pair_idx) == 0:
             return {}
@@ -455,23 +480,13 @@ class RadioMedium:
                 np.r_[0, bounds].tolist(), np.r_[bounds, len(pair_recv)].tolist(), strict=True
             ):
                 dirs[lo:hi] = direction(int(pair_recv[lo]), pts[lo:hi])
-        noise = self.faults.direction_noise
         if noise > 0.0:
             dirs = dirs + self.rng.normal(0.0, noise, dirs.shape)
             dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-        deaf = self.robot_only_from
-        if deaf is not None:  # after every draw: a packet a piece ignores is not built
-            wanted = (pair_recv < deaf) | (sender_arr[pair_idx] < deaf)
-            if not wanted.all():
-                pair_idx, pair_recv = pair_idx[wanted], pair_recv[wanted]
-                pts, dirs = pts[wanted], dirs[wanted]
-                if len(pair_idx) == 0:
-                    return {}
-        if silent:  # after every draw, as above
-            is_silent = np.zeros(len(positions), dtype=bool)
-            is_silent[np.fromiter(silent, np.int64, len(silent))] = True
-            wanted = ~is_silent[pair_recv]
-            if not wanted.all():
+            # after every draw: a packet nobody reads is not built
+            unread = self._unread(pair_idx, pair_recv, sender_arr, silent, len(positions))
+            if unread is not None:
+                wanted = ~unread
                 pair_idx, pair_recv = pair_idx[wanted], pair_recv[wanted]
                 pts, dirs = pts[wanted], dirs[wanted]
                 if len(pair_idx) == 0:
