@@ -14,6 +14,25 @@ from numba import njit
 
 
 @njit(cache=True)
+def bounding_box(xy):
+    """``(lo_x, lo_y, hi_x, hi_y)`` of points ``xy`` (N, >= 2); infinities for no points.
+
+    The exact extremes, as ``xy.min(axis=0)`` and ``xy.max(axis=0)`` give them
+    (NaN aside), without NumPy's slow reduction over a long first axis.
+    """
+    lo_x = np.inf
+    lo_y = np.inf
+    hi_x = -np.inf
+    hi_y = -np.inf
+    for i in range(xy.shape[0]):
+        lo_x = min(lo_x, xy[i, 0])
+        lo_y = min(lo_y, xy[i, 1])
+        hi_x = max(hi_x, xy[i, 0])
+        hi_y = max(hi_y, xy[i, 1])
+    return lo_x, lo_y, hi_x, hi_y
+
+
+@njit(cache=True)
 def grid_bins(xy, side):
     """Bin points ``xy`` (N, >= 2: x and y in the first two columns) in cells of ``side``.
 
@@ -25,15 +44,7 @@ def grid_bins(xy, side):
         No points: a 1 x 1 grid with no members.
     """
     n = xy.shape[0]
-    lo_x = np.inf
-    lo_y = np.inf
-    hi_x = -np.inf
-    hi_y = -np.inf
-    for i in range(n):
-        lo_x = min(lo_x, xy[i, 0])
-        lo_y = min(lo_y, xy[i, 1])
-        hi_x = max(hi_x, xy[i, 0])
-        hi_y = max(hi_y, xy[i, 1])
+    lo_x, lo_y, hi_x, hi_y = bounding_box(xy)
     nx = int((hi_x - lo_x) / side) + 1 if n else 1
     ny = int((hi_y - lo_y) / side) + 1 if n else 1
     cell_of = np.empty(n, dtype=np.int64)

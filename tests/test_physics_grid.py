@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from physics.grid import grid_bins
+from physics.grid import bounding_box, grid_bins
 
 
 def test_every_point_in_its_cell_once_in_ascending_order():
@@ -26,3 +26,12 @@ def test_no_points_is_one_empty_cell():
     _, _, nx, ny, cell_of, start, members = grid_bins(np.zeros((0, 2)), 0.4)
     assert (nx, ny) == (1, 1) and len(cell_of) == len(members) == 0
     assert start.tolist() == [0, 0]
+
+
+def test_bounding_box_is_numpys_min_and_max():
+    rng = np.random.default_rng(3)
+    for n in (1, 2, 7, 500):
+        xy = rng.normal(0.0, 3.0, (n, 2))
+        assert bounding_box(xy) == (*xy.min(axis=0).tolist(), *xy.max(axis=0).tolist())
+        assert bounding_box(xy[::-1]) == bounding_box(xy)  # a strided view
+    assert bounding_box(np.zeros((0, 2))) == (np.inf, np.inf, -np.inf, -np.inf)

@@ -41,6 +41,7 @@ from abm.controllers.states import CONTROL_STEP_S
 from abm.engine.radio_pairs import pairs_in_range
 from abm.engine.tuning import frozen_builder
 from abm.errors import AbmError
+from physics.grid import bounding_box
 
 RADIO_RANGE_M = 0.40
 BAUD_BIT_S = 57600
@@ -293,8 +294,9 @@ class RadioMedium:
             d = recv_xy[:, None, :] - send_xy[None, :, :]
             ri, si = np.nonzero(d[..., 0] ** 2 + d[..., 1] ** 2 <= r2)
             return ri, si
-        ext = (send_xy.max(axis=0) - send_xy.min(axis=0)) / self.radius + 1.0  # np.ptp's
-        if ext[0] * ext[1] <= GRID_CELLS_PER_AGENT * (len(recv_xy) + len(send_xy)):
+        lo_x, lo_y, hi_x, hi_y = bounding_box(send_xy)
+        cells = ((hi_x - lo_x) / self.radius + 1.0) * ((hi_y - lo_y) / self.radius + 1.0)
+        if cells <= GRID_CELLS_PER_AGENT * (len(recv_xy) + len(send_xy)):
             return pairs_in_range(
                 np.ascontiguousarray(recv_xy), np.ascontiguousarray(send_xy), self.radius, r2
             )
