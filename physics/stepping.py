@@ -218,8 +218,11 @@ class StepMixin:
         pushed = {pib[b] for b in touched if b in pib}
         if pushed and self.bonds.side:
             # side links move a pushed piece's whole assembly: fetch it all, and stop it all
-            group = self.bonds.group
-            pushed = set().union(*(group(q) for q in pushed))
+            group, whole = self.bonds.group, set()
+            for q in pushed:
+                if q not in whole:  # an assembly's pieces are found once
+                    whole |= group(q)
+            pushed = whole
         settling = self._settling
         if not pushed and not self._carried_list and not settling:
             return
