@@ -74,6 +74,9 @@ def _wrap(a: np.ndarray | float) -> np.ndarray | float:
     return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
 
 
+_INDEX_TYPES = (int, np.integer)
+"""What a robot or piece index may be (bool included, as ``int``)."""
+
 class World(StepMixin):
     """One PyBullet world with its own client (DIRECT, or the GUI for a live view).
 
@@ -336,12 +339,16 @@ class World(StepMixin):
 
     # ---- commands -----------------------------------------------------------
     def _robot(self, r: int) -> int:
-        if not (isinstance(r, int | np.integer) and 0 <= r < self.n_robots):
+        if type(r) is int and 0 <= r < self.n_robots:  # the common case, tested first
+            return r
+        if not (isinstance(r, _INDEX_TYPES) and 0 <= r < self.n_robots):
             raise PhysicsConfigError(f"robot index must be in 0..{self.n_robots - 1}, got {r!r}")
         return int(r)
 
     def _piece(self, q: int) -> int:
-        if not (isinstance(q, int | np.integer) and 0 <= q < self.n_pieces):
+        if type(q) is int and 0 <= q < self.n_pieces:  # the common case, tested first
+            return q
+        if not (isinstance(q, _INDEX_TYPES) and 0 <= q < self.n_pieces):
             raise PhysicsConfigError(f"piece index must be in 0..{self.n_pieces - 1}, got {q!r}")
         return int(q)
 

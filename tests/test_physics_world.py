@@ -66,3 +66,19 @@ def test_one_robots_bar_tip_is_its_row_of_all_tips():
             assert np.array_equal(world.bar_tips(r), tips[r : r + 1])
         with pytest.raises(PhysicsConfigError, match="robot index"):
             world.bar_tips(-1)
+
+
+def test_robot_and_piece_indices_are_checked():
+    """Plain and NumPy integers in range are accepted (as ``int``); anything else is refused."""
+    with World(HexArena(0.9), rng=np.random.default_rng(0)) as world:
+        world.add_robot(0.0, 0.0, 0.0)
+        world.add_piece("1", 0.3, 0.0, 0.0)
+        for good in (0, np.int64(0), np.int32(0), False):
+            assert world._robot(good) == 0 and type(world._robot(good)) is int
+            assert world._piece(good) == 0 and type(world._piece(good)) is int
+        for bad in (1, -1, 0.0, "0", None, np.float64(0.0)):
+            with pytest.raises(PhysicsConfigError, match=r"robot index must be in 0\.\.0, got"):
+                world._robot(bad)
+            with pytest.raises(PhysicsConfigError, match=r"piece index must be in 0\.\.0, got"):
+                world._piece(bad)
+        assert world.side_locked(np.int64(0)) is False
