@@ -143,6 +143,28 @@ def pose_check(flat, z0, normals, apothem, escape, drift_z, drift_tilt, pose, st
 
 
 @njit(cache=True)
+def clamp_wheels(left, right, limit, out_left, out_right):
+    """Wheel speeds clamped to ``+/-limit`` into the outputs, as ``np.clip`` gives them.
+
+    Args:
+        left, right: (R,) commanded wheel speeds (rad/s).
+        limit: the largest speed magnitude.
+        out_left, out_right: (R,) outputs.
+
+    Returns:
+        False (the outputs then partly filled) if any speed is not finite.
+    """
+    for i in range(left.shape[0]):
+        a = left[i]
+        b = right[i]
+        if not (math.isfinite(a) and math.isfinite(b)):
+            return False
+        out_left[i] = min(max(a, -limit), limit)
+        out_right[i] = min(max(b, -limit), limit)
+    return True
+
+
+@njit(cache=True)
 def drive(left, right, wheel_radius, track, heading, sent, dirty, half_dt, send):
     """Base velocities of the kinematic drive; marks which robots need a Bullet call.
 

@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 
+from physics._kernels import clamp_wheels
 from physics._quiet_pybullet import pybullet as p
 from physics.arena import WALL_HEIGHT, WALL_THICKNESS, HexArena
 from physics.bonds import BondBook, face_arrays
@@ -360,11 +361,10 @@ class World(StepMixin):
             raise PhysicsConfigError(
                 f"wheel speeds need shape ({self.n_robots},), got {left.shape} and {right.shape}"
             )
-        if not (np.isfinite(left).all() and np.isfinite(right).all()):
+        out_left, out_right = np.empty(self.n_robots), np.empty(self.n_robots)
+        if not clamp_wheels(left, right, MAX_WHEEL_SPEED, out_left, out_right):
             raise PhysicsConfigError("wheel speeds must be finite")
-        # np.clip's result for finite values, without its Python-level wrapper
-        self._left = np.minimum(np.maximum(left, -MAX_WHEEL_SPEED), MAX_WHEEL_SPEED)
-        self._right = np.minimum(np.maximum(right, -MAX_WHEEL_SPEED), MAX_WHEEL_SPEED)
+        self._left, self._right = out_left, out_right
 
     def set_servo_target(self, r: int, angle: float) -> None:
         """Command robot r's servo to an absolute angle (rad; turns at most 3 rad/s)."""

@@ -82,3 +82,27 @@ def test_robot_and_piece_indices_are_checked():
             with pytest.raises(PhysicsConfigError, match=r"piece index must be in 0\.\.0, got"):
                 world._piece(bad)
         assert world.side_locked(np.int64(0)) is False
+
+
+def test_wheel_speeds_are_clipped_as_numpy_clips_and_must_be_finite():
+    from physics.robot import MAX_WHEEL_SPEED
+
+    rng = np.random.default_rng(2)
+    with World(HexArena(1.2), rng=np.random.default_rng(0)) as world:
+        for i in range(8):
+            world.add_robot(-0.6 + 0.15 * i, 0.0, 0.0)
+        m = MAX_WHEEL_SPEED
+        edge = [m, -m, np.nextafter(m, 0), np.nextafter(m, 50)]
+        special = np.array([*edge, 0.0, -0.0, 1e300, -1e300])
+        for left in (special, rng.normal(0, 30, 8), rng.uniform(-m, m, 8)):
+            right = left[::-1] * 1.5
+            world.set_wheel_speeds(left, right)
+            assert world._left.tobytes() == np.clip(left, -m, m).tobytes()  # signed zeros too
+            assert world._right.tobytes() == np.clip(right, -m, m).tobytes()
+        before = world._left.copy()
+        for bad in (np.inf, -np.inf, np.nan):
+            with pytest.raises(PhysicsConfigError, match="wheel speeds must be finite"):
+                world.set_wheel_speeds(np.r_[np.zeros(7), bad], np.zeros(8))
+            with pytest.raises(PhysicsConfigError, match="wheel speeds must be finite"):
+                world.set_wheel_speeds(np.zeros(8), np.r_[bad, np.zeros(7)])
+        assert world._left.tobytes() == before.tobytes()  # a refused command changes nothing

@@ -202,7 +202,7 @@ class BodyInterface:
 
     def _read_servos(self) -> list[float]:
         world = self.world
-        for r in np.flatnonzero(self._servo_moving).tolist():
+        for r in self._servo_moving.nonzero()[0].tolist():
             a = world.servo_angle(r)
             if a == self.servo_angles[r]:  # at rest: read again once a new target is set
                 self._servo_moving[r] = False
