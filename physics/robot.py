@@ -77,6 +77,11 @@ IR_TABLE = np.array(
 """IR response: distance (m), raw value, noise standard deviation as a fraction of the value."""
 
 
+try:  # np.interp's own C function: the same values, without its Python-level checks
+    from numpy._core.multiarray import interp as _interp
+except ImportError:  # NumPy < 2
+    _interp = np.interp
+
 _IR_DISTANCE = np.ascontiguousarray(IR_TABLE[:, 0])
 _IR_VALUE = np.ascontiguousarray(IR_TABLE[:, 1])
 """The table's columns, contiguous once (``np.interp`` copies a strided column each call)."""
@@ -92,7 +97,7 @@ def ir_raw(distance: np.ndarray) -> np.ndarray:
         Raw values, same shape, float.
     """
     d = np.minimum(np.asarray(distance, dtype=float), 1e3)
-    return np.interp(d, _IR_DISTANCE, _IR_VALUE)
+    return _interp(d, _IR_DISTANCE, _IR_VALUE)
 
 
 def ir_noise_fraction(distance: np.ndarray) -> np.ndarray:

@@ -147,3 +147,13 @@ def test_ir_against_the_world_bodies(seed):
 
 def test_ir_raw_interpolates_and_saturates():
     assert ir_raw(np.array([0.0, 0.4455, 1.0, np.inf])).tolist() == [3983, 7, 7, 7]
+
+
+def test_ir_raw_is_numpys_interp_of_the_table():
+    from physics.robot import IR_TABLE
+
+    rng = np.random.default_rng(5)
+    for n in (1, 9, 36, 900):  # fewer and more values than table rows (NumPy's two slope paths)
+        d = np.where(rng.random(n) < 0.2, np.inf, rng.uniform(-0.01, 0.5, n)).reshape(-1, 1)
+        want = np.interp(np.minimum(d, 1e3), IR_TABLE[:, 0], IR_TABLE[:, 1])
+        assert ir_raw(d).tobytes() == want.tobytes() and ir_raw(d).shape == d.shape
