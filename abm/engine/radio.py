@@ -391,16 +391,17 @@ class RadioMedium:
             return None
         return unread
 
-    def _build_many(self, messages, directions, distances) -> list:
+    def _build_many(self, messages, directions, distances) -> tuple:
         """The packets as received, ``make_received(m, d, x)`` for each triple.
 
         A named tuple of the three fields (``abm.controllers.io.Received``) is
-        built by ``tuple.__new__`` over ``zip``: no Python call per packet.
+        built by ``tuple.__new__`` over ``zip``: no Python call per packet. A
+        tuple, so that a receiver's inbox is one slice of it.
         """
         if self._named is not None:
             new = functools.partial(tuple.__new__, self._named)
-            return list(map(new, zip(messages, directions, distances, strict=True)))
-        return list(map(self.make_received, messages, directions, distances))
+            return tuple(map(new, zip(messages, directions, distances, strict=True)))
+        return tuple(map(self.make_received, messages, directions, distances))
 
     def route(
         self,
@@ -500,7 +501,7 @@ class RadioMedium:
         starts = [0, *cuts]
         ends = [*cuts, len(received)]
         rids = pair_recv[starts].tolist()
-        return {rid: tuple(received[a:b]) for rid, a, b in zip(rids, starts, ends, strict=True)}
+        return {rid: received[a:b] for rid, a, b in zip(rids, starts, ends, strict=True)}
 
 
 def _named_triple(make: Callable) -> type | None:
