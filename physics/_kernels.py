@@ -2,9 +2,10 @@
 
 Private to :mod:`physics.ir`, :mod:`physics.stepping` and :mod:`physics.magnets`.
 For the IR, robots are binned in a uniform grid of cells as wide as the cull
-radius, so each ray is tested only against robots in the 3 x 3 cells around its
-robot; the result
-equals :func:`physics.ir.ir_distances_numpy` to rounding (~1e-15 m).
+radius; each robot's rays are tested only against the robots within that radius
+of it, found in the 3 x 3 cells around it. The result equals
+:func:`physics.ir.ir_distances_numpy` to rounding (~1e-15 m), and the same
+arithmetic without any culling exactly (tested).
 """
 
 from __future__ import annotations
@@ -41,11 +42,25 @@ def ray_distances(poses, sensors, normals, apothem, radius, ray_range, cull, out
     for k in range(ns):
         sc[k] = math.cos(sensors[k, 2])
         ss[k] = math.sin(sensors[k, 2])
+    # robots within the cull radius of robot i (a little slack: the bound is exact)
+    reach2 = (cull * (1.0 + 1e-9)) ** 2
+    near = np.empty(n, dtype=np.int64)
     for i in range(n):
         c = math.cos(poses[i, 2])
         s = math.sin(poses[i, 2])
         cx = cell[i] // gy
         cy = cell[i] % gy
+        n_near = 0
+        for ux in range(max(cx - 1, 0), min(cx + 2, gx)):
+            for uy in range(max(cy - 1, 0), min(cy + 2, gy)):
+                u = ux * gy + uy
+                for m in range(count[u], count[u + 1]):
+                    j = order[m]
+                    ex = poses[j, 0] - poses[i, 0]
+                    ey = poses[j, 1] - poses[i, 1]
+                    if j != i and ex * ex + ey * ey <= reach2:
+                        near[n_near] = j
+                        n_near += 1
         depth = -np.inf
         for w in range(normals.shape[0]):
             depth = max(depth, poses[i, 0] * normals[w, 0] + poses[i, 1] * normals[w, 1])
@@ -70,29 +85,24 @@ def ray_distances(poses, sensors, normals, apothem, radius, ray_range, cull, out
                             best = t
                 if outside:
                     best = 0.0
-            # robots in the 3 x 3 cells around robot i
-            for ux in range(max(cx - 1, 0), min(cx + 2, gx)):
-                for uy in range(max(cy - 1, 0), min(cy + 2, gy)):
-                    u = ux * gy + uy
-                    for m in range(count[u], count[u + 1]):
-                        j = order[m]
-                        if j == i:
-                            continue
-                        fx = ox - poses[j, 0]
-                        fy = oy - poses[j, 1]
-                        b = fx * dx + fy * dy
-                        cc = fx * fx + fy * fy - r2
-                        if cc <= 0.0:
-                            t = 0.0
-                        else:
-                            disc = b * b - cc
-                            if disc < 0.0:
-                                continue
-                            t = -b - math.sqrt(disc)
-                            if t < 0.0:
-                                continue
-                        if t < best:
-                            best = t
+            # the other robots near robot i (the nearest hit: order does not matter)
+            for m in range(n_near):
+                j = near[m]
+                fx = ox - poses[j, 0]
+                fy = oy - poses[j, 1]
+                b = fx * dx + fy * dy
+                cc = fx * fx + fy * fy - r2
+                if cc <= 0.0:
+                    t = 0.0
+                else:
+                    disc = b * b - cc
+                    if disc < 0.0:
+                        continue
+                    t = -b - math.sqrt(disc)
+                    if t < 0.0:
+                        continue
+                if t < best:
+                    best = t
             out[i, k] = best if best <= ray_range else np.inf
 
 

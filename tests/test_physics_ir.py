@@ -157,3 +157,67 @@ def test_ir_raw_is_numpys_interp_of_the_table():
         d = np.where(rng.random(n) < 0.2, np.inf, rng.uniform(-0.01, 0.5, n)).reshape(-1, 1)
         want = np.interp(np.minimum(d, 1e3), IR_TABLE[:, 0], IR_TABLE[:, 1])
         assert ir_raw(d).tobytes() == want.tobytes() and ir_raw(d).shape == d.shape
+
+
+def _plain_ray_distances(poses, arena):
+    """The ray caster's arithmetic in plain Python, every robot against every other (no cull)."""
+    import math
+
+    out = np.full((len(poses), len(IR_POSES)), np.inf)
+    xs = poses.tolist()
+    r2 = BODY_RADIUS * BODY_RADIUS
+    for i, (x, y, h) in enumerate(xs):
+        c, s = math.cos(h), math.sin(h)
+        for k, (sx, sy, sh) in enumerate(IR_POSES.tolist()):
+            ox = x + c * sx - s * sy
+            oy = y + s * sx + c * sy
+            sc, ss = math.cos(sh), math.sin(sh)
+            dx, dy = c * sc - s * ss, s * sc + c * ss
+            best, outside = np.inf, False
+            for nx, ny in arena.wall_normals.tolist():
+                on, dn = ox * nx + oy * ny, dx * nx + dy * ny
+                outside |= on > arena.apothem
+                if dn > 1e-12:
+                    best = min(best, (arena.apothem - on) / dn)
+            if outside:
+                best = 0.0
+            for j, (px, py, _) in enumerate(xs):
+                if j == i:
+                    continue
+                fx, fy = ox - px, oy - py
+                b, cc = fx * dx + fy * dy, fx * fx + fy * fy - r2
+                if cc <= 0.0:
+                    t = 0.0
+                else:
+                    disc = b * b - cc
+                    if disc < 0.0:
+                        continue
+                    t = -b - math.sqrt(disc)
+                    if t < 0.0:
+                        continue
+                best = min(best, t)
+            out[i, k] = best if best <= IR_RANGE else np.inf
+    return out
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_kernel_equals_its_arithmetic_without_culling(seed):
+    """The kernel's grid and cull drop only robots no ray can reach: exactly the same distances."""
+    from physics.arena import HexArena
+
+    rng = np.random.default_rng(seed)
+    arena = HexArena(1.0)
+    hits = 0
+    for spread in (0.3, 0.7, 0.95):
+        n = 60
+        xy = rng.uniform(-spread, spread, (n, 2))
+        xy = xy[arena.depth_outside(xy) < -BODY_RADIUS][:40]
+        # pairs of robots near the cull radius and near touching
+        extra = xy[:5] + np.array([0.57, 0.0])
+        touching = xy[5:10] + np.array([0.0, 2 * BODY_RADIUS + 1e-4])
+        xy = np.concatenate([xy, extra, touching])
+        poses = np.column_stack([xy, rng.uniform(-np.pi, np.pi, len(xy))])
+        got = ir_distances(poses, arena)
+        assert got.tobytes() == _plain_ray_distances(poses, arena).tobytes()
+        hits += int(np.isfinite(got).sum())
+    assert hits > 100
