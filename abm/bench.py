@@ -49,6 +49,7 @@ import pybullet as p
 from abm.engine.scheduler import CONTROL_STEP_MS
 from abm.engine.simulation import Simulation, gc_tuned
 from abm.scenario import Scenario
+from physics.magnets import compile_searches
 
 DEFAULT_SIZES = (10, 100, 1000)
 PUZZLE_ORDER = ("1", "2", "3", "4", "2")
@@ -180,6 +181,7 @@ def measure(
     Returns:
         One result row.
     """
+    compile_searches()  # a crowd's first grid search would compile inside a timed block
     sim = Simulation(scenario, stop_when_complete=False)
     twin = Simulation(scenario)
     per = max(1, steps // blocks)

@@ -43,8 +43,10 @@ def run(robots: int, steps: int, warmup: int, seed: int = 0) -> float:
     from abm.engine.scheduler import CONTROL_STEP_MS
     from abm.engine.simulation import Simulation
     from abm.scenario import Scenario
+    from physics.magnets import compile_searches
 
     sc = Scenario(seed=seed) if robots == 4 else population(robots, seed)
+    compile_searches()  # not inside the timed stretch
     sim = Simulation(sc, stop_when_complete=False)
     try:
         sim.clock.every_step(sim.step)
@@ -86,8 +88,10 @@ def functions(
     from abm.engine.scheduler import CONTROL_STEP_MS
     from abm.engine.simulation import Simulation
     from abm.scenario import Scenario
+    from physics.magnets import compile_searches
 
     sc = Scenario(seed=seed) if robots == 4 else population(robots, seed)
+    compile_searches()  # not inside the timed stretch
     sim = Simulation(sc, stop_when_complete=False)
     owners = {"sim": sim, "world": sim.world, "bonds": sim.world.bonds, "body": sim.body,
               "pieces": sim.pieces, "radio": sim.radio, "pybullet": pybullet}  # fmt: skip

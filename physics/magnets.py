@@ -126,6 +126,19 @@ def bar_candidates_grid(
     return list(zip(hit.tolist(), best[hit].tolist(), strict=True))
 
 
+def compile_searches() -> None:
+    """Compile the grid searches' numba kernels now (or load them from numba's cache).
+
+    A crowd takes the grid paths only some steps into a run, when enough bars
+    and side magnets are armed; a benchmark calls this before it times
+    anything, so that no compilation lands in a timed stretch (on a fresh
+    checkout, about a second). The inputs have the types the world passes.
+    """
+    xy = np.zeros((2, 2))
+    bar_candidates_grid(xy, xy + 1.0, DISTANCE_TOLERANCE)
+    side_candidates_grid(xy, np.ones(2), np.zeros(2), xy, xy, DISTANCE_TOLERANCE, AXIS_TOLERANCE)
+
+
 def bar_candidates_small(
     tips: list[tuple[float, float]], tops: list[list[float]], distance: float
 ) -> list[tuple[int, int]]:

@@ -362,3 +362,26 @@ def test_side_candidates_grid_equals_kdtree_search():
     assert boundary > 100
     assert side_candidates_grid(np.zeros((1, 2)), [1.0], [0.0], [[0.02, 0.0]], [[1.0, 0.0]],
                                 0.02, 0.2) == []  # fmt: skip
+
+
+def test_compile_searches_compiles_what_the_world_calls():
+    """After ``compile_searches``, a world's grid searches (many armed bars and side
+    magnets) compile nothing more: the warm-up has the world's argument types."""
+    from physics import HexArena, World
+    from physics._kernels import nearest_within, side_pairs_within
+    from physics.magnets import SMALL_BAR_SEARCH, SMALL_SIDE_SEARCH, compile_searches
+
+    compile_searches()
+    compiled = (list(nearest_within.signatures), list(side_pairs_within.signatures))
+    with World(HexArena(2.5), rng=np.random.default_rng(0)) as world:
+        for i in range(12):
+            world.add_robot(-1.1 + 0.18 * i, -0.8, 1.57)
+        for i in range(40):
+            q = world.add_piece("1", -1.0 + 0.25 * (i % 9), -0.3 + 0.25 * (i // 9), 0.0)
+            world.set_outward_face(q, world.puzzle.default_outward_face("1"))
+        for r in range(12):
+            world.set_bar_magnet(r, True)
+        assert 12 * 40 > SMALL_BAR_SEARCH and 40 > SMALL_SIDE_SEARCH
+        world.step()
+    assert (list(nearest_within.signatures), list(side_pairs_within.signatures)) == compiled
+    assert compiled[0] and compiled[1]
