@@ -84,7 +84,7 @@ class RobotSensors(NamedTuple):
     position: tuple[float, float] | None = None
 
 
-@dataclass
+@dataclass(slots=True)  # built every step for every agent: cheaper without a __dict__
 class RobotCommand:
     """What a robot does at one control step.
 
@@ -123,7 +123,7 @@ class PieceSensors(NamedTuple):
     inbox: tuple[Received, ...] = ()
 
 
-@dataclass
+@dataclass(slots=True)  # built every step for every agent: cheaper without a __dict__
 class PieceCommand:
     """What a piece does at one control step.
 
