@@ -1,6 +1,7 @@
 """Numba kernels: the IR ray caster, the per-step pose checks and the magnets' searches.
 
-Private to :mod:`physics.ir`, :mod:`physics.stepping` and :mod:`physics.magnets`.
+Private to :mod:`physics.ir`, :mod:`physics.stepping`, :mod:`physics.magnets` and
+:mod:`physics.world` (the wheel-speed clamp).
 For the IR, robots are binned in a uniform grid of cells as wide as the cull
 radius; each robot's rays are tested only against the robots within that radius
 of it, found in the 3 x 3 cells around it. The result equals
@@ -284,7 +285,8 @@ def side_pairs_within(centre, cos_yaw, sin_yaw, local_pos, local_axis, distance,
 
     Each magnet's world origin is ``centre + R(yaw) local_pos`` and its axis
     ``R(yaw) local_axis``, computed with the operations, in the order, of the
-    world's NumPy rotation; ``d`` is ``sqrt(dx * dx + dy * dy)`` of ``i``'s
+    NumPy rotation the tests give the reference search
+    (``cs * x - sn * y``, ``sn * x + cs * y``, then the centre added); ``d`` is ``sqrt(dx * dx + dy * dy)`` of ``i``'s
     origin minus ``j``'s, as ``np.linalg.norm`` computes it, and a pair is kept
     when ``d < distance`` and ``-(axis_i . axis_j) >= cos_tol``. Magnets are
     binned in cells wider than ``distance`` (about one a cell), so each is

@@ -1,6 +1,6 @@
 """A uniform grid of points for neighbour searches (numba).
 
-The IR ray caster and the bar magnets' search (:mod:`physics._kernels`) and
+The IR ray caster and the magnets' searches (:mod:`physics._kernels`) and
 the radio's pairs in range (:mod:`abm.engine.radio_pairs`) bin points the
 same way: square cells of a given side over the points' bounding box, filled
 by a stable counting sort, so a search visits the 3 x 3 cells around a query

@@ -215,8 +215,8 @@ def side_candidates_grid(
 ) -> list[tuple[int, int]]:
     """:func:`side_candidates` from piece frames by a numba grid: the same pairs, in order.
 
-    The magnets' world origins and axes are computed as the world's NumPy
-    rotation computes them (``centre + R(yaw) local``), then binned in cells
+    The magnets' world origins and axes are computed as the NumPy rotation
+    of the reference tests computes them (``centre + R(yaw) local``), then binned in cells
     wider than ``distance`` (:func:`physics._kernels.side_pairs_within`); the
     kept pairs are those of ``d < distance`` and opposed axes, ``d`` and the
     axis cosine computed as :func:`side_candidates` does (its k-d tree only
@@ -261,7 +261,8 @@ def side_candidates_small(
     """:func:`side_candidates` in plain Python for a few magnets, from piece frames.
 
     Every magnet's world origin and axis are computed with the same operations,
-    in the same order, as the world's NumPy path (``centre + R(yaw) local``),
+    in the same order, as the grid search's kernel and the reference tests'
+    NumPy rotation (``centre + R(yaw) local``),
     and the pairs kept are those with ``d < distance`` and opposed axes, ``d``
     and the axis cosine computed as :func:`side_candidates` does. The k-d tree
     there only preselects pairs with ``d**2 <= distance**2`` (a superset of

@@ -78,6 +78,7 @@ def _wrap(a: np.ndarray | float) -> np.ndarray | float:
 _INDEX_TYPES = (int, np.integer)
 """What a robot or piece index may be (bool included, as ``int``)."""
 
+
 class World(StepMixin):
     """One PyBullet world with its own client (DIRECT, or the GUI for a live view).
 

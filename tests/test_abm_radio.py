@@ -338,9 +338,19 @@ UNREAD_FAULTS = [
 ]
 
 
+def _route_kwargs(mode, batch, frame):
+    """How a test routes: vectorised directions, the small path, or one receiver at a time."""
+    if mode == "one_by_one":
+        return {"direction": lambda rid, pts: batch(np.full(len(pts), rid), pts)}
+    return {"directions": batch, **({"frames": frame} if mode == "small" else {})}
+
+
+ROUTE_MODES = ["batch", "small", "one_by_one"]
+
+
 @pytest.mark.parametrize("faults", UNREAD_FAULTS)
-@pytest.mark.parametrize("small", [False, True])
-def test_pieces_get_robot_packets_only_with_the_same_draws(small, faults):
+@pytest.mark.parametrize("mode", ROUTE_MODES)
+def test_pieces_get_robot_packets_only_with_the_same_draws(mode, faults):
     """robot_only_from=R: packets between two agents >= R are not handed over; the
     loss and noise draws (and so every other delivery) are those of the unfiltered run."""
     rng = np.random.default_rng(4)
@@ -354,8 +364,7 @@ def test_pieces_get_robot_packets_only_with_the_same_draws(small, faults):
         for s in (0, 1, 4, 6, 8):  # robots 0..3, pieces 4..9
             radio.send(s, Msg(s))
         radio.set_beacon(9, Msg(9))
-        extra = {"frames": frame} if small else {}
-        box = radio.route(pos, list(range(10)), directions=batch, **extra)
+        box = radio.route(pos, list(range(10)), **_route_kwargs(mode, batch, frame))
         return radio, {k: [(m.message.sender, m.direction) for m in v] for k, v in box.items()}
 
     full_radio, full = run()
@@ -371,8 +380,8 @@ def test_pieces_get_robot_packets_only_with_the_same_draws(small, faults):
 
 
 @pytest.mark.parametrize("faults", UNREAD_FAULTS)
-@pytest.mark.parametrize("small", [False, True])
-def test_silent_receivers_get_nothing_and_leave_every_draw(small, faults):
+@pytest.mark.parametrize("mode", ROUTE_MODES)
+def test_silent_receivers_get_nothing_and_leave_every_draw(mode, faults):
     """``silent`` receivers' packets are drawn for but not built: every other inbox
     is the one of the run where they listen (with and without loss and noise)."""
     rng = np.random.default_rng(8)
@@ -385,8 +394,7 @@ def test_silent_receivers_get_nothing_and_leave_every_draw(small, faults):
         radio = RadioMedium(np.random.default_rng(2), faults)
         for s in range(9):
             radio.send(s, Msg(s))
-        extra = {"frames": frame} if small else {}
-        box = radio.route(pos, list(range(9)), directions=batch, silent=silent, **extra)
+        box = radio.route(pos, list(range(9)), silent=silent, **_route_kwargs(mode, batch, frame))
         return radio.lost, {k: [(m.message.sender, m.direction) for m in v] for k, v in box.items()}
 
     lost, listening = run(())

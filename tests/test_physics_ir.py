@@ -221,3 +221,23 @@ def test_kernel_equals_its_arithmetic_without_culling(seed):
         assert got.tobytes() == _plain_ray_distances(poses, arena).tobytes()
         hits += int(np.isfinite(got).sum())
     assert hits > 100
+
+
+@pytest.mark.parametrize("sensor", [3, 4])
+def test_a_robot_hit_at_the_end_of_a_ray_is_seen(sensor):
+    """Sensors 3 and 4 look out almost radially: a robot hit head-on at the ray's
+    end has its centre at the cull radius. It must be seen, as without culling."""
+    import math
+
+    from physics.arena import HexArena
+    from physics.ir import CULL_RADIUS
+
+    arena = HexArena(3.0)
+    sx, sy, sh = IR_POSES[sensor].tolist()
+    for t in (IR_RANGE - 1e-9, IR_RANGE - 1e-6):
+        centre = np.array([sx, sy]) + (t + BODY_RADIUS) * np.array([math.cos(sh), math.sin(sh)])
+        poses = np.array([[0.0, 0.0, 0.0], [*centre, 1.0]])
+        assert abs(np.hypot(*centre) - CULL_RADIUS) < 1e-4  # right at the cull radius
+        got = ir_distances(poses, arena)
+        assert got.tobytes() == _plain_ray_distances(poses, arena).tobytes()
+        assert abs(got[0, sensor] - t) < 1e-9

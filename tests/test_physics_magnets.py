@@ -321,6 +321,7 @@ def test_side_candidates_grid_equals_kdtree_search():
     Crowds of magnets, near ties at the tolerance and repeated origins included;
     the axes are mostly opposed, so many pairs qualify on both tests.
     """
+    from physics._kernels import side_pairs_within
     from physics.magnets import side_candidates, side_candidates_grid
     from physics.stepping import _FACE_AXIS, _FACE_POS
 
@@ -342,11 +343,34 @@ def test_side_candidates_grid_equals_kdtree_search():
         def rot(v, cs=cs, sn=sn):
             return np.stack([cs * v[:, 0] - sn * v[:, 1], sn * v[:, 0] + cs * v[:, 1]], axis=1)
 
-        ref = side_candidates(c + rot(lpos), rot(lax), 0.02, 0.2)
+        wpos = c + rot(lpos)
+        ref = side_candidates(wpos, rot(lax), 0.02, 0.2)
         got = side_candidates_grid(c, cs, sn, lpos, lax, 0.02, 0.2)
         assert got == ref
+        # the kernel's distances are the reference's bit for bit (its rotation's rounding)
+        i, j, d = side_pairs_within(c, cs, sn, lpos, lax, 0.02, float(np.cos(0.2)))
+        assert d.tobytes() == np.linalg.norm(wpos[i] - wpos[j], axis=1).tobytes()
         hits += len(ref)
     assert hits > 1000
+    # local frames off the piece's axes: the rotation's rounding shows in every distance
+    off_axis = 0
+    for _ in range(100):
+        k = int(rng.integers(2, 300))
+        c = rng.uniform(-0.3, 0.3, (k, 2))
+        cs, sn = np.cos(yaw := rng.uniform(-np.pi, np.pi, k)), np.sin(yaw)
+        lpos = rng.uniform(-0.03, 0.03, (k, 2))
+        ang = rng.uniform(-np.pi, np.pi, k)
+        lax = np.column_stack([np.cos(ang), np.sin(ang)])
+        x, y = lpos[:, 0], lpos[:, 1]
+        wpos = c + np.stack([cs * x - sn * y, sn * x + cs * y], 1)
+        wax = np.stack([cs * lax[:, 0] - sn * lax[:, 1], sn * lax[:, 0] + cs * lax[:, 1]], 1)
+        assert side_candidates_grid(c, cs, sn, lpos, lax, 0.02, 3.0) == side_candidates(
+            wpos, wax, 0.02, 3.0
+        )
+        i, j, d = side_pairs_within(c, cs, sn, lpos, lax, 0.02, float(np.cos(3.0)))
+        assert d.tobytes() == np.linalg.norm(wpos[i] - wpos[j], axis=1).tobytes()
+        off_axis += len(d)
+    assert off_axis > 1000
     # origins on a 1 cm lattice: many pairs at exactly (or a rounding from) the tolerance
     boundary = 0
     for _ in range(200):
