@@ -285,9 +285,10 @@ def side_pairs_within(centre, cos_yaw, sin_yaw, local_pos, local_axis, distance,
 
     Each magnet's world origin is ``centre + R(yaw) local_pos`` and its axis
     ``R(yaw) local_axis``, computed with the operations, in the order, of the
-    NumPy rotation the tests give the reference search
-    (``cs * x - sn * y``, ``sn * x + cs * y``, then the centre added); ``d`` is ``sqrt(dx * dx + dy * dy)`` of ``i``'s
-    origin minus ``j``'s, as ``np.linalg.norm`` computes it, and a pair is kept
+    NumPy rotation the tests give the reference search (``cs * x - sn * y``,
+    ``sn * x + cs * y``, then the centre added); ``d`` is
+    ``sqrt(dx * dx + dy * dy)`` of ``i``'s origin minus ``j``'s, as
+    ``np.linalg.norm`` computes it, and a pair is kept
     when ``d < distance`` and ``-(axis_i . axis_j) >= cos_tol``. Magnets are
     binned in cells wider than ``distance`` (about one a cell), so each is
     tested against the 3 x 3 cells around it only.
