@@ -317,6 +317,8 @@ def side_pairs_within(centre, cos_yaw, sin_yaw, local_pos, local_axis, distance,
         uy = local_axis[m, 1]
         axis[m, 0] = cs * ux - sn * uy
         axis[m, 1] = sn * ux + cs * uy
+        if not (math.isfinite(pos[m, 0]) and math.isfinite(pos[m, 1])):
+            raise ValueError("magnet positions must be finite")  # as the k-d tree refuses them
     out_i = np.empty(0, dtype=np.int64)
     out_j = np.empty(0, dtype=np.int64)
     out_d = np.empty(0)

@@ -386,6 +386,13 @@ def test_side_candidates_grid_equals_kdtree_search():
     assert boundary > 100
     assert side_candidates_grid(np.zeros((1, 2)), [1.0], [0.0], [[0.02, 0.0]], [[1.0, 0.0]],
                                 0.02, 0.2) == []  # fmt: skip
+    for bad in (np.nan, np.inf):  # refused, as the k-d tree refuses them
+        c = np.array([[0.0, 0.0], [bad, 0.0], [0.01, 0.0]])
+        with pytest.raises(ValueError, match="finite"):
+            side_candidates(c, np.array([[1.0, 0.0], [-1.0, 0.0], [-1.0, 0.0]]), 0.02, 0.2)
+        with pytest.raises(ValueError, match="magnet positions must be finite"):
+            side_candidates_grid(c, np.ones(3), np.zeros(3), np.zeros((3, 2)), np.zeros((3, 2)),
+                                 0.02, 0.2)  # fmt: skip
 
 
 def test_compile_searches_compiles_what_the_world_calls():
