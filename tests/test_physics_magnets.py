@@ -183,6 +183,24 @@ def test_released_pair_locks_again_only_after_leaving_position():
         assert locks == [("side", 0, 1)]
 
 
+def _rotated(cs, sn, v):
+    """Local vectors ``v`` (K, 2) turned by each magnet's piece yaw: the reference rotation."""
+    return np.stack([cs * v[:, 0] - sn * v[:, 1], sn * v[:, 0] + cs * v[:, 1]], axis=1)
+
+
+def _grid_matches_tree(c, cs, sn, lpos, lax, axis_tolerance):
+    """Assert the grid search gives the k-d tree's pairs, and their distances bit for bit."""
+    from physics._kernels import side_pairs_within
+    from physics.magnets import side_candidates, side_candidates_grid
+
+    wpos = c + _rotated(cs, sn, lpos)
+    ref = side_candidates(wpos, _rotated(cs, sn, lax), 0.02, axis_tolerance)
+    assert side_candidates_grid(c, cs, sn, lpos, lax, 0.02, axis_tolerance) == ref
+    i, j, d = side_pairs_within(c, cs, sn, lpos, lax, 0.02, float(np.cos(axis_tolerance)))
+    assert d.tobytes() == np.linalg.norm(wpos[i] - wpos[j], axis=1).tobytes()
+    return len(ref)
+
+
 def test_side_candidates_small_equals_kdtree_search():
     """The plain-Python search returns the k-d tree search's pairs, in its order."""
     from physics.magnets import side_candidates, side_candidates_small
@@ -199,11 +217,7 @@ def test_side_candidates_small_equals_kdtree_search():
         cs, sn = np.cos(yaw), np.sin(yaw)
         lpos = np.array([_FACE_POS[f] for f in fs])
         lax = np.array([_FACE_AXIS[f] for f in fs])
-
-        def rot(v, cs=cs, sn=sn):
-            return np.stack([cs * v[:, 0] - sn * v[:, 1], sn * v[:, 0] + cs * v[:, 1]], axis=1)
-
-        ref = side_candidates(c + rot(lpos), rot(lax), 0.02, 0.2)
+        ref = side_candidates(c + _rotated(cs, sn, lpos), _rotated(cs, sn, lax), 0.02, 0.2)
         got = side_candidates_small(
             c.tolist(), cs.tolist(), sn.tolist(), [_FACE_POS_T[f] for f in fs],
             [_FACE_AXIS_T[f] for f in fs], 0.02, 0.2,
@@ -321,7 +335,6 @@ def test_side_candidates_grid_equals_kdtree_search():
     Crowds of magnets, near ties at the tolerance and repeated origins included;
     the axes are mostly opposed, so many pairs qualify on both tests.
     """
-    from physics._kernels import side_pairs_within
     from physics.magnets import side_candidates, side_candidates_grid
     from physics.stepping import _FACE_AXIS, _FACE_POS
 
@@ -339,18 +352,7 @@ def test_side_candidates_grid_equals_kdtree_search():
         cs, sn = np.cos(yaw), np.sin(yaw)
         lpos = np.array([_FACE_POS[f] for f in fs])
         lax = np.array([_FACE_AXIS[f] for f in fs])
-
-        def rot(v, cs=cs, sn=sn):
-            return np.stack([cs * v[:, 0] - sn * v[:, 1], sn * v[:, 0] + cs * v[:, 1]], axis=1)
-
-        wpos = c + rot(lpos)
-        ref = side_candidates(wpos, rot(lax), 0.02, 0.2)
-        got = side_candidates_grid(c, cs, sn, lpos, lax, 0.02, 0.2)
-        assert got == ref
-        # the kernel's distances are the reference's bit for bit (its rotation's rounding)
-        i, j, d = side_pairs_within(c, cs, sn, lpos, lax, 0.02, float(np.cos(0.2)))
-        assert d.tobytes() == np.linalg.norm(wpos[i] - wpos[j], axis=1).tobytes()
-        hits += len(ref)
+        hits += _grid_matches_tree(c, cs, sn, lpos, lax, 0.2)
     assert hits > 1000
     # local frames off the piece's axes: the rotation's rounding shows in every distance
     off_axis = 0
@@ -361,15 +363,7 @@ def test_side_candidates_grid_equals_kdtree_search():
         lpos = rng.uniform(-0.03, 0.03, (k, 2))
         ang = rng.uniform(-np.pi, np.pi, k)
         lax = np.column_stack([np.cos(ang), np.sin(ang)])
-        x, y = lpos[:, 0], lpos[:, 1]
-        wpos = c + np.stack([cs * x - sn * y, sn * x + cs * y], 1)
-        wax = np.stack([cs * lax[:, 0] - sn * lax[:, 1], sn * lax[:, 0] + cs * lax[:, 1]], 1)
-        assert side_candidates_grid(c, cs, sn, lpos, lax, 0.02, 3.0) == side_candidates(
-            wpos, wax, 0.02, 3.0
-        )
-        i, j, d = side_pairs_within(c, cs, sn, lpos, lax, 0.02, float(np.cos(3.0)))
-        assert d.tobytes() == np.linalg.norm(wpos[i] - wpos[j], axis=1).tobytes()
-        off_axis += len(d)
+        off_axis += _grid_matches_tree(c, cs, sn, lpos, lax, 3.0)
     assert off_axis > 1000
     # origins on a 1 cm lattice: many pairs at exactly (or a rounding from) the tolerance
     boundary = 0
